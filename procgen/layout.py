@@ -1,0 +1,109 @@
+"""Analytic layout of a staircase: where each step's riser and top surface are, in the stair frame.
+
+Geometry (boxes) and ground truth (planes, rectangles, centres) are both computed from this
+layout, which is pure arithmetic on the spec, so the truth is exact by construction and is
+never read back from a mesh.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .spec import StairSpec
+
+Z = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class StepLayout:
+    """Rise k and the surface on top of it, in the stair frame (metres).
+
+    `origin`: (3,) the foot of riser k's face, centred across the width, at height z_below;
+    `u`: (3,) unit horizontal ascent direction of this step; `v` = z x u (to the left);
+    the top surface spans s in [s0, s1] along u and [-width/2, width/2] along v at height
+    z_top (at its centre; a slope tilts it about v).
+    """
+
+    k: int
+    is_landing: bool
+    origin: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    z_below: float
+    z_top: float
+    s0: float
+    s1: float
+    width: float
+    slope_rad: float
+    going_m: float  # nosing-to-nosing distance to the next step (landing: its depth)
+    flight: int
+
+    @property
+    def rise_m(self) -> float:
+        return self.z_top - self.z_below
+
+    def top_frame(self) -> np.ndarray:
+        """(3, 3) columns a (along, tilted), b (= v), c (surface normal) of the top surface."""
+        c, s = np.cos(self.slope_rad), np.sin(self.slope_rad)
+        a = c * self.u + s * Z
+        n = -s * self.u + c * Z
+        return np.stack([a, self.v, n], axis=1)
+
+    def top_center(self) -> np.ndarray:
+        """(3,) centre of the top-surface rectangle (the slope pivots about it)."""
+        sc = 0.5 * (self.s0 + self.s1)
+        return self.origin + sc * self.u + (self.z_top - self.z_below) * Z
+
+    def top_corners(self) -> np.ndarray:
+        """(4, 3) corners: front-right, front-left, back-left, back-right (front = nosing edge)."""
+        R = self.top_frame()
+        half_len = 0.5 * (self.s1 - self.s0)
+        hw = 0.5 * self.width
+        local = np.array([[-half_len, -hw], [-half_len, hw], [half_len, hw], [half_len, -hw]])
+        return self.top_center() + local[:, :1] * R[:, 0] + local[:, 1:] * R[:, 1]
+
+
+def _left(u: np.ndarray) -> np.ndarray:
+    return np.cross(Z, u)
+
+
+def stair_layout(spec: StairSpec) -> list[StepLayout]:
+    """Per-rise layout of `spec` in the stair frame; one `StepLayout` per rise k = 1..num_steps."""
+    steps: list[StepLayout] = []
+    origin = np.zeros(3)
+    u = np.array([1.0, 0.0, 0.0])
+    z = 0.0
+    flight = 0
+    for k in range(1, spec.num_steps + 1):
+        rise = spec.rises_m[k - 1]
+        v = _left(u)
+        landing = spec.is_landing(k)
+        if k == spec.num_steps:
+            depth = spec.top_landing_depth_m
+        elif landing and spec.kind == "l_turn":
+            depth = spec.width_m
+        elif landing:
+            depth = spec.mid_landing_depth_m
+        else:
+            depth = spec.goings_m[k - 1]
+        slope = 0.0 if landing else spec.tread_slopes_rad[k - 1]
+        steps.append(StepLayout(
+            k=k, is_landing=landing, origin=origin.copy(), u=u.copy(), v=v, z_below=z,
+            z_top=z + rise, s0=-spec.nosing_m, s1=depth, width=spec.width_m, slope_rad=slope,
+            going_m=depth, flight=flight))
+        z += rise
+        if landing and spec.kind == "l_turn" and k < spec.num_steps:
+            # the next flight leaves the square landing from its side, turning 90 deg
+            centre = origin + 0.5 * spec.width_m * u
+            u = v if spec.turn == "left" else -v
+            origin = centre + 0.5 * spec.width_m * u
+            origin[2] = z
+            flight += 1
+        else:
+            origin = origin + depth * u
+            origin[2] = z
+            if landing:
+                flight += 1
+    return steps

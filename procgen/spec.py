@@ -1,0 +1,326 @@
+"""Staircase specification: every parameter of one staircase, and its sampling.
+
+A `StairSpec` fully determines the geometry and the ground truth; `sample_spec` draws one
+from `StairRanges` with an explicit `numpy.random.Generator` (never global random state).
+
+Step numbering (used by geometry and truth): rises are numbered k = 1..num_steps from the
+floor upwards. Rise k lifts the walking surface from z_{k-1} to z_k (z_0 = 0, the floor).
+The surface on top of rise k is tread k, except where a landing sits there: the last rise
+always ends at the top landing, and for the landing kinds rise `mid_landing_after` ends at
+the mid landing. So a stair of n rises and no mid landing has n - 1 treads.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+KINDS = ("straight", "straight_landing", "l_turn")
+SIDES = ("none", "left", "right", "both")
+TREAD_STYLES = ("slab", "metal_sheet")
+MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
+
+
+class SpecError(ValueError):
+    """An impossible or malformed staircase specification (names the field and the value)."""
+
+
+@dataclass(frozen=True)
+class ClutterBox:
+    """A box on the floor, in the stair frame (metres, radians)."""
+
+    x_m: float
+    y_m: float
+    size_x_m: float
+    size_y_m: float
+    size_z_m: float
+    yaw_rad: float
+    material: str = "painted"
+
+
+@dataclass(frozen=True)
+class StairSpec:
+    """One staircase. Lengths in metres, angles in radians; stair frame: first riser foot at the
+    origin, ascending along +x, width centred on y = 0, z up.
+
+    Per-step arrays have one entry per rise (length `num_steps`): `rises_m[k-1]` is rise k,
+    `goings_m[k-1]` the going of tread k (nosing edge of tread k to nosing edge of the next
+    step; unused where rise k ends at a landing), `tread_slopes_rad[k-1]` the tilt of tread k
+    about the lateral axis (positive: the back of the tread is higher).
+    """
+
+    kind: str
+    num_steps: int
+    rise_m: float
+    going_m: float
+    width_m: float
+    nosing_m: float
+    tread_thickness_m: float
+    rises_m: tuple[float, ...]
+    goings_m: tuple[float, ...]
+    tread_slopes_rad: tuple[float, ...]
+    open_risers: bool = False
+    tread_style: str = "slab"
+    riser_thickness_m: float = 0.02
+    top_landing_depth_m: float = 1.2
+    mid_landing_after: int = 0
+    mid_landing_depth_m: float = 0.0
+    turn: str = "left"
+    side_walls: str = "none"
+    wall_height_m: float = 1.0
+    stringers: bool = False
+    stringer_width_m: float = 0.05
+    stringer_depth_m: float = 0.25
+    handrail: str = "none"
+    handrail_height_m: float = 0.9
+    floor_extent_m: float = 8.0
+    clutter: tuple[ClutterBox, ...] = ()
+    tread_material: str = "wood"
+    riser_material: str = "painted"
+    landing_material: str = "concrete"
+    floor_material: str = "concrete"
+    wall_material: str = "plaster"
+    stringer_material: str = "painted"
+    rail_material: str = "metal"
+    yaw_rad: float = 0.0
+    offset_xy_m: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        validate_spec(self)
+
+    # -- derived layout -------------------------------------------------------------------------
+    def is_landing(self, k: int) -> bool:
+        """True if the surface on top of rise k (1-based) is a landing, not a tread."""
+        return k == self.num_steps or (self.has_mid_landing and k == self.mid_landing_after)
+
+    @property
+    def has_mid_landing(self) -> bool:
+        return self.kind in ("straight_landing", "l_turn")
+
+    @property
+    def tread_steps(self) -> tuple[int, ...]:
+        """Step indices k whose top surface is a tread."""
+        return tuple(k for k in range(1, self.num_steps + 1) if not self.is_landing(k))
+
+    @property
+    def total_rise_m(self) -> float:
+        return float(sum(self.rises_m))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "clutter":
+                v = [vars(c).copy() for c in v]
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> StairSpec:
+        known = {f.name for f in fields(StairSpec)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise SpecError(f"StairSpec: unknown field(s) {unknown}")
+        kw = dict(d)
+        for name in ("rises_m", "goings_m", "tread_slopes_rad", "offset_xy_m"):
+            if name in kw:
+                kw[name] = tuple(float(x) for x in kw[name])
+        if "clutter" in kw:
+            kw["clutter"] = tuple(ClutterBox(**c) for c in kw["clutter"])
+        return StairSpec(**kw)
+
+
+def _bad(name: str, value: Any, why: str) -> SpecError:
+    return SpecError(f"StairSpec.{name} {why}, got {value!r}")
+
+
+def validate_spec(s: StairSpec) -> None:
+    """Reject an impossible spec with an error naming the field and the value."""
+    for f in fields(s):
+        v = getattr(s, f.name)
+        vals = v if isinstance(v, tuple) and f.name != "clutter" else (v,)
+        for x in vals:
+            if isinstance(x, float) and not math.isfinite(x):
+                raise _bad(f.name, v, "must be finite")
+    if s.kind not in KINDS:
+        raise _bad("kind", s.kind, f"must be one of {KINDS}")
+    if not isinstance(s.num_steps, (int, np.integer)) or s.num_steps < 1:
+        raise _bad("num_steps", s.num_steps, "must be an integer >= 1")
+    if s.has_mid_landing:
+        if s.num_steps < 3:
+            raise _bad("num_steps", s.num_steps, f"must be >= 3 for kind {s.kind!r}")
+        if not 1 <= s.mid_landing_after < s.num_steps:
+            raise _bad("mid_landing_after", s.mid_landing_after, f"must be in [1, {s.num_steps - 1}]")
+        if s.kind == "straight_landing" and s.mid_landing_depth_m <= 0:
+            raise _bad("mid_landing_depth_m", s.mid_landing_depth_m, "must be > 0")
+    for name in ("rise_m", "going_m", "width_m", "tread_thickness_m", "top_landing_depth_m",
+                 "riser_thickness_m", "wall_height_m", "stringer_width_m", "stringer_depth_m",
+                 "handrail_height_m"):
+        if getattr(s, name) <= 0:
+            raise _bad(name, getattr(s, name), "must be > 0")
+    if s.nosing_m < 0:
+        raise _bad("nosing_m", s.nosing_m, "must be >= 0")
+    for name in ("rises_m", "goings_m", "tread_slopes_rad"):
+        if len(getattr(s, name)) != s.num_steps:
+            raise _bad(name, getattr(s, name), f"must have num_steps={s.num_steps} entries")
+    for k, r in enumerate(s.rises_m, 1):
+        if r <= 0:
+            raise _bad("rises_m", s.rises_m, f"entry {k} must be > 0")
+    for k in s.tread_steps:
+        g = s.goings_m[k - 1]
+        if g <= 0:
+            raise _bad("goings_m", s.goings_m, f"entry {k} must be > 0")
+        if s.nosing_m >= g:
+            raise _bad("nosing_m", s.nosing_m, f"must be < the going of tread {k} ({g})")
+        if abs(s.tread_slopes_rad[k - 1]) > math.radians(10):
+            raise _bad("tread_slopes_rad", s.tread_slopes_rad, f"entry {k} exceeds 10 deg")
+    if s.nosing_m >= s.going_m:
+        raise _bad("nosing_m", s.nosing_m, f"must be < going_m ({s.going_m})")
+    if s.turn not in ("left", "right"):
+        raise _bad("turn", s.turn, "must be 'left' or 'right'")
+    for name in ("side_walls", "handrail"):
+        if getattr(s, name) not in SIDES:
+            raise _bad(name, getattr(s, name), f"must be one of {SIDES}")
+    if s.tread_style not in TREAD_STYLES:
+        raise _bad("tread_style", s.tread_style, f"must be one of {TREAD_STYLES}")
+    for name in ("tread_material", "riser_material", "landing_material", "floor_material",
+                 "wall_material", "stringer_material", "rail_material"):
+        if getattr(s, name) not in MATERIALS:
+            raise _bad(name, getattr(s, name), f"must be one of {MATERIALS}")
+    if len(s.offset_xy_m) != 2:
+        raise _bad("offset_xy_m", s.offset_xy_m, "must have 2 entries")
+
+
+# ---------------------------------------------------------------------------------------------
+# Sampling
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class StairRanges:
+    """Ranges a `StairSpec` is sampled from (structured-config schema; defaults = `default` preset).
+
+    `[lo, hi]` pairs are sampled uniformly; integers inclusive. Probabilities in [0, 1].
+    """
+
+    num_steps: list[int] = field(default_factory=lambda: [2, 15])
+    rise_m: list[float] = field(default_factory=lambda: [0.10, 0.22])
+    going_m: list[float] = field(default_factory=lambda: [0.20, 0.40])
+    width_m: list[float] = field(default_factory=lambda: [0.6, 3.0])
+    nosing_m: list[float] = field(default_factory=lambda: [0.0, 0.04])
+    tread_thickness_m: list[float] = field(default_factory=lambda: [0.03, 0.08])
+    #: per-step irregularity: rise k = rise + U(-a, a), going likewise
+    rise_jitter_m: float = 0.005
+    going_jitter_m: float = 0.010
+    #: tread slope about the lateral axis, U(-a, a) per tread
+    tread_slope_deg: float = 1.0
+    open_riser_prob: float = 0.25
+    #: among open-riser stairs, the probability that treads are thin metal sheets
+    metal_sheet_prob: float = 0.4
+    #: relative weights of the kinds (straight, straight_landing, l_turn)
+    kind_weights: dict[str, float] = field(
+        default_factory=lambda: {"straight": 0.6, "straight_landing": 0.2, "l_turn": 0.2})
+    top_landing_depth_m: list[float] = field(default_factory=lambda: [0.8, 2.0])
+    mid_landing_depth_m: list[float] = field(default_factory=lambda: [0.8, 1.6])
+    #: weights of none/left/right/both
+    side_wall_weights: dict[str, float] = field(
+        default_factory=lambda: {"none": 0.3, "left": 0.2, "right": 0.2, "both": 0.3})
+    stringer_prob: float = 0.5
+    handrail_weights: dict[str, float] = field(
+        default_factory=lambda: {"none": 0.4, "left": 0.2, "right": 0.2, "both": 0.2})
+    clutter_prob: float = 0.5
+    clutter_max_boxes: int = 4
+    tread_materials: list[str] = field(
+        default_factory=lambda: ["wood", "concrete", "carpet", "tile", "stone", "painted"])
+    yaw_deg: list[float] = field(default_factory=lambda: [-180.0, 180.0])
+    offset_m: list[float] = field(default_factory=lambda: [-1.0, 1.0])
+
+
+def _check_range(name: str, r: Any, lo_bound: float | None = None) -> tuple[float, float]:
+    if not hasattr(r, "__len__") or len(r) != 2:
+        raise SpecError(f"StairRanges.{name} must be [lo, hi], got {r!r}")
+    lo, hi = float(r[0]), float(r[1])
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise SpecError(f"StairRanges.{name} must be finite with lo <= hi, got {list(r)!r}")
+    if lo_bound is not None and lo < lo_bound:
+        raise SpecError(f"StairRanges.{name} lower bound must be >= {lo_bound}, got {list(r)!r}")
+    return lo, hi
+
+
+def _choice(rng: np.random.Generator, name: str, weights: dict[str, float], allowed) -> str:
+    keys = list(weights)
+    for k in keys:
+        if k not in allowed:
+            raise SpecError(f"StairRanges.{name}: unknown key {k!r} (allowed {tuple(allowed)})")
+    w = np.array([float(weights[k]) for k in keys])
+    if (w < 0).any() or w.sum() <= 0:
+        raise SpecError(f"StairRanges.{name} weights must be >= 0 and not all 0, got {weights!r}")
+    return keys[int(rng.choice(len(keys), p=w / w.sum()))]
+
+
+def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
+    """Draw one valid `StairSpec` from `ranges` using only `rng`."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    u = lambda name, lb=None: float(rng.uniform(*_check_range(name, getattr(ranges, name), lb)))  # noqa: E731
+    kind = _choice(rng, "kind_weights", ranges.kind_weights, KINDS)
+    n_lo, n_hi = _check_range("num_steps", ranges.num_steps, 1)
+    if kind != "straight":
+        n_lo = max(n_lo, 3)
+        if n_hi < 3:
+            kind, n_lo = "straight", _check_range("num_steps", ranges.num_steps, 1)[0]
+    n = int(rng.integers(int(n_lo), int(n_hi) + 1))
+    rise = u("rise_m", 0.0)
+    going = u("going_m", 0.0)
+    width = u("width_m", 0.0)
+    nosing = min(u("nosing_m", 0.0), 0.5 * going)
+    rises = tuple(float(x) for x in rise + rng.uniform(-1, 1, n) * ranges.rise_jitter_m)
+    goings = tuple(float(x) for x in going + rng.uniform(-1, 1, n) * ranges.going_jitter_m)
+    slopes = tuple(float(x) for x in rng.uniform(-1, 1, n) * math.radians(ranges.tread_slope_deg))
+    open_risers = bool(rng.random() < ranges.open_riser_prob)
+    style = "metal_sheet" if open_risers and rng.random() < ranges.metal_sheet_prob else "slab"
+    thickness = 0.006 if style == "metal_sheet" else u("tread_thickness_m", 0.0)
+    mid_after, mid_depth, turn = 0, 0.0, "left"
+    if kind != "straight":
+        mid_after = int(rng.integers(1, n))  # the mid landing tops rise 1..n-1
+        mid_depth = u("mid_landing_depth_m", 0.0) if kind == "straight_landing" else width
+        turn = "left" if rng.random() < 0.5 else "right"
+    walls = _choice(rng, "side_wall_weights", ranges.side_wall_weights, SIDES)
+    rail = _choice(rng, "handrail_weights", ranges.handrail_weights, SIDES)
+    stringers = bool(open_risers or rng.random() < ranges.stringer_prob)  # open treads need support
+    clutter: list[ClutterBox] = []
+    if rng.random() < ranges.clutter_prob:
+        for _ in range(int(rng.integers(1, ranges.clutter_max_boxes + 1))):
+            # in front of the first riser, clear of the stair's footprint
+            clutter.append(ClutterBox(
+                x_m=float(rng.uniform(-4.0, -0.8)), y_m=float(rng.uniform(-2.5, 2.5)),
+                size_x_m=float(rng.uniform(0.1, 0.6)), size_y_m=float(rng.uniform(0.1, 0.6)),
+                size_z_m=float(rng.uniform(0.05, 0.5)), yaw_rad=float(rng.uniform(-math.pi, math.pi)),
+                material=str(rng.choice(["painted", "wood", "metal"]))))
+    tread_mat = "metal" if style == "metal_sheet" else str(rng.choice(ranges.tread_materials))
+    yaw = math.radians(u("yaw_deg"))
+    off_lo, off_hi = _check_range("offset_m", ranges.offset_m)
+    offset = tuple(float(x) for x in rng.uniform(off_lo, off_hi, 2))
+    return StairSpec(
+        kind=kind, num_steps=n, rise_m=rise, going_m=going, width_m=width, nosing_m=nosing,
+        tread_thickness_m=thickness, rises_m=rises, goings_m=goings, tread_slopes_rad=slopes,
+        open_risers=open_risers, tread_style=style,
+        top_landing_depth_m=u("top_landing_depth_m", 0.0), mid_landing_after=mid_after,
+        mid_landing_depth_m=mid_depth, turn=turn, side_walls=walls, stringers=stringers,
+        handrail=rail, clutter=tuple(clutter), tread_material=tread_mat,
+        riser_material=str(rng.choice(["painted", "wood", "concrete"])),
+        yaw_rad=yaw, offset_xy_m=offset)  # type: ignore[arg-type]
+
+
+def regular_spec(num_steps: int = 5, rise_m: float = 0.17, going_m: float = 0.30,
+                 width_m: float = 1.2, **kw: Any) -> StairSpec:
+    """A spec with identical steps and no slope (handy for tests, presets and regression cases)."""
+    return StairSpec(num_steps=num_steps, rise_m=rise_m, going_m=going_m, width_m=width_m,
+                     rises_m=(rise_m,) * num_steps, goings_m=(going_m,) * num_steps,
+                     tread_slopes_rad=(0.0,) * num_steps,
+                     **{"kind": "straight", "nosing_m": 0.02, "tread_thickness_m": 0.04, **kw})

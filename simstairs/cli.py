@@ -1,0 +1,76 @@
+"""Command line: `simstairs <command> key=value ...` with Hydra overrides.
+
+Hydra composes `conf/<command>.yaml` (with its groups, e.g. `stairs=residential`); the result
+is validated against the command's structured-config dataclass and passed to `run(cfg)`.
+"""
+
+from __future__ import annotations
+
+import sys
+from importlib import import_module
+
+from simstairs.config import ConfigError, conf_dir, to_schema
+
+# command -> (module with run(cfg), schema dotted name, one-line help)
+COMMANDS = {
+    "scene": ("simstairs.apps.scene", "simstairs.config:SceneConfig",
+              "sample one staircase; write MJCF, mesh, truth JSON and a PNG render"),
+}
+
+
+def _schema(dotted: str):
+    mod, name = dotted.split(":")
+    return getattr(import_module(mod), name)
+
+
+def compose(command: str, overrides: list[str]):
+    """The validated config object of `command` with Hydra `overrides` applied."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if command not in COMMANDS:
+        raise ConfigError(f"unknown command {command!r}; commands: {', '.join(COMMANDS)}")
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base=None):
+            cfg = hydra_compose(config_name=command, overrides=overrides)
+    except (HydraException, OmegaConfBaseException) as e:
+        raise ConfigError(f"{command}: {e}") from e
+    return to_schema(_schema(COMMANDS[command][1]), cfg)
+
+
+def usage() -> str:
+    lines = ["usage: simstairs <command> [key=value ...]   (Hydra overrides)", "", "commands:"]
+    lines += [f"  {name:10s} {h}" for name, (_, _, h) in COMMANDS.items()]
+    lines += ["", "show a command's resolved config: simstairs <command> --cfg"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(usage())
+        return 0
+    command, overrides = argv[0], argv[1:]
+    show = "--cfg" in overrides
+    overrides = [o for o in overrides if o != "--cfg"]
+    try:
+        cfg = compose(command, overrides)
+        if show:
+            from omegaconf import OmegaConf
+
+            print(OmegaConf.to_yaml(OmegaConf.structured(cfg)))
+            return 0
+        result = import_module(COMMANDS[command][0]).run(cfg)
+    except (ConfigError, ValueError, FileNotFoundError) as e:
+        print(f"simstairs {command}: error: {e}", file=sys.stderr)
+        return 2
+    if isinstance(result, dict):
+        for k, v in result.items():
+            print(f"{k}: {v}")
+    return int(result) if isinstance(result, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
