@@ -149,11 +149,32 @@ def write_mjcf(geom: StairGeometry, out_dir: str | os.PathLike) -> Path:
     a temporary name and renamed, so a partial write never looks complete."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    xml = build_mjspec(geom).to_xml()
+    xml = _full_precision(build_mjspec(geom).to_xml(), geom)
     path = out / "scene.xml"
     _atomic_write(path, xml)
     _atomic_write(out / "geom_labels.json", json.dumps(geom_labels(geom).to_json(), indent=1))
     return path
+
+
+def _full_precision(xml: str, geom: StairGeometry) -> str:
+    """MuJoCo's XML writer keeps 6 significant digits (a few micrometres off on a 10 m scene);
+    rewrite each geom's pos/size/quat with round-trip float precision so a reloaded scene
+    still agrees with the analytic truth."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(xml)
+    boxes = {b.name: b for b in geom.boxes}
+    fmt = lambda a: " ".join(repr(float(x)) for x in a)  # noqa: E731
+    for el in root.iter("geom"):
+        box = boxes.get(el.get("name", ""))
+        if box is None:
+            continue
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, np.ascontiguousarray(box.R).ravel())
+        el.set("pos", fmt(box.center))
+        el.set("size", fmt(box.half))
+        el.set("quat", fmt(q))
+    return ET.tostring(root, encoding="unicode")
 
 
 def _atomic_write(path: Path, text: str) -> None:

@@ -1,0 +1,144 @@
+"""Structured config for stair modeling (the schema and single source of defaults).
+
+`ModelingConfig` is a plain dataclass of primitives so Hydra/OmegaConf can use it as a
+structured-config schema (`OmegaConf.structured(ModelingConfig)`); YAML presets under
+`conf/model/` only override these values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+PLANE_METHODS = ("numpy", "open3d")
+CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
+UP_SOURCES = ("pooled", "nearest")
+AGGREGATES = ("median", "lstsq")
+
+
+@dataclass
+class ModelingConfig:
+    """Parameters of `simstairs.modeling.model_stairs` (metres, degrees where named `_deg`).
+
+    Grouping
+      min_points: a label group (or a split piece of one) with fewer points is dropped.
+      split_gap_m: a group is split where the 1-D histogram of its points' heights along its
+        plane normal has an (almost) empty run at least this long with >= min_points points
+        on each side (two treads merged under one label are one rise, >= ~0.1 m, apart).
+      split_sparse_frac: a histogram bin (width split_gap_m / 4) counts as empty when it
+        holds at most max(2, split_sparse_frac * group size) points (tolerates stray points).
+
+    Plane fit
+      plane_method: "numpy" (vectorised RANSAC, default: measured faster than Open3D at
+        equal robustness, see benchmarks/modeling.py) or "open3d" (`segment_plane`).
+      plane_dist_m: RANSAC inlier threshold (point-to-plane distance).
+      ransac_iters: hypotheses per plane (3-point samples). 100 gives a failure probability
+        of about 1e-6 at 50 % outliers.
+      ransac_score_points: numpy RANSAC scores hypotheses on at most this many randomly
+        chosen points of the group (final inliers always use all points).
+      refine_iters: least-squares refits (inliers recomputed each time) after RANSAC.
+
+    Measurement correction (paper Eq. 7/8)
+      correction: "auto" (tread + riser normals when a riser is found, else PCA of the tread
+        centres), "tread_riser" (tread + riser; without a riser only the tread normal is
+        aligned, minimal rotation), "pca" (tread normal + PCA of the centres), "gravity"
+        (the caller's `up` + riser or PCA ascent direction), "none" (identity: the paper's
+        uncorrected baseline, meaningful in the camera optical frame only).
+      up_source: the stair's up axis from the tread planes: "pooled" (one normal fitted to
+        all consistent treads at once, from the sum of their scatter matrices) or "nearest"
+        (the nearest tread's normal only, as the paper).
+      normal_consensus_deg: treads whose normal is further than this from the nearest
+        tread's are left out of the pooled up estimate.
+      riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
+      riser_margin_frac: candidate riser points must lie inside the height band between two
+        tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
+        floor and nosing pixels out).
+      riser_lateral_margin_m: candidates must lie within the treads' lateral extent widened
+        by this much.
+      riser_max_tilt_deg: a riser plane's normal must be within this of horizontal.
+      riser_max_yaw_deg: ... and within this of the ascent direction from the tread centres
+        (rejects side walls and stringers, which are vertical too).
+      riser_min_inlier_ratio: a riser plane must explain this fraction of its candidates.
+      riser_max_candidates: how many risers (nearest first) to try.
+
+    Parameters
+      aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
+        values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
+        corrected centre coordinate against step index, i.e. all pairs at once).
+    """
+
+    min_points: int = 30
+    split_gap_m: float = 0.05
+    split_sparse_frac: float = 0.01
+    plane_method: str = "numpy"
+    plane_dist_m: float = 0.01
+    ransac_iters: int = 100
+    ransac_score_points: int = 1024
+    refine_iters: int = 2
+    correction: str = "auto"
+    up_source: str = "pooled"
+    normal_consensus_deg: float = 10.0
+    riser_min_points: int = 30
+    riser_margin_frac: float = 0.15
+    riser_lateral_margin_m: float = 0.05
+    riser_max_tilt_deg: float = 15.0
+    riser_max_yaw_deg: float = 40.0
+    riser_min_inlier_ratio: float = 0.5
+    riser_max_candidates: int = 3
+    aggregate: str = "median"
+
+    def __post_init__(self) -> None:
+        validate_config(self)
+
+
+def validate_config(cfg: ModelingConfig) -> None:
+    """Raise ValueError naming the field and value when `cfg` holds an invalid setting."""
+    choices = {
+        "plane_method": PLANE_METHODS,
+        "correction": CORRECTIONS,
+        "up_source": UP_SOURCES,
+        "aggregate": AGGREGATES,
+    }
+    for name, allowed in choices.items():
+        value = getattr(cfg, name)
+        if value not in allowed:
+            raise ValueError(f"ModelingConfig.{name} must be one of {allowed}; got {value!r}")
+    positive_int = ("min_points", "ransac_iters", "ransac_score_points", "riser_min_points")
+    for name in positive_int:
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"ModelingConfig.{name} must be an int >= 1; got {value!r}")
+    for name in ("refine_iters", "riser_max_candidates"):
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise ValueError(f"ModelingConfig.{name} must be an int >= 0; got {value!r}")
+    positive_float = ("split_gap_m", "plane_dist_m", "normal_consensus_deg",
+                      "riser_max_tilt_deg", "riser_max_yaw_deg")
+    for name in positive_float:
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and value > 0):
+            raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
+    for name in ("split_sparse_frac", "riser_margin_frac", "riser_min_inlier_ratio"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and 0 <= value < 1):
+            raise ValueError(f"ModelingConfig.{name} must be in [0, 1); got {value!r}")
+    if not (isinstance(cfg.riser_lateral_margin_m, (int, float)) and cfg.riser_lateral_margin_m >= 0):
+        raise ValueError(
+            f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {cfg.riser_lateral_margin_m!r}")
+
+
+def as_config(cfg: object) -> ModelingConfig:
+    """Accept a ModelingConfig, None (defaults) or any mapping (e.g. an OmegaConf DictConfig)."""
+    if cfg is None:
+        return ModelingConfig()
+    if isinstance(cfg, ModelingConfig):
+        validate_config(cfg)  # plain dataclass: fields may have been mutated after creation
+        return cfg
+    try:
+        items = dict(cfg)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        raise ValueError(f"cfg must be a ModelingConfig or a mapping; got {type(cfg).__name__}") from None
+    known = {f.name for f in fields(ModelingConfig)}
+    unknown = sorted(set(items) - known)
+    if unknown:
+        raise ValueError(f"cfg has unknown ModelingConfig fields: {unknown}")
+    return ModelingConfig(**items)

@@ -1,0 +1,208 @@
+"""Pinhole depth-camera model (RealSense D455-like), pure numpy.
+
+Frames and units (DESIGN.md section 3):
+
+- Camera optical frame: x right, y down, z forward (RealSense convention), metres.
+- Pixel (u, v): u is the column (0 .. width-1, left to right), v the row (0 .. height-1,
+  top to bottom); pixel centres sit on integer coordinates.
+- Depth is z-depth along the optical axis, not ray length.
+
+`CameraConfig` is the structured-config schema (plain dataclass, used with OmegaConf/Hydra);
+`Intrinsics` is the frozen, validated pinhole model the rest of the pipeline consumes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from numbers import Integral, Real
+
+import numpy as np
+
+__all__ = [
+    "CAMERA_PRESETS",
+    "CameraConfig",
+    "Intrinsics",
+    "camera_preset",
+    "intrinsics",
+]
+
+
+def _check_int(owner: str, name: str, value, *, positive: bool = True) -> None:
+    if isinstance(value, bool) or not isinstance(value, Integral) or (positive and value <= 0):
+        raise ValueError(f"{owner}.{name} must be a positive integer, got {value!r}")
+
+
+def _check_real(owner: str, name: str, value, *, lo: float | None = None, hi: float | None = None,
+                lo_open: bool = True, hi_open: bool = True, allow_inf: bool = False) -> None:
+    """Raise ValueError naming `owner.name` unless `value` is a real number in the interval."""
+    ok = isinstance(value, Real) and not isinstance(value, bool) and not math.isnan(value)
+    if ok and not allow_inf:
+        ok = math.isfinite(value)
+    if ok and lo is not None:
+        ok = value > lo if lo_open else value >= lo
+    if ok and hi is not None:
+        ok = value < hi if hi_open else value <= hi
+    if not ok:
+        lb = "(" if lo_open else "["
+        rb = ")" if hi_open else "]"
+        rng = f"{lb}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{rb}"
+        raise ValueError(f"{owner}.{name} must be a real number in {rng}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics of the depth (left) imager; no lens distortion (D4xx depth is rectified).
+
+    width, height: image size in pixels. fx, fy: focal lengths in pixels. cx, cy: principal
+    point in pixels (pixel centres on integer coordinates, so the image centre is
+    ((width-1)/2, (height-1)/2)).
+    """
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    def __post_init__(self) -> None:
+        _check_int("Intrinsics", "width", self.width)
+        _check_int("Intrinsics", "height", self.height)
+        _check_real("Intrinsics", "fx", self.fx, lo=0.0)
+        _check_real("Intrinsics", "fy", self.fy, lo=0.0)
+        _check_real("Intrinsics", "cx", self.cx)
+        _check_real("Intrinsics", "cy", self.cy)
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, hfov_deg: float, vfov_deg: float) -> "Intrinsics":
+        """Intrinsics from the full horizontal/vertical fields of view (degrees).
+
+        fx = (W/2) / tan(HFOV/2), fy = (H/2) / tan(VFOV/2), cx = (W-1)/2, cy = (H-1)/2.
+        """
+        _check_int("Intrinsics", "width", width)
+        _check_int("Intrinsics", "height", height)
+        _check_real("Intrinsics", "hfov_deg", hfov_deg, lo=0.0, hi=180.0)
+        _check_real("Intrinsics", "vfov_deg", vfov_deg, lo=0.0, hi=180.0)
+        fx = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+        fy = (height / 2.0) / math.tan(math.radians(vfov_deg) / 2.0)
+        return cls(int(width), int(height), fx, fy, (width - 1) / 2.0, (height - 1) / 2.0)
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) float64 camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (a new array)."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Image shape (height, width), as numpy orders it."""
+        return (self.height, self.width)
+
+    def pixel_rays(self) -> np.ndarray:
+        """(H, W, 3) float64 rays with unit z in the optical frame: [(u-cx)/fx, (v-cy)/fy, 1].
+
+        Multiplying a ray by a pixel's z-depth gives its 3D point (see `backproject`).
+        """
+        x = (np.arange(self.width, dtype=np.float64) - self.cx) / self.fx
+        y = (np.arange(self.height, dtype=np.float64) - self.cy) / self.fy
+        rays = np.empty((self.height, self.width, 3), dtype=np.float64)
+        rays[..., 0] = x[None, :]
+        rays[..., 1] = y[:, None]
+        rays[..., 2] = 1.0
+        return rays
+
+    def backproject(self, depth_m: np.ndarray) -> np.ndarray:
+        """Back-project a z-depth image to 3D points in the camera optical frame.
+
+        depth_m: (H, W) float, metres, z-depth (not ray length).
+        Returns (H, W, 3) float64 points_cam with points_cam[..., 2] == depth_m. Pixels with
+        no surface keep whatever their depth encodes: 0 gives (0, 0, 0), nan gives nan.
+        """
+        depth = np.asarray(depth_m)
+        if depth.shape != self.shape:
+            raise ValueError(f"depth_m must have shape (height, width) = {self.shape}, "
+                             f"got {depth.shape}")
+        if not np.issubdtype(depth.dtype, np.floating):
+            raise ValueError(f"depth_m must be a float array (metres), got dtype {depth.dtype}")
+        z = depth.astype(np.float64, copy=False)
+        x = (np.arange(self.width, dtype=np.float64) - self.cx) / self.fx
+        y = (np.arange(self.height, dtype=np.float64) - self.cy) / self.fy
+        points = np.empty((self.height, self.width, 3), dtype=np.float64)
+        np.multiply(z, x[None, :], out=points[..., 0])
+        np.multiply(z, y[:, None], out=points[..., 1])
+        points[..., 2] = z
+        return points
+
+
+@dataclass
+class CameraConfig:
+    """Depth-camera schema (structured config; Hydra group `sensor`, key `camera`).
+
+    Defaults are the D455 depth stream at 848x480. `hfov_deg`/`vfov_deg` are full fields of
+    view (degrees) fed to `Intrinsics.from_fov`; `baseline_m` is the distance from the depth
+    (left) imager to the second (right) imager, which sits on the +x side; `min_range_m` /
+    `max_range_m` are the device's working range (the noise model has its own, enforced,
+    copy in `NoiseConfig`).
+
+    The vertical FOV default is 56.48 deg rather than the datasheet's nominal 58 (+-3): the
+    D4xx depth stream has square pixels, and 87 x 58 at 848x480 would give fx = 447 but
+    fy = 433 px. 56.48 deg makes fy == fx to 0.01%.
+    """
+
+    name: str = "d455"
+    width: int = 848
+    height: int = 480
+    hfov_deg: float = 87.0
+    vfov_deg: float = 56.48
+    baseline_m: float = 0.095
+    min_range_m: float = 0.4
+    max_range_m: float = 6.0
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field and the value received."""
+        o = "CameraConfig"
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"{o}.name must be a non-empty string, got {self.name!r}")
+        _check_int(o, "width", self.width)
+        _check_int(o, "height", self.height)
+        _check_real(o, "hfov_deg", self.hfov_deg, lo=0.0, hi=180.0)
+        _check_real(o, "vfov_deg", self.vfov_deg, lo=0.0, hi=180.0)
+        _check_real(o, "baseline_m", self.baseline_m, lo=0.0)
+        _check_real(o, "min_range_m", self.min_range_m, lo=0.0, lo_open=False)
+        _check_real(o, "max_range_m", self.max_range_m, lo=0.0, allow_inf=True)
+        if not self.min_range_m < self.max_range_m:
+            raise ValueError(f"{o}.min_range_m must be < max_range_m, got min_range_m="
+                             f"{self.min_range_m!r}, max_range_m={self.max_range_m!r}")
+
+
+# D455 depth modes, derived from one imager model so that pixels stay square: the native
+# 1280x800 imager with HFOV 87 deg (f = 674.4 px at 1280 wide); 1280x720 and 848x480 are
+# vertical crops (848x480 scaled by 0.6625); 640x480 is scaled by 0.6 (768x480) and cropped
+# horizontally, hence its narrower HFOV (76.7 deg) and taller VFOV (61.3 deg), f = 404.7 px.
+# Minimum range 0.6 m at full resolution per the datasheet, 0.4 m otherwise.
+_CAMERA_PRESETS: dict[str, CameraConfig] = {
+    "d455": CameraConfig(),
+    "d455_640": CameraConfig(name="d455_640", width=640, height=480,
+                             hfov_deg=76.67, vfov_deg=61.34),
+    "d455_1280": CameraConfig(name="d455_1280", width=1280, height=720,
+                              hfov_deg=87.0, vfov_deg=56.19, min_range_m=0.6),
+}
+CAMERA_PRESETS: tuple[str, ...] = tuple(_CAMERA_PRESETS)
+
+
+def camera_preset(name: str) -> CameraConfig:
+    """A fresh CameraConfig for a named preset: "d455" (848x480), "d455_640", "d455_1280"."""
+    if name not in _CAMERA_PRESETS:
+        raise ValueError(f"unknown camera preset name={name!r}; known: {', '.join(CAMERA_PRESETS)}")
+    return replace(_CAMERA_PRESETS[name])
+
+
+def intrinsics(cfg: CameraConfig) -> Intrinsics:
+    """Intrinsics of a (validated) camera config."""
+    if not isinstance(cfg, CameraConfig):
+        raise ValueError(f"cfg must be a CameraConfig, got {type(cfg).__name__}")
+    cfg.validate()
+    return Intrinsics.from_fov(cfg.width, cfg.height, cfg.hfov_deg, cfg.vfov_deg)

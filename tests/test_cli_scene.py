@@ -1,0 +1,72 @@
+"""The `scene` command: config composition, presets, errors, written files."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from procgen.spec import StairRanges, StairSpec
+from simstairs.apps import scene
+from simstairs.cli import compose, main
+from simstairs.config import ConfigError, SceneConfig, conf_dir, load_preset
+
+
+def test_default_preset_equals_schema_defaults():
+    assert load_preset(StairRanges, conf_dir() / "stairs" / "default.yaml") == StairRanges()
+
+
+@pytest.mark.parametrize("preset", ["residential", "public", "industrial_open"])
+def test_presets_compose_and_sample(preset, tmp_path):
+    cfg = compose("scene", [f"stairs={preset}", "seed=5", f"out={tmp_path}", "render=false"])
+    assert isinstance(cfg, SceneConfig)
+    paths = scene.run(cfg)
+    spec = StairSpec.from_dict(json.loads(paths["spec"].read_text()))
+    lo, hi = cfg.stairs.rise_m
+    assert all(lo - 0.006 <= r <= hi + 0.006 for r in spec.rises_m)
+    if preset == "industrial_open":
+        assert spec.open_risers
+
+
+def test_unknown_keys_and_bad_values_are_clear_errors():
+    with pytest.raises(ConfigError, match="foo"):
+        compose("scene", ["foo=1"])
+    with pytest.raises(ConfigError, match="bogus"):
+        compose("scene", ["+stairs.bogus=1"])
+    with pytest.raises(ConfigError, match="seed"):
+        compose("scene", ["seed=abc"])
+    with pytest.raises(ConfigError, match="stairs/nope"):
+        compose("scene", ["stairs=nope"])
+    with pytest.raises(ConfigError, match="unknown command"):
+        compose("sceen", [])
+
+
+def test_scene_run_writes_loadable_outputs(tmp_path):
+    cfg = SceneConfig(seed=3, out=str(tmp_path / "s"), mesh_formats=["ply", "glb"],
+                      render_width=320, render_height=240)
+    paths = scene.run(cfg)
+    for key in ("mjcf", "mesh_ply", "mesh_glb", "spec", "truth", "config", "png"):
+        assert paths[key].is_file() and paths[key].stat().st_size > 0, key
+    model = mujoco.MjModel.from_xml_path(str(paths["mjcf"]))
+    assert model.ngeom == len(json.loads((tmp_path / "s" / "geom_labels.json").read_text()))
+    meta = OmegaConf.load(paths["config"])
+    assert meta.seed == 3 and "mujoco" in meta.versions
+    from PIL import Image
+
+    img = np.asarray(Image.open(paths["png"]))
+    assert img.shape == (240, 320, 3) and img.std() > 5  # a picture, not a blank frame
+    assert not list((tmp_path / "s").glob("*.tmp*"))
+
+
+def test_cli_main_exit_codes(tmp_path, capsys):
+    assert main(["scene", f"out={tmp_path}", "render=false"]) == 0
+    assert main(["scene", "nope=1"]) == 2
+    assert "nope" in capsys.readouterr().err
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["scene", f"out={f}/sub", "render=false"]) == 2
+    assert "out=" in capsys.readouterr().err
+    assert main([]) == 0
