@@ -58,15 +58,6 @@ class GeomLabels:
             step=np.array([r["step"] for r in rows], np.int16),
             material=np.array([MATERIALS.index(r["material"]) for r in rows], np.int16))
 
-    def classify(self, geom_id: np.ndarray, normal_local_z: np.ndarray) -> np.ndarray:
-        """Class per hit: `cls_top` where the hit face is the geom's +z face, else `cls_sides`.
-
-        geom_id: (M,) int (>= 0); normal_local_z: (M,) the hit normal's component along the
-        geom's local +z axis (1 on the top face).
-        """
-        top = normal_local_z > 0.7071
-        return np.where(top, self.cls_top[geom_id], self.cls_sides[geom_id]).astype(np.uint8)
-
 
 def build_mjspec(geom: StairGeometry, offscreen_size: tuple[int, int] = (1280, 720)) -> mujoco.MjSpec:
     """A `MjSpec` with one static box geom per `Box` (names encode class and step)."""

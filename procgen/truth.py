@@ -74,11 +74,49 @@ class StairTruth:
             riser_normal=rn, riser_offset=ro, ascent_dir=self.ascent_dir @ R.T, up=R @ self.up,
             T_frame_stair=T @ self.T_frame_stair)
 
+    def for_approach(self, approach: str, stand_k: int) -> StairTruth:
+        """The steps ahead of a robot standing on the surface of rise `stand_k` (0 = floor,
+        num_steps = top landing), renumbered so step 1 is the first it would step onto.
+
+        ascending: step j is rise stand_k + j; h_j = its rise, d_j = its going.
+        descending: step j is rise stand_k - j; h_j is the drop onto it from the surface above
+        (rise stand_k - j + 1) and d_j the distance from its nosing to the next lower nosing
+        (NaN where the next lower surface is the floor). The riser of step j is the one between
+        it and the surface above it, facing away from a descending robot (its normal keeps
+        pointing against the ascent).
+        """
+        S = self.num_steps
+        if not 0 <= stand_k <= S:
+            raise ValueError(f"stand_k must be in [0, {S}], got {stand_k}")
+        if approach == "ascending":
+            rows = np.arange(stand_k, S)  # 0-based rows of rises stand_k+1..S
+            rise, going = self.rise_m[rows], self.going_m[rows]
+            riser_rows = rows
+        elif approach == "descending":
+            rows = np.arange(stand_k - 2, -1, -1)  # rises stand_k-1 .. 1
+            rise = self.rise_m[rows + 1]
+            going = np.where(rows >= 1, self.going_m[np.maximum(rows - 1, 0)], np.nan)
+            riser_rows = rows + 1
+        else:
+            raise ValueError(f"approach must be 'ascending' or 'descending', got {approach!r}")
+        sel = lambda a: a[rows]  # noqa: E731
+        return replace(
+            self, num_steps=len(rows), step_index=np.arange(1, len(rows) + 1),
+            is_landing=sel(self.is_landing), tread_normal=sel(self.tread_normal),
+            tread_offset=sel(self.tread_offset), tread_corners=sel(self.tread_corners),
+            tread_center=sel(self.tread_center), has_riser=self.has_riser[riser_rows],
+            riser_normal=self.riser_normal[riser_rows], riser_offset=self.riser_offset[riser_rows],
+            rise_m=np.asarray(rise, float), going_m=np.asarray(going, float),
+            ascent_dir=sel(self.ascent_dir))
+
     def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict (NaN -> None)."""
         out: dict[str, Any] = {}
         for f in fields(self):
             v = getattr(self, f.name)
-            out[f.name] = v.tolist() if isinstance(v, np.ndarray) else v
+            if isinstance(v, np.ndarray):
+                v = np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+            out[f.name] = v
         return out
 
     @staticmethod
@@ -86,8 +124,28 @@ class StairTruth:
         kw = {}
         for f in fields(StairTruth):
             v = d[f.name]
-            kw[f.name] = np.asarray(v) if isinstance(v, list) else v
+            if isinstance(v, list):
+                v = np.asarray(v)
+                if v.dtype == object:
+                    v = np.where(v == None, np.nan, v).astype(float)  # noqa: E711
+            kw[f.name] = v
         return StairTruth(**kw)
+
+
+def approach_step_maps(num_steps: int, approach: str, stand_k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lookup tables rise index k (0..S) -> approach step j (0 = not ahead), for tread surfaces
+    and for risers, matching `StairTruth.for_approach`."""
+    k = np.arange(num_steps + 1)
+    if approach == "ascending":
+        tread = np.where(k > stand_k, k - stand_k, 0)
+        riser = tread.copy()
+    elif approach == "descending":
+        tread = np.where((k >= 1) & (k < stand_k), stand_k - k, 0)
+        # riser k lifts onto surface k: it is the drop onto step j = stand_k - k + 1
+        riser = np.where((k >= 2) & (k <= stand_k), stand_k - k + 1, 0)
+    else:
+        raise ValueError(f"approach must be 'ascending' or 'descending', got {approach!r}")
+    return tread.astype(np.int16), riser.astype(np.int16)
 
 
 def stair_truth(spec: StairSpec) -> StairTruth:

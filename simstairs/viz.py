@@ -17,3 +17,89 @@ def save_rgb(path: str | os.PathLike, img: np.ndarray) -> Path:
     Image.fromarray(np.asarray(img, dtype=np.uint8)).save(tmp)
     os.replace(tmp, path)
     return path
+
+
+CLASS_COLORS = {0: "#9e9e9e", 1: "#8d6e63", 2: "#43a047", 3: "#1e88e5", 4: "#fb8c00"}
+CLASS_LABELS = {0: "other", 1: "floor/landing", 2: "tread", 3: "riser", 4: "side"}
+
+
+def _figure(ncols: int, width: float = 6.0, height: float = 4.2, three_d: tuple[int, ...] = ()):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(width * ncols, height), dpi=100)
+    axes = [fig.add_subplot(1, ncols, i + 1, projection="3d" if i in three_d else None)
+            for i in range(ncols)]
+    return fig, axes
+
+
+def _save(fig, path) -> Path:
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
+    fig.tight_layout()
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def _step_colors(step: np.ndarray) -> np.ndarray:
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    cols = np.array([cmap((s - 1) % 20) for s in step])
+    cols[step == 0] = (0.8, 0.8, 0.8, 1.0)
+    return cols
+
+
+def view_cloud(path, cloud, title: str = "") -> Path:
+    """PNG: noisy depth image; the cloud in the image plane coloured by class with the truth
+    visible-tread centres and normals; a 3D view coloured by step with the same truth."""
+    fig, (a0, a1, a2) = _figure(3, three_d=(2,))
+    intr = cloud.intr
+    if cloud.depth_mm is not None:
+        d = cloud.depth_mm.astype(float) / 1000.0
+        im = a0.imshow(np.where(d > 0, d, np.nan), cmap="turbo")
+        fig.colorbar(im, ax=a0, fraction=0.03, label="depth (m), white = invalid")
+        a0.set_title("noisy depth")
+    else:
+        a0.text(0.5, 0.5, "no depth image stored", ha="center")
+    u, v = cloud.pixels[:, 0], cloud.pixels[:, 1]
+    for c, col in CLASS_COLORS.items():
+        m = cloud.cls == c
+        if m.any():
+            a1.scatter(u[m], v[m], s=0.6, c=col, label=f"{CLASS_LABELS[c]} ({m.sum()})")
+    vis = np.flatnonzero(cloud.visible_count > 0)
+
+    def project(p):
+        return intr.fx * p[..., 0] / p[..., 2] + intr.cx, intr.fy * p[..., 1] / p[..., 2] + intr.cy
+
+    for j in vis:
+        c = cloud.visible_center[j]
+        n = cloud.truth.tread_normal[j]
+        pu, pv = project(c)
+        qu, qv = project(c + 0.15 * n)
+        a1.plot([pu, qu], [pv, qv], "r-", lw=1.5)
+        a1.plot(pu, pv, "r+", ms=8)
+        a1.annotate(str(j + 1), (pu, pv), color="r", fontsize=8)
+    a1.set_xlim(0, intr.width)
+    a1.set_ylim(intr.height, 0)
+    a1.set_aspect("equal")
+    a1.legend(loc="lower left", fontsize=7, markerscale=8)
+    a1.set_title("classes; truth visible centres + normals (red)")
+    p = cloud.points
+    a2.scatter(p[:, 0], p[:, 2], -p[:, 1], s=0.3, c=_step_colors(cloud.step))
+    for j in vis:
+        c, n = cloud.visible_center[j], 0.15 * cloud.truth.tread_normal[j]
+        a2.quiver(c[0], c[2], -c[1], n[0], n[2], -n[1], color="r")
+    a2.set_xlabel("x (m)")
+    a2.set_ylabel("z forward (m)")
+    a2.set_zlabel("-y up (m)")
+    a2.set_title("coloured by step (grey = 0)")
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)

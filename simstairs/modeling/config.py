@@ -24,15 +24,21 @@ class ModelingConfig:
       split_gap_m: a group is split where the 1-D histogram of its points' heights along its
         plane normal has an (almost) empty run at least this long with >= min_points points
         on each side (two treads merged under one label are one rise, >= ~0.1 m, apart).
-      split_sparse_frac: a histogram bin (width split_gap_m / 4) counts as empty when it
-        holds at most max(2, split_sparse_frac * group size) points (tolerates stray points).
+      split_sparse_frac: a histogram bin (width split_gap_m / 4) is dense when it holds more
+        than max(2, split_sparse_frac * group size) points; only dense bins form clusters, so
+        stray points neither bridge a gap nor make a tread.
+      split_min_frac: a height cluster must also hold this fraction of its group to be
+        split off as a tread.
 
     Plane fit
       plane_method: "numpy" (vectorised RANSAC, default: measured faster than Open3D at
         equal robustness, see benchmarks/modeling.py) or "open3d" (`segment_plane`).
       plane_dist_m: RANSAC inlier threshold (point-to-plane distance).
-      ransac_iters: hypotheses per plane (3-point samples). 100 gives a failure probability
-        of about 1e-6 at 50 % outliers.
+      ransac_iters: most hypotheses per plane (3-point samples). 100 gives a failure
+        probability of about 1e-6 at 50 % outliers.
+      ransac_confidence: both back ends stop sampling once an all-inlier sample has been
+        drawn with this probability given the best inlier fraction so far (clean treads
+        need ~10 hypotheses, 20 % outliers ~30).
       ransac_score_points: numpy RANSAC scores hypotheses on at most this many randomly
         chosen points of the group (final inliers always use all points).
       refine_iters: least-squares refits (inliers recomputed each time) after RANSAC.
@@ -69,9 +75,11 @@ class ModelingConfig:
     min_points: int = 30
     split_gap_m: float = 0.05
     split_sparse_frac: float = 0.01
+    split_min_frac: float = 0.1
     plane_method: str = "numpy"
     plane_dist_m: float = 0.01
     ransac_iters: int = 100
+    ransac_confidence: float = 0.999999
     ransac_score_points: int = 1024
     refine_iters: int = 2
     correction: str = "auto"
@@ -117,7 +125,10 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and value > 0):
             raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
-    for name in ("split_sparse_frac", "riser_margin_frac", "riser_min_inlier_ratio"):
+    if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
+        raise ValueError(
+            f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")
+    for name in ("split_sparse_frac", "split_min_frac", "riser_margin_frac", "riser_min_inlier_ratio"):
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and 0 <= value < 1):
             raise ValueError(f"ModelingConfig.{name} must be in [0, 1); got {value!r}")

@@ -35,15 +35,17 @@ def group_by_label(labels: np.ndarray, min_points: int) -> tuple[list[tuple[int,
 
 
 def split_by_height(heights: np.ndarray, gap_m: float, min_points: int,
-                    sparse_frac: float = 0.01) -> list[np.ndarray]:
-    """Split a group at (almost) empty runs of its 1-D height histogram.
+                    sparse_frac: float = 0.01, min_frac: float = 0.1) -> list[np.ndarray]:
+    """Split a group into the dense clusters of its 1-D height histogram.
 
     heights: (M,) metres along the group's plane normal. Bins are gap_m / 4 wide; a bin is
-    "empty" when it holds at most max(2, sparse_frac * M) points, so a few stray points
-    between two treads do not hide the gap. A run of empty bins at least gap_m long splits
-    the group. Pieces with fewer than `min_points` points are discarded (they are stray
-    points, not a tread). Returns index arrays into `heights`, ordered by increasing height;
-    a single piece (all indices) when there is nothing to split.
+    dense when it holds more than max(2, sparse_frac * M) points, so stray points (RANSAC
+    outliers, flying pixels) between or around treads neither bridge a gap nor form a
+    cluster. Dense bins separated by fewer than gap_m of sparse bins belong to one cluster.
+    A cluster (all points from its first to its last dense bin) counts when it holds at
+    least `min_points` points and `min_frac` of the group. Returns index arrays into
+    `heights` for two or more such clusters, ordered by increasing height; otherwise a
+    single piece holding every index (nothing to split).
     """
     m = heights.size
     everything = [np.arange(m)]
@@ -56,23 +58,19 @@ def split_by_height(heights: np.ndarray, gap_m: float, min_points: int,
     nbins = int(np.ceil((hi - lo) / width)) + 1
     bins = np.minimum(((heights - lo) / width).astype(np.int64), nbins - 1)
     counts = np.bincount(bins, minlength=nbins)
-    empty = counts <= max(2, int(sparse_frac * m))
-    need = int(np.ceil(gap_m / width))  # bins in a run as long as the gap
-    # Cut points: the middle bin of every empty run of at least `need` bins.
-    cuts: list[int] = []
-    run_start = None
-    for i in range(nbins + 1):
-        if i < nbins and empty[i]:
-            if run_start is None:
-                run_start = i
-        elif run_start is not None:
-            if i - run_start >= need:
-                cuts.append((run_start + i) // 2)
-            run_start = None
-    if not cuts:
+    dense = np.flatnonzero(counts > max(2, int(sparse_frac * m)))
+    if dense.size == 0:
         return everything
-    piece_of_bin = np.searchsorted(np.asarray(cuts), np.arange(nbins), side="right")
-    piece = piece_of_bin[bins]
-    pieces = [np.flatnonzero(piece == j) for j in range(len(cuts) + 1)]
-    pieces = [p for p in pieces if p.size >= min_points]
+    need = int(np.ceil(gap_m / width))  # sparse bins in a gap as long as gap_m
+    # Consecutive dense bins further apart than the gap start a new cluster.
+    breaks = np.flatnonzero(np.diff(dense) > need)
+    firsts = np.concatenate([dense[:1], dense[breaks + 1]])
+    lasts = np.concatenate([dense[breaks], dense[-1:]])
+    if firsts.size < 2:
+        return everything
+    pieces = []
+    for a, b in zip(firsts.tolist(), lasts.tolist()):
+        idx = np.flatnonzero((bins >= a) & (bins <= b))
+        if idx.size >= min_points and idx.size >= min_frac * m:
+            pieces.append(idx)
     return pieces if len(pieces) > 1 else everything

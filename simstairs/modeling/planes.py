@@ -68,37 +68,64 @@ def refit_plane(points: np.ndarray, inliers: np.ndarray, dist_m: float,
 
 
 def ransac_numpy(points: np.ndarray, dist_m: float, iters: int, rng: np.random.Generator,
-                 score_points: int = 1024) -> np.ndarray:
-    """Batched MSAC: all `iters` 3-point hypotheses are built and scored at once.
+                 score_points: int = 1024, confidence: float = 0.999999,
+                 batch: int = 32) -> np.ndarray:
+    """Batched MSAC: 3-point hypotheses are built and scored `batch` at a time.
 
     Hypotheses are drawn from, and scored on, a random subset of at most `score_points`
-    points (scoring cost is O(subset x iters) in one matmul); the winner's inliers are then
-    taken over all points. MSAC's truncated quadratic loss (sum of min(d, t)^2) ranks
-    hypotheses with equal inlier counts by how tightly they fit. Returns (M,) inlier indices
-    (empty when every hypothesis was degenerate).
+    points (scoring is one (batch x subset) matmul); the winner's inliers are then taken
+    over all points. MSAC's truncated quadratic loss (sum of min(d, t)^2) ranks hypotheses
+    with equal inlier counts by how tightly they fit. Sampling stops early once the best
+    inlier fraction w makes another all-inlier sample unnecessary at `confidence`
+    (after n hypotheses with 1 - (1 - w^3)^n >= confidence), and after `iters` in any case.
+    Returns (M,) inlier indices (empty when every hypothesis was degenerate).
     """
     n = points.shape[0]
     # Centre first: hypotheses and distances are then computed near the origin, which keeps
     # them accurate for clouds far from it (results are translation-invariant either way).
     pts = points - points.mean(axis=0)
     sub = pts if n <= score_points else pts[rng.choice(n, size=score_points, replace=False)]
-    idx = rng.integers(0, sub.shape[0], size=(iters, 3))
-    a, b, c = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
-    nrm = np.cross(b - a, c - a)
-    length = np.linalg.norm(nrm, axis=1)
-    valid = length > 1e-12  # repeated or collinear samples span no plane
-    if not valid.any():
+    m = sub.shape[0]
+    sub_t = np.ascontiguousarray(sub.T)
+    t2 = dist_m * dist_m
+    best_loss, best_n, best_off = np.inf, None, 0.0
+    drawn, needed = 0, iters
+    while drawn < min(iters, needed):
+        k = min(batch, iters - drawn)
+        drawn += k
+        idx = rng.integers(0, m, size=(k, 3))
+        a, b, c = sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]]
+        nrm = np.cross(b - a, c - a)
+        length = np.linalg.norm(nrm, axis=1)
+        valid = length > 1e-12  # repeated or collinear samples span no plane
+        if not valid.any():
+            continue
+        nrm = nrm[valid] / length[valid, None]
+        off = -np.einsum("ij,ij->i", nrm, a[valid])
+        # (k, m) layout so the reductions run along contiguous memory, and in place: one
+        # temporary instead of four (allocation and strided sums dominated the cost).
+        d = nrm @ sub_t
+        d += off[:, None]
+        np.square(d, out=d)
+        inl = np.count_nonzero(d < t2, axis=1)
+        np.minimum(d, t2, out=d)
+        loss = d.sum(axis=1)
+        j = int(np.argmin(loss))
+        if loss[j] < best_loss:
+            best_loss, best_n, best_off = float(loss[j]), nrm[j], float(off[j])
+            w = inl[j] / m
+            miss = 1.0 - w**3
+            if miss <= 0.0:
+                needed = 0
+            elif miss < 1.0:
+                needed = int(np.ceil(np.log(1.0 - confidence) / np.log(miss)))
+    if best_n is None:
         return np.empty(0, dtype=np.int64)
-    nrm = nrm[valid] / length[valid, None]
-    off = -np.einsum("ij,ij->i", nrm, a[valid])
-    dist = np.abs(sub @ nrm.T + off)  # (subset, hypotheses)
-    loss = np.minimum(dist, dist_m)
-    best = int(np.argmin(np.einsum("ij,ij->j", loss, loss)))
-    return np.flatnonzero(np.abs(pts @ nrm[best] + off[best]) < dist_m)
+    return np.flatnonzero(np.abs(pts @ best_n + best_off) < dist_m)
 
 
-def ransac_open3d(points: np.ndarray, dist_m: float, iters: int,
-                  rng: np.random.Generator) -> np.ndarray:
+def ransac_open3d(points: np.ndarray, dist_m: float, iters: int, rng: np.random.Generator,
+                  confidence: float = 0.999999) -> np.ndarray:
     """Open3D `segment_plane` inliers. Open3D's own RNG is seeded from `rng` so a run is
     reproducible; Open3D is imported here so the module works without it."""
     import open3d as o3d  # optional dependency: only this back end needs it
@@ -107,16 +134,18 @@ def ransac_open3d(points: np.ndarray, dist_m: float, iters: int,
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
     o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
     _, inliers = pcd.segment_plane(distance_threshold=float(dist_m), ransac_n=3,
-                                   num_iterations=int(iters))
+                                   num_iterations=int(iters),
+                                   probability=float(confidence))
     return np.asarray(inliers, dtype=np.int64)
 
 
 def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.Generator,
               method: str = "numpy", score_points: int = 1024,
-              refine_iters: int = 2) -> PlaneFit | None:
+              refine_iters: int = 2, confidence: float = 0.999999) -> PlaneFit | None:
     """RANSAC + least-squares plane of (N, 3) points; None when N < 3 or no plane is found.
 
-    method: "numpy" (`ransac_numpy`) or "open3d" (`ransac_open3d`).
+    method: "numpy" (`ransac_numpy`) or "open3d" (`ransac_open3d`); both stop sampling early
+    at `confidence` and use at most `iters` hypotheses.
     """
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -124,9 +153,9 @@ def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.G
     if pts.shape[0] < 3:
         return None
     if method == "numpy":
-        inl = ransac_numpy(pts, dist_m, iters, rng, score_points)
+        inl = ransac_numpy(pts, dist_m, iters, rng, score_points, confidence)
     elif method == "open3d":
-        inl = ransac_open3d(pts, dist_m, iters, rng)
+        inl = ransac_open3d(pts, dist_m, iters, rng, confidence)
     else:
         raise ValueError(f"method must be 'numpy' or 'open3d'; got {method!r}")
     return refit_plane(pts, inl, dist_m, refine_iters)

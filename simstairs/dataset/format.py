@@ -1,0 +1,169 @@
+"""On-disk formats: our shard format (read + write), PLY and the paper's TXT (write).
+
+A shard `shard-00012.npz` is a zip of `.npy` arrays (readable with `numpy.load`) holding K
+samples of equal point count N, plus `meta.npy`: one JSON string per sample (spec,
+viewpoint, truth in the camera frame, visible centres, seeds). Members are written with a
+fixed timestamp, so one seed gives byte-identical shards. Shards are written under a
+temporary name and renamed when complete: a shard with its final name is always whole.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from procgen.truth import StairTruth
+from simstairs.sensor.camera import Intrinsics
+from simstairs.sensor.cloud import LabeledCloud
+
+FORMAT_VERSION = 1
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+class ShardError(ValueError):
+    """An unreadable, truncated or inconsistent shard (names the file)."""
+
+
+@dataclass(frozen=True)
+class Sample:
+    """A cloud plus its per-sample metadata (spec, viewpoint, seeds; JSON-able dict)."""
+
+    cloud: LabeledCloud
+    meta: dict[str, Any]
+
+
+def _nan_to_none(x):
+    if isinstance(x, float) and x != x:
+        return None
+    if isinstance(x, list):
+        return [_nan_to_none(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _nan_to_none(v) for k, v in x.items()}
+    return x
+
+
+def _cloud_meta(c: LabeledCloud, meta: dict[str, Any]) -> str:
+    d = {"meta": meta, "truth": c.truth.to_dict(), "approach": c.approach, "stand_k": c.stand_k,
+         "visible_center": c.visible_center.tolist(), "visible_count": c.visible_count.tolist(),
+         "intr": [c.intr.width, c.intr.height, c.intr.fx, c.intr.fy, c.intr.cx, c.intr.cy]}
+    return json.dumps(_nan_to_none(d), sort_keys=True, allow_nan=False)
+
+
+def write_shard(path: str | os.PathLike, samples: list[Sample]) -> Path:
+    """Write samples (equal point counts) to `path` atomically (temporary name, then rename)."""
+    path = Path(path)
+    if not samples:
+        raise ShardError(f"{path}: no samples to write")
+    n = {s.cloud.num_points for s in samples}
+    if len(n) != 1:
+        raise ShardError(f"{path}: samples have different point counts {sorted(n)}")
+    cs = [s.cloud for s in samples]
+    arrays = {
+        "format_version": np.array(FORMAT_VERSION),
+        "points": np.stack([c.points for c in cs]), "cls": np.stack([c.cls for c in cs]),
+        "step": np.stack([c.step for c in cs]), "normals": np.stack([c.normals for c in cs]),
+        "pixels": np.stack([c.pixels for c in cs]), "flying": np.stack([c.flying for c in cs]),
+        "T_world_cam": np.stack([c.T_world_cam for c in cs]),
+        "up_cam": np.stack([c.up_cam for c in cs]),
+        "meta": np.array([_cloud_meta(c, s.meta) for c, s in zip(cs, samples)]),
+    }
+    if all(c.depth_mm is not None for c in cs):
+        arrays["depth_mm"] = np.stack([c.depth_mm for c in cs])
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, arr in arrays.items():
+            info = zipfile.ZipInfo(name + ".npy", date_time=_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
+            zf.writestr(info, buf.getvalue(), compresslevel=1)
+    os.replace(tmp, path)
+    return path
+
+
+def read_shard(path: str | os.PathLike) -> list[Sample]:
+    """All samples of a shard; a clear `ShardError` for a missing, truncated or corrupt file."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            a = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise ShardError(f"{path}: no such shard") from None
+    except Exception as e:  # zipfile.BadZipFile, ValueError, EOFError, zlib.error ...
+        raise ShardError(f"{path}: unreadable or truncated shard ({type(e).__name__}: {e})") from e
+    need = ("format_version", "points", "cls", "step", "normals", "pixels", "flying",
+            "T_world_cam", "up_cam", "meta")
+    missing = [k for k in need if k not in a]
+    if missing:
+        raise ShardError(f"{path}: missing arrays {missing}")
+    if int(a["format_version"]) != FORMAT_VERSION:
+        raise ShardError(f"{path}: format_version {int(a['format_version'])}, expected {FORMAT_VERSION}")
+    K = len(a["meta"])
+    for k in need[1:]:
+        if len(a[k]) != K:
+            raise ShardError(f"{path}: array {k!r} has {len(a[k])} samples, meta has {K}")
+    out = []
+    for i in range(K):
+        d = json.loads(str(a["meta"][i]))
+        w, h, fx, fy, cx, cy = d["intr"]
+        vc = np.array([[np.nan if x is None else x for x in row] for row in d["visible_center"]],
+                      float).reshape(-1, 3)
+        cloud = LabeledCloud(
+            points=a["points"][i], cls=a["cls"][i], step=a["step"][i], normals=a["normals"][i],
+            pixels=a["pixels"][i], flying=a["flying"][i], T_world_cam=a["T_world_cam"][i],
+            up_cam=a["up_cam"][i], intr=Intrinsics(int(w), int(h), fx, fy, cx, cy),
+            truth=StairTruth.from_dict(d["truth"]), visible_center=vc,
+            visible_count=np.asarray(d["visible_count"], np.int64), approach=d["approach"],
+            stand_k=int(d["stand_k"]), depth_mm=a["depth_mm"][i] if "depth_mm" in a else None)
+        out.append(Sample(cloud, d["meta"]))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Exchange formats
+
+
+def write_ply(path: str | os.PathLike, cloud: LabeledCloud) -> Path:
+    """Binary little-endian PLY: x y z nx ny nz (float32), label (paper label), cls, step."""
+    path = Path(path)
+    n = cloud.num_points
+    dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("nx", "<f4"), ("ny", "<f4"),
+                   ("nz", "<f4"), ("label", "<i2"), ("cls", "u1"), ("step", "<i2")])
+    rec = np.empty(n, dt)
+    for i, k in enumerate("xyz"):
+        rec[k] = cloud.points[:, i]
+        rec["n" + k] = cloud.normals[:, i]
+    rec["label"], rec["cls"], rec["step"] = cloud.label, cloud.cls, cloud.step
+    header = ["ply", "format binary_little_endian 1.0",
+              "comment simstairs labeled cloud, camera optical frame, metres",
+              f"element vertex {n}"]
+    ply_type = {"f": "float", "i": "short", "u": "uchar"}
+    header += [f"property {ply_type[dt[name].kind]} {name}" for name in dt.names]
+    data = ("\n".join(header) + "\nend_header\n").encode() + rec.tobytes()
+    from simstairs.io_utils import atomic_write_bytes
+
+    return atomic_write_bytes(path, data)
+
+
+def write_paper_txt(path: str | os.PathLike, cloud: LabeledCloud, rgb: np.ndarray | None = None) -> Path:
+    """The paper's text format, one point a line: `X Y Z R G B Label Nx Ny Nz`
+    (Label = step index on treads, else 0; RGB 0-255, grey when not given)."""
+    n = cloud.num_points
+    if rgb is None:
+        rgb = np.full((n, 3), 128, np.uint8)
+    rgb = np.asarray(rgb)
+    if rgb.shape != (n, 3):
+        raise ValueError(f"rgb must have shape ({n}, 3), got {rgb.shape}")
+    buf = io.StringIO()
+    table = np.column_stack([cloud.points, rgb, cloud.label, cloud.normals]).astype(np.float64)
+    np.savetxt(buf, table, fmt=["%.6f"] * 3 + ["%d"] * 4 + ["%.6f"] * 3)
+    from simstairs.io_utils import atomic_write_bytes
+
+    return atomic_write_bytes(path, buf.getvalue().encode())

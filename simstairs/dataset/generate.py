@@ -1,0 +1,231 @@
+"""Labeled synthetic datasets: a folder of shards, a manifest and the resolved config.
+
+Sample i is a pure function of (seed, i): its staircase comes from
+`default_rng([seed, 0, i // views_per_scene])` and its view, noise and point choice from
+`default_rng([seed, 1, i])`, so the bytes do not depend on worker count or order.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import multiprocessing as mp
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from procgen.geometry import build_geometry
+from procgen.spec import StairRanges, sample_spec
+from procgen.truth import stair_truth
+from simstairs.dataset.format import Sample, ShardError, read_shard, write_shard
+from simstairs.io_utils import atomic_write_bytes, ensure_out_dir
+from simstairs.sensor.camera import intrinsics
+from simstairs.sensor.cloud import ahead_tread_pixels, make_cloud
+from simstairs.sensor.config import SensorConfig
+from simstairs.sensor.render import BACKENDS, make_renderer, scene_model
+from simstairs.sensor.viewpoint import ViewpointConfig, sample_viewpoint
+from simstairs.versions import package_versions
+
+
+@dataclass
+class GenerateConfig:
+    """`simstairs generate`: n labeled clouds into `out` (structured-config schema)."""
+
+    n: int = 64
+    out: str = "dataset"
+    seed: int = 0
+    workers: int = 1
+    shard_size: int = 16
+    n_points: int = 10000
+    backend: str = "mujoco"
+    #: consecutive samples sharing one staircase (different views)
+    views_per_scene: int = 1
+    #: store each sample's noisy depth image (uint16 mm) for `simstairs view`
+    keep_depth: bool = True
+    progress: bool = True
+    stairs: StairRanges = field(default_factory=StairRanges)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    viewpoint: ViewpointConfig = field(default_factory=ViewpointConfig)
+
+
+class GenerationError(RuntimeError):
+    """A sample that could not be produced (e.g. no view sees a tread)."""
+
+
+def validate(cfg: GenerateConfig) -> None:
+    for name in ("n", "workers", "shard_size", "n_points", "views_per_scene"):
+        v = getattr(cfg, name)
+        if not isinstance(v, int) or v < 1:
+            raise ValueError(f"GenerateConfig.{name} must be an integer >= 1, got {v!r}")
+    if cfg.backend not in BACKENDS:
+        raise ValueError(f"GenerateConfig.backend must be one of {BACKENDS}, got {cfg.backend!r}")
+
+
+class SampleMaker:
+    """Makes samples by index; holds one renderer (one GL context) for its process."""
+
+    def __init__(self, cfg: GenerateConfig):
+        validate(cfg)
+        self.cfg = cfg
+        self.intr = intrinsics(cfg.sensor.camera)
+        self._renderer = None
+        self._scene_key: int | None = None
+
+    def _scene(self, scene_index: int):
+        if self._scene_key != scene_index:
+            rng = np.random.default_rng([self.cfg.seed, 0, scene_index])
+            spec = sample_spec(self.cfg.stairs, rng)
+            geom = build_geometry(spec)
+            sm = scene_model(geom, self.intr)
+            if self._renderer is None:
+                self._renderer = make_renderer(self.cfg.backend, sm)
+            else:
+                self._renderer.set_scene(sm)
+            self._cur = (spec, sm, stair_truth(spec))
+            self._scene_key = scene_index
+        return self._cur
+
+    def make(self, index: int) -> Sample:
+        cfg = self.cfg
+        spec, sm, truth = self._scene(index // cfg.views_per_scene)
+        rng = np.random.default_rng([cfg.seed, 1, index])
+        for tries in range(1, cfg.viewpoint.max_tries + 1):
+            vp = sample_viewpoint(truth, cfg.viewpoint, rng)
+            out = self._renderer.render(vp.T_world_cam)
+            if ahead_tread_pixels(out, sm, vp) >= cfg.viewpoint.min_tread_pixels:
+                break
+        else:
+            raise GenerationError(
+                f"sample {index}: no view out of viewpoint.max_tries={cfg.viewpoint.max_tries} "
+                f"saw >= viewpoint.min_tread_pixels={cfg.viewpoint.min_tread_pixels} tread pixels "
+                f"(spec kind={spec.kind}, num_steps={spec.num_steps}); widen the viewpoint ranges")
+        cloud = make_cloud(out, sm, truth, vp, cfg.sensor.noise, cfg.sensor.camera.baseline_m,
+                           cfg.n_points, rng, keep_depth=cfg.keep_depth)
+        meta = {"index": index, "seed": cfg.seed, "scene_index": index // cfg.views_per_scene,
+                "spec": spec.to_dict(), "viewpoint": vp.to_dict(), "view_tries": tries,
+                "backend": cfg.backend, "sensor": cfg.sensor.camera.name}
+        return Sample(cloud, meta)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def shard_path(out: Path, shard: int) -> Path:
+    return out / f"shard-{shard:05d}.npz"
+
+
+def _shard_ranges(cfg: GenerateConfig) -> list[range]:
+    k = math.ceil(cfg.n / cfg.shard_size)
+    return [range(s * cfg.shard_size, min(cfg.n, (s + 1) * cfg.shard_size)) for s in range(k)]
+
+
+_WORKER: SampleMaker | None = None
+
+
+def _init_worker(cfg_yaml: str) -> None:
+    global _WORKER
+    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
+                                              OmegaConf.create(cfg_yaml)))
+    _WORKER = SampleMaker(cfg)  # type: ignore[arg-type]
+
+
+def _make_shard(args: tuple[int, int, int, str]) -> int:
+    shard, start, stop, out = args
+    assert _WORKER is not None
+    samples = [_WORKER.make(i) for i in range(start, stop)]
+    write_shard(shard_path(Path(out), shard), samples)
+    return stop - start
+
+
+def _complete(path: Path, expected: int) -> bool:
+    """A shard is complete when it has its final name and reads back with all its samples."""
+    if not path.is_file():
+        return False
+    try:
+        return len(read_shard(path)) == expected
+    except ShardError:
+        return False
+
+
+MANIFEST_FIELDS = ("index", "shard", "seed", "kind", "num_steps", "rise_m", "going_m", "width_m",
+                   "nosing_m", "open_risers", "approach", "stand_k", "on_stair", "height_m",
+                   "pitch_deg", "roll_deg", "yaw_deg", "distance_m", "num_treads_ahead",
+                   "num_visible_treads", "first_visible_center_cam", "step_height_m", "step_depth_m")
+
+
+def _manifest_row(shard: int, s: Sample) -> dict[str, Any]:
+    m, c = s.meta, s.cloud
+    sp, vp = m["spec"], m["viewpoint"]
+    t = c.truth
+    treads = ~t.is_landing
+    vis = np.flatnonzero(c.visible_count > 0)
+    first = c.visible_center[vis[0]].round(4).tolist() if len(vis) else None
+    return {"index": m["index"], "shard": shard, "seed": m["seed"], "kind": sp["kind"],
+            "num_steps": sp["num_steps"], "rise_m": round(sp["rise_m"], 5),
+            "going_m": round(sp["going_m"], 5), "width_m": round(sp["width_m"], 4),
+            "nosing_m": round(sp["nosing_m"], 4), "open_risers": sp["open_risers"],
+            "approach": c.approach, "stand_k": c.stand_k, "on_stair": vp["on_stair"],
+            "height_m": round(vp["height_m"], 4), "pitch_deg": round(vp["pitch_deg"], 3),
+            "roll_deg": round(vp["roll_deg"], 3), "yaw_deg": round(vp["yaw_deg"], 3),
+            "distance_m": round(vp["distance_m"], 4), "num_treads_ahead": int(treads.sum()),
+            "num_visible_treads": c.num_visible_treads, "first_visible_center_cam": json.dumps(first),
+            "step_height_m": round(float(np.nanmean(t.rise_m[treads])), 5) if treads.any() else "",
+            "step_depth_m": round(float(np.nanmean(t.going_m[treads])), 5)
+            if treads.any() and np.isfinite(t.going_m[treads]).any() else ""}
+
+
+def run(cfg: GenerateConfig) -> dict[str, Any]:
+    """Generate (or resume) the dataset; returns counts and paths."""
+    from tqdm import tqdm
+
+    validate(cfg)
+    out = ensure_out_dir(cfg.out)
+    cfg_yaml = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    info = {"format": "simstairs-shards", "format_version": 1, "seed": cfg.seed, "n": cfg.n,
+            "versions": package_versions(), "config": OmegaConf.to_container(OmegaConf.create(cfg_yaml))}
+    prev = out / "dataset.yaml"
+    if prev.is_file():
+        old = OmegaConf.to_container(OmegaConf.load(prev))
+        keep = ("workers", "progress", "out")
+        a = {k: v for k, v in old.get("config", {}).items() if k not in keep}
+        b = {k: v for k, v in info["config"].items() if k not in keep}
+        if a != b:
+            raise ValueError(f"out={cfg.out!r} holds a dataset made with another config; "
+                             f"use a new folder to generate with this one")
+    atomic_write_bytes(prev, OmegaConf.to_yaml(OmegaConf.create(info)).encode())
+    ranges = _shard_ranges(cfg)
+    todo = [(i, r) for i, r in enumerate(ranges) if not _complete(shard_path(out, i), len(r))]
+    skipped = len(ranges) - len(todo)
+    tasks = [(i, r.start, r.stop, str(out)) for i, r in todo]
+    bar = tqdm(total=sum(len(r) for _, r in todo), desc="generate", unit="cloud",
+               disable=not cfg.progress)
+    if cfg.workers == 1 or len(tasks) <= 1:
+        _init_worker(cfg_yaml)
+        try:
+            for t in tasks:
+                bar.update(_make_shard(t))
+        finally:
+            _WORKER.close()  # type: ignore[union-attr]
+    else:
+        # spawn: each worker starts clean and creates its own GL context
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(min(cfg.workers, len(tasks)), initializer=_init_worker,
+                      initargs=(cfg_yaml,)) as pool:
+            for done in pool.imap_unordered(_make_shard, tasks):
+                bar.update(done)
+    bar.close()
+    rows = [_manifest_row(i, s) for i in range(len(ranges)) for s in read_shard(shard_path(out, i))]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=MANIFEST_FIELDS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_bytes(out / "manifest.csv", buf.getvalue().encode())
+    return {"out": str(out), "samples": len(rows), "shards": len(ranges),
+            "shards_skipped": skipped}

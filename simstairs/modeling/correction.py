@@ -1,0 +1,203 @@
+"""Measurement correction (paper Eq. 7/8): the rotation R with P_correct = R P.
+
+The corrected frame follows the camera optical convention for a camera squarely facing an
+ideal stair: -y is the stair's up axis (tread normal), +z the horizontal direction from
+step 1 towards step 2 (the ascent direction for ascending stairs, the descent direction
+for descending ones), x = y cross z (right-handed). R's rows are those three axes expressed
+in the input frame, so R maps input-frame vectors into the corrected frame.
+
+Up axis u: from the tread planes (`stair_up`) or the caller's gravity vector.
+Forward axis f, in order of preference:
+  * riser normal (`find_riser`): the paper's alignment of the nearest riser normal with -z.
+    Risers are not labelled, so they are searched among label-0 points: for risers in
+    front of tread 1 and between consecutive treads, candidates are label-0 points whose
+    height along u lies strictly inside the band between the two tread heights (shrunk by
+    a margin), whose forward coordinate lies between the two tread centres, and whose
+    lateral coordinate lies within the treads' width. A RANSAC plane on the candidates is
+    accepted when it is near-vertical and faces along the ascent direction estimated from
+    the centres (side walls and stringers are vertical but face sideways).
+  * PCA of the tread centres: the first principal axis of the centres is the stair's slope
+    line; its component orthogonal to u is the going direction (the paper's "PCA" path for
+    stairs without risers).
+  * single tread: the in-plane minor principal axis of its inliers (a tread is wider than
+    deep), signed away from the frame origin (the camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .planes import PlaneFit, fit_plane
+
+__all__ = ["RiserFit", "stair_up", "centre_forward", "tread_forward", "find_riser",
+           "frame_from_up_forward", "minimal_rotation"]
+
+CAM_UP = np.array([0.0, -1.0, 0.0])  # camera optical frame: y points down
+
+
+@dataclass(frozen=True, eq=False)
+class RiserFit:
+    """A riser plane found among label-0 points.
+
+    normal: (3,) unit, horizontal-ish, facing the start of the stair (against the forward
+    direction), input frame. center: (3,) inlier mean. between: (p, n) tread indices the
+    riser lies between (p = 0: in front of the first tread). num_candidates, num_inliers.
+    """
+
+    normal: np.ndarray
+    center: np.ndarray
+    between: tuple[int, int]
+    num_candidates: int
+    num_inliers: int
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def stair_up(normals: np.ndarray, scatters: np.ndarray, source: str,
+             consensus_deg: float) -> np.ndarray:
+    """Stair up axis from tread planes (rows ordered nearest tread first).
+
+    normals: (K, 3) unit normals already oriented up; scatters: (K, 3, 3) inlier scatter
+    matrices. source "nearest": normals[0]. "pooled": the least-squares normal shared by all
+    treads within `consensus_deg` of the nearest one, i.e. the smallest eigenvector of the
+    sum of their scatter matrices (each about its own centre), which weights each tread by
+    how much plane it shows. Returns (3,) unit vector with the orientation of normals[0].
+    """
+    n0 = normals[0]
+    if source == "nearest" or normals.shape[0] == 1:
+        return n0.copy()
+    keep = normals @ n0 >= np.cos(np.radians(consensus_deg))
+    _, vecs = np.linalg.eigh(scatters[keep].sum(axis=0))
+    u = vecs[:, 0]
+    return u if u @ n0 > 0 else -u
+
+
+def _horizontal(v: np.ndarray, u: np.ndarray, min_norm: float = 0.1) -> np.ndarray | None:
+    """Unit component of v orthogonal to u, or None when v is (almost) parallel to u."""
+    h = v - (v @ u) * u
+    n = np.linalg.norm(h)
+    return None if n < min_norm * np.linalg.norm(v) else h / n
+
+
+def centre_forward(centres: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+    """Forward axis from PCA of (K >= 2, 3) tread centres ordered by step index.
+
+    The first principal axis, signed from the first to the last centre and projected
+    orthogonal to u. None for K < 2 or a degenerate (vertical) axis.
+    """
+    if centres.shape[0] < 2:
+        return None
+    x = centres - centres.mean(axis=0)
+    _, _, vt = np.linalg.svd(x, full_matrices=False)
+    axis = vt[0]
+    if axis @ (centres[-1] - centres[0]) < 0:
+        axis = -axis
+    return _horizontal(axis, u)
+
+
+def tread_forward(points: np.ndarray, center: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+    """Forward axis from one tread's inliers (N, 3): the minor in-plane principal axis
+    (treads are wider than deep), signed so that it points away from the origin."""
+    x = points - center
+    x = x - np.outer(x @ u, u)
+    _, vecs = np.linalg.eigh(x.T @ x)
+    # Eigenvalues ascending: [~0 (normal), minor in-plane, major in-plane].
+    f = _horizontal(vecs[:, 1], u)
+    if f is None:
+        return None
+    return f if f @ center >= 0 else -f
+
+
+def frame_from_up_forward(u: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """R (3, 3) whose rows are the corrected x, y, z axes in the input frame: y = -u,
+    z = f made orthogonal to u (u has priority: it sets the heights), x = y cross z."""
+    u = _unit(u)
+    z = _unit(f - (f @ u) * u)
+    y = -u
+    x = np.cross(y, z)
+    return np.stack([x, y, z])
+
+
+def minimal_rotation(u: np.ndarray, target: np.ndarray = CAM_UP) -> np.ndarray:
+    """Smallest rotation R with R u = target (both unit), by Rodrigues' formula."""
+    u = _unit(u)
+    t = _unit(target)
+    axis = np.cross(u, t)
+    s = np.linalg.norm(axis)
+    c = float(u @ t)
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # Opposite vectors: rotate by pi about any axis orthogonal to u.
+        perp = _unit(np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
+        return 2.0 * np.outer(perp, perp) - np.eye(3)
+    k = axis / s
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * kx + (1 - c) * (kx @ kx)
+
+
+def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np.ndarray,
+               tread_lateral: np.ndarray, u: np.ndarray, f: np.ndarray, *, cfg,
+               rng: np.random.Generator) -> RiserFit | None:
+    """Search the nearest visible riser among label-0 points.
+
+    points0: (M, 3) label-0 points. tread_centres: (K >= 2, 3) ordered by step index;
+    tread_indices: (K,) step indices; tread_lateral: (K, 2) min/max of each tread's inliers
+    along the lateral axis cross(u, f). u: stair up; f: forward from the centres (unit,
+    orthogonal to u). cfg: ModelingConfig (riser_* fields, plane fit settings).
+    Candidates, nearest first: the riser in front of tread 1, then those between
+    consecutive treads whose indices differ by 1; at most cfg.riser_max_candidates.
+    """
+    k = tread_centres.shape[0]
+    if k < 2 or points0.shape[0] < cfg.riser_min_points or cfg.riser_max_candidates == 0:
+        return None
+    lat_axis = np.cross(u, f)
+    h0, s0, l0 = points0 @ u, points0 @ f, points0 @ lat_axis
+    hc, sc = tread_centres @ u, tread_centres @ f
+    n12 = float(tread_indices[1] - tread_indices[0])
+    rise = (hc[1] - hc[0]) / n12  # signed: > 0 ascending
+    going = (sc[1] - sc[0]) / n12
+
+    # (index pair, height band, forward band, lateral band)
+    cands = [((0, int(tread_indices[0])), (hc[0] - rise, hc[0]), (sc[0] - going, sc[0]),
+              tuple(tread_lateral[0]))]
+    for i in range(k - 1):
+        if tread_indices[i + 1] - tread_indices[i] == 1:
+            lat = (min(tread_lateral[i, 0], tread_lateral[i + 1, 0]),
+                   max(tread_lateral[i, 1], tread_lateral[i + 1, 1]))
+            cands.append(((int(tread_indices[i]), int(tread_indices[i + 1])),
+                          (hc[i], hc[i + 1]), (sc[i], sc[i + 1]), lat))
+
+    max_tilt = np.sin(np.radians(cfg.riser_max_tilt_deg))
+    min_facing = np.cos(np.radians(cfg.riser_max_yaw_deg))
+    for between, hb, sb, lb in cands[: cfg.riser_max_candidates]:
+        h_lo, h_hi = min(hb), max(hb)
+        margin = cfg.riser_margin_frac * (h_hi - h_lo)
+        s_lo, s_hi = min(sb), max(sb)
+        mask = ((h0 > h_lo + margin) & (h0 < h_hi - margin)
+                & (s0 > s_lo) & (s0 < s_hi)
+                & (l0 > lb[0] - cfg.riser_lateral_margin_m)
+                & (l0 < lb[1] + cfg.riser_lateral_margin_m))
+        ncand = int(mask.sum())
+        if ncand < cfg.riser_min_points:
+            continue
+        fit: PlaneFit | None = fit_plane(points0[mask], dist_m=cfg.plane_dist_m,
+                                         iters=cfg.ransac_iters, rng=rng,
+                                         method=cfg.plane_method,
+                                         score_points=cfg.ransac_score_points,
+                                         refine_iters=cfg.refine_iters,
+                     confidence=cfg.ransac_confidence)
+        if fit is None or fit.num_inliers < cfg.riser_min_points:
+            continue
+        if fit.num_inliers < cfg.riser_min_inlier_ratio * ncand:
+            continue
+        n = fit.normal if fit.normal @ f < 0 else -fit.normal  # face the stair's start
+        if abs(n @ u) > max_tilt or -(n @ f) < min_facing:
+            continue
+        return RiserFit(normal=n, center=fit.center, between=between,
+                        num_candidates=ncand, num_inliers=fit.num_inliers)
+    return None

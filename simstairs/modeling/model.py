@@ -1,0 +1,406 @@
+"""Stair modeling from labelled points: `model_stairs` -> `StairModel` (DESIGN §6).
+
+Pipeline: validate -> group by label (drop tiny groups) -> RANSAC + least-squares plane per
+group (split groups holding two height clusters) -> orient normals up -> measurement
+correction R (Eq. 7) -> corrected centres R c (Eq. 8) -> step height and depth (Eq. 5/6).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import ModelingConfig, as_config
+from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
+                         minimal_rotation, stair_up, tread_forward)
+from .grouping import group_by_label, split_by_height
+from .params import step_parameters
+from .planes import PlaneFit, fit_plane
+
+__all__ = ["Tread", "StairModel", "model_stairs"]
+
+
+def _frozen(a) -> np.ndarray:
+    arr = np.array(a, dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Tread:
+    """One modelled tread, in the input frame of `model_stairs`.
+
+    index: step order after grouping/splitting (the label, shifted up by one for every tread
+      split off below it). label: the input label the tread's points carried.
+    center: (3,) m, mean of the plane inliers. normal: (3,) unit, oriented up.
+    offset: plane n . p + offset = 0 (m). num_points: points in the group; num_inliers,
+    inlier_ratio = num_inliers / num_points. plane_rms_m: RMS inlier distance to the plane.
+    extent_m: (2,) m, inlier extent along the corrected forward (z) and lateral (x) axes.
+    """
+
+    index: int
+    label: int
+    center: np.ndarray
+    normal: np.ndarray
+    offset: float
+    num_points: int
+    num_inliers: int
+    inlier_ratio: float
+    plane_rms_m: float
+    extent_m: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class StairModel:
+    """Result of `model_stairs`. Vectors are in the input frame unless named corrected.
+
+    num_treads, treads: ordered by index (nearest step first).
+    step_height_m, step_depth_m: overall rise (positive magnitude) and going, m; None when
+      undefined (fewer than two treads). step_heights_m, step_depths_m: per consecutive pair
+      `pairs` (p, n), divided by n - p; heights are signed along `direction` (positive when
+      the pair agrees with the overall direction).
+    direction: "up" (step 2 above step 1), "down", or "unknown" (fewer than two treads).
+    correction_method: what was applied: "tread_riser", "tread" (tread normal only),
+      "pca", "gravity", "none", or "identity" (nothing to correct from).
+    R: (3, 3) rotation, P_correct = R P; rows are the corrected x (right), y (down), z
+      (forward: step 1 towards step 2, horizontal) axes in the input frame.
+    up: (3,) the up axis the measurement used (= -R[1]).
+    riser_normal: (3,) normal of the riser used for the correction, or None.
+    centers_corrected: (K, 3) R @ centre for each tread.
+    navigation: ((centre, normal), ...) per tread, the paper's navigation list.
+    timing_s: wall time per stage (validate, grouping, plane_fit, correction, params, total).
+    reason: empty when h and d are defined, else why not. notes: non-fatal remarks.
+    """
+
+    num_treads: int
+    treads: tuple[Tread, ...]
+    step_height_m: float | None
+    step_depth_m: float | None
+    step_heights_m: tuple[float, ...]
+    step_depths_m: tuple[float, ...]
+    pairs: tuple[tuple[int, int], ...]
+    direction: str
+    correction_method: str
+    R: np.ndarray
+    up: np.ndarray
+    riser_normal: np.ndarray | None
+    centers_corrected: np.ndarray
+    navigation: tuple[tuple[np.ndarray, np.ndarray], ...]
+    timing_s: dict[str, float] = field(default_factory=dict)
+    reason: str = ""
+    notes: tuple[str, ...] = ()
+
+    def to_json_dict(self) -> dict:
+        """Plain-JSON view (lists, floats, None where undefined; never NaN)."""
+        return {
+            "num_treads": self.num_treads,
+            "step_height_m": _num(self.step_height_m),
+            "step_depth_m": _num(self.step_depth_m),
+            "step_heights_m": [_num(v) for v in self.step_heights_m],
+            "step_depths_m": [_num(v) for v in self.step_depths_m],
+            "pairs": [list(p) for p in self.pairs],
+            "direction": self.direction,
+            "treads": [
+                {
+                    "index": t.index,
+                    "label": t.label,
+                    "center": _vec(t.center),
+                    "normal": _vec(t.normal),
+                    "offset": _num(t.offset),
+                    "num_points": t.num_points,
+                    "num_inliers": t.num_inliers,
+                    "inlier_ratio": _num(t.inlier_ratio),
+                    "plane_rms_m": _num(t.plane_rms_m),
+                    "extent_m": _vec(t.extent_m),
+                }
+                for t in self.treads
+            ],
+            "correction": {
+                "method": self.correction_method,
+                "R": [_vec(row) for row in self.R],
+                "up": _vec(self.up),
+                "riser_normal": None if self.riser_normal is None else _vec(self.riser_normal),
+            },
+            "timing_s": {k: _num(v) for k, v in self.timing_s.items()},
+            "reason": self.reason,
+            "notes": list(self.notes),
+        }
+
+
+def _num(v) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _vec(v) -> list:
+    return [_num(x) for x in np.asarray(v).tolist()]
+
+
+# ----------------------------------------------------------------------------- validation
+
+def _validate(points, labels, up):
+    """Return (points (N, 3) float64, labels (N,) int64, up (3,) unit or None).
+    Raises ValueError naming the argument and what was received."""
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"points must be a numeric (N, 3) array; got {type(points).__name__}: {exc}") from None
+    if pts.size == 0 and pts.ndim in (1, 2) and (pts.ndim == 1 or pts.shape[1] in (0, 3)):
+        pts = pts.reshape(0, 3)  # an empty cloud is valid input: handled as "empty cloud"
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3); got shape {pts.shape}")
+    bad = ~np.isfinite(pts)
+    if bad.any():
+        rows = np.flatnonzero(bad.any(axis=1))
+        raise ValueError(f"points must be finite; got {rows.size} rows with NaN/inf "
+                         f"(first at row {int(rows[0])}: {pts[rows[0]].tolist()})")
+
+    lab = np.asarray(labels)
+    if lab.ndim != 1:
+        raise ValueError(f"labels must have shape (N,); got shape {lab.shape}")
+    if lab.shape[0] != pts.shape[0]:
+        raise ValueError(f"labels must have one entry per point: points has {pts.shape[0]} rows, "
+                         f"labels has shape {lab.shape}")
+    if lab.dtype.kind == "b" or lab.dtype.kind not in "iuf":
+        raise ValueError(f"labels must be integers; got dtype {lab.dtype}")
+    if lab.dtype.kind == "f":
+        # Text loaders return floats; accept them only when every value is a whole number.
+        frac = ~np.isfinite(lab) | (lab != np.round(lab))
+        if frac.any():
+            i = int(np.flatnonzero(frac)[0])
+            raise ValueError(f"labels must be integers; got non-integer value {lab[i]!r} at index {i}")
+    if lab.size and lab.min() < 0:
+        i = int(np.argmin(lab))
+        raise ValueError(f"labels must be >= 0; got {lab[i]!r} at index {i}")
+    lab = lab.astype(np.int64)
+
+    u = None
+    if up is not None:
+        u = np.asarray(up, dtype=np.float64)
+        if u.shape != (3,):
+            raise ValueError(f"up must have shape (3,); got shape {u.shape}")
+        norm = float(np.linalg.norm(u))
+        if not math.isfinite(norm) or norm < 1e-9:
+            raise ValueError(f"up must be a finite non-zero 3-vector; got {u.tolist()}")
+        u = u / norm
+    return pts, lab, u
+
+
+# ----------------------------------------------------------------------------- modeling
+
+@dataclass(frozen=True, eq=False)
+class _Piece:
+    """Internal: one tread candidate after fitting (global point indices)."""
+
+    label: int
+    index: int
+    idx: np.ndarray       # (M,) indices into the cloud of the candidate's points
+    fit: PlaneFit         # fitted on points[idx]; fit.inliers index into idx
+    normal: np.ndarray    # oriented up
+    offset: float
+
+
+def _orient(fit: PlaneFit, up_ref: np.ndarray) -> tuple[np.ndarray, float]:
+    if fit.normal @ up_ref < 0:
+        return -fit.normal, -fit.offset
+    return fit.normal, fit.offset
+
+
+def _fit(points: np.ndarray, cfg: ModelingConfig, rng: np.random.Generator) -> PlaneFit | None:
+    return fit_plane(points, dist_m=cfg.plane_dist_m, iters=cfg.ransac_iters, rng=rng,
+                     method=cfg.plane_method, score_points=cfg.ransac_score_points,
+                     refine_iters=cfg.refine_iters,
+                     confidence=cfg.ransac_confidence)
+
+
+def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
+    """Plane per label group; split groups with several height clusters; renumber."""
+    fitted = []  # (label, idx, fit, normal, offset, pieces or None)
+    for label, gidx in groups:
+        gp = pts[gidx]
+        fit = _fit(gp, cfg, rng)
+        if fit is None:
+            notes.append(f"label {label}: plane fit failed")
+            continue
+        normal, offset = _orient(fit, up_ref)
+        heights = (gp - fit.center) @ normal
+        parts = split_by_height(heights, cfg.split_gap_m, cfg.min_points, cfg.split_sparse_frac,
+                                cfg.split_min_frac)
+        pieces = None
+        if len(parts) > 1:
+            pieces = []
+            for part in parts:  # ordered by increasing height along this group's normal
+                pf = _fit(gp[part], cfg, rng)
+                if pf is not None:
+                    pn, po = _orient(pf, up_ref)
+                    pieces.append((gidx[part], pf, pn, po))
+            if len(pieces) < 2:
+                pieces = None
+            else:
+                notes.append(f"label {label}: split into {len(pieces)} treads")
+        fitted.append((label, gidx, fit, normal, offset, pieces))
+
+    out: list[_Piece] = []
+    shift = 0
+    for label, gidx, fit, normal, offset, pieces in fitted:
+        if pieces is None:
+            out.append(_Piece(label, label + shift, gidx, fit, normal, offset))
+            continue
+        # Order the pieces like the steps: from the other groups, does height grow with label?
+        others = [(lb, f.center) for lb, _, f, _, _, p in fitted if lb != label and p is None]
+        if others:
+            lbs = np.array([lb for lb, _ in others] + [label], dtype=np.float64)
+            hs = np.array([c @ normal for _, c in others] + [pts[gidx].mean(axis=0) @ normal])
+            slope = float((lbs - lbs.mean()) @ (hs - hs.mean()))
+            ordered = pieces if slope >= 0 else pieces[::-1]
+        else:  # nothing to compare with: nearest to the origin (the camera) first
+            ordered = sorted(pieces, key=lambda p: float(np.linalg.norm(p[1].center)))
+        for j, (pidx, pf, pn, po) in enumerate(ordered):
+            out.append(_Piece(label, label + shift + j, pidx, pf, pn, po))
+        shift += len(ordered) - 1
+    return out
+
+
+def _no_model(reason: str, up_ref: np.ndarray, timing: dict, t0: float,
+              notes: list[str], treads: tuple[Tread, ...] = (),
+              R: np.ndarray | None = None, method: str = "identity") -> StairModel:
+    R = np.eye(3) if R is None else R
+    timing["total"] = time.perf_counter() - t0
+    centers = np.array([t.center for t in treads]).reshape(-1, 3)
+    return StairModel(
+        num_treads=len(treads), treads=treads, step_height_m=None, step_depth_m=None,
+        step_heights_m=(), step_depths_m=(), pairs=(), direction="unknown",
+        correction_method=method, R=_frozen(R),
+        up=_frozen(-R[1] if method != "identity" else up_ref), riser_normal=None,
+        centers_corrected=_frozen(centers @ R.T),
+        navigation=tuple((t.center, t.normal) for t in treads),
+        timing_s=timing, reason=reason, notes=tuple(notes))
+
+
+def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
+                 rng: np.random.Generator | None = None) -> StairModel:
+    """Model a staircase from labelled points.
+
+    points: (N, 3) float, metres. By default the camera optical frame (x right, y down,
+      z forward); any frame works when `up` is given.
+    labels: (N,) int >= 0: 0 = non-step, k >= 1 = step order (1 = nearest step). Float
+      arrays holding whole numbers are accepted (text loaders).
+    up: optional (3,) up vector in the points' frame (e.g. gravity-up from an IMU; (0, 0, 1)
+      for a z-up world cloud). It orients plane normals (dot(normal, up) > 0) and is the
+      vertical axis of correction "gravity". When None, (0, -1, 0) (camera up in the optical
+      frame) orients the normals: right for any camera pitched less than 90 deg. Orienting by
+      an up axis rather than towards the camera keeps the result independent of the origin.
+    cfg: ModelingConfig (None: defaults) or a mapping of its fields.
+    rng: Generator for RANSAC sampling; None uses np.random.default_rng(0) so results are
+      reproducible (no global random state is touched).
+
+    Returns a StairModel (see its docstring). Bad data that still allows an answer (empty
+    cloud, no step labels, a single tread) gives a model with `reason` set and h, d None;
+    malformed input raises ValueError naming the argument.
+    """
+    t0 = time.perf_counter()
+    cfg = as_config(cfg)
+    pts, lab, up_given = _validate(points, labels, up)
+    if cfg.correction == "gravity" and up_given is None:
+        raise ValueError("up must be given when cfg.correction == 'gravity'; got None")
+    if rng is None:
+        rng = np.random.default_rng(0)
+    elif not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator or None; got {type(rng).__name__}")
+    up_ref = CAM_UP if up_given is None else up_given
+    timing = {"validate": time.perf_counter() - t0}
+    notes: list[str] = []
+
+    if pts.shape[0] == 0:
+        return _no_model("empty cloud", up_ref, timing, t0, notes)
+    t = time.perf_counter()
+    groups, dropped = group_by_label(lab, cfg.min_points)
+    timing["grouping"] = time.perf_counter() - t
+    if dropped:
+        notes.append(f"labels {dropped} dropped: fewer than {cfg.min_points} points")
+    if not groups:
+        reason = ("no step labels" if not dropped
+                  else f"no step label has >= {cfg.min_points} points")
+        return _no_model(reason, up_ref, timing, t0, notes)
+
+    t = time.perf_counter()
+    pieces = _fit_groups(pts, groups, up_ref, cfg, rng, notes)
+    timing["plane_fit"] = time.perf_counter() - t
+    if not pieces:
+        return _no_model("plane fit failed for every tread group", up_ref, timing, t0, notes)
+
+    t = time.perf_counter()
+    centres = np.array([p.fit.center for p in pieces])
+    normals = np.array([p.normal for p in pieces])
+    indices = np.array([p.index for p in pieces], dtype=np.int64)
+    inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+    R, method, riser = _correction(pts, lab, centres, normals, indices, inlier_pts,
+                                   np.array([p.fit.scatter for p in pieces]), up_given, cfg,
+                                   rng, notes)
+    timing["correction"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    treads = []
+    for p, ip in zip(pieces, inlier_pts):
+        q = ip @ R.T
+        treads.append(Tread(
+            index=int(p.index), label=int(p.label), center=_frozen(p.fit.center),
+            normal=_frozen(p.normal), offset=float(p.offset), num_points=int(p.idx.size),
+            num_inliers=p.fit.num_inliers, inlier_ratio=p.fit.num_inliers / p.idx.size,
+            plane_rms_m=p.fit.rms_m,
+            extent_m=_frozen([np.ptp(q[:, 2]), np.ptp(q[:, 0])])))
+    treads = tuple(treads)
+    if len(treads) < 2:
+        timing["params"] = time.perf_counter() - t
+        return _no_model("single tread: height and depth undefined", up_ref, timing, t0,
+                         notes, treads=treads, R=R, method=method)
+
+    corrected = centres @ R.T
+    pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices, cfg.aggregate)
+    direction = "up" if h > 0 else "down" if h < 0 else "unknown"
+    sign = -1.0 if h < 0 else 1.0
+    timing["params"] = time.perf_counter() - t
+    timing["total"] = time.perf_counter() - t0
+    return StairModel(
+        num_treads=len(treads), treads=treads, step_height_m=abs(h), step_depth_m=d,
+        step_heights_m=tuple(float(v) for v in sign * h_pairs),
+        step_depths_m=tuple(float(v) for v in d_pairs), pairs=tuple(pairs),
+        direction=direction, correction_method=method, R=_frozen(R), up=_frozen(-R[1]),
+        riser_normal=None if riser is None else _frozen(riser.normal),
+        centers_corrected=_frozen(corrected),
+        navigation=tuple((tr.center, tr.normal) for tr in treads),
+        timing_s=timing, reason="", notes=tuple(notes))
+
+
+def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_given, cfg,
+                rng, notes) -> tuple[np.ndarray, str, RiserFit | None]:
+    """Choose and compute R (see `correction` module docstring). Returns (R, method, riser)."""
+    mode = cfg.correction
+    if mode == "none":
+        return np.eye(3), "none", None
+    u = up_given if mode == "gravity" else stair_up(normals, scatters, cfg.up_source,
+                                                    cfg.normal_consensus_deg)
+    f_c = centre_forward(centres, u)
+    riser = None
+    if mode != "pca" and f_c is not None:
+        lat_axis = np.cross(u, f_c)
+        lateral = np.array([[(ip @ lat_axis).min(), (ip @ lat_axis).max()] for ip in inlier_pts])
+        riser = find_riser(pts[lab == 0], centres, indices, lateral, u, f_c, cfg=cfg, rng=rng)
+    if riser is not None:
+        f = -riser.normal
+        method = "gravity" if mode == "gravity" else "tread_riser"
+    elif mode == "tread_riser":
+        notes.append("no riser found: only the tread normal was aligned")
+        return minimal_rotation(u), "tread", None
+    else:
+        f = f_c if f_c is not None else tread_forward(inlier_pts[0], centres[0], u)
+        if f is None:
+            notes.append("no ascent direction: only the up axis was aligned")
+            return minimal_rotation(u), "tread" if mode != "gravity" else "gravity", None
+        method = "gravity" if mode == "gravity" else "pca"
+    return frame_from_up_forward(u, f), method, riser

@@ -1,0 +1,500 @@
+"""RealSense D455-like depth noise model (DESIGN.md section 5), pure numpy/scipy.
+
+`apply_noise` turns a clean rendered z-depth image into what a left-reference active-stereo
+D4xx camera would output, in the disparity domain, for one frame:
+
+1. Geometry-only invalidation, from the clean depth:
+   - stereo occlusion shadow: the second (right) imager sits `baseline_m` to the +x side of
+     the depth (left) imager; a pixel whose 3D point is hidden from the right imager is
+     invalid. The shadow therefore falls on the background just LEFT of foreground objects
+     (in image columns), with a width of f*B*(1/z_fg - 1/z_bg) px.
+   - left invalid band: columns u < f*B/z(u, v), which the right imager cannot see.
+2. Flying (mixed) pixels at depth jumps > `flying_pixel_jump_m` between 4-neighbours: with
+   probability `flying_pixels_prob` a pixel on either side of the jump takes a disparity
+   t*d + (1-t)*d_other, t ~ U(0, 1), d_other the disparity across its largest jump. They stay
+   valid (mask `flying`).
+3. Disparity noise: d = f*B/z, d' = d + e + u(x, y), e ~ N(0, sigma_d) i.i.d. per pixel with
+   sigma_d ~ U(sigma_d_px_range) per frame, u a spatially correlated field (std
+   `undulation_px`, correlation length `undulation_scale_px`); d' is quantised to
+   `subpixel_px`, then z' = f*B/d' to `depth_unit_m`. To first order
+   sigma_z = z^2 * sigma_d / (f*B); the disparity is unbiased, so z' carries the second-order
+   bias E[z'] = z * (1 + sigma_d^2 / d^2) of a real stereo camera.
+4. Out of range: measured z' outside [min_range_m, max_range_m], a disparity above
+   `max_disparity_px` (the disparity search range sets the minimum Z), or d' <= 0.
+5. Dropout in spatially correlated blobs (sunlight wash-out, low texture): threshold a
+   smooth unit-variance Gaussian random field at its (1 - dropout_fraction) quantile, so each
+   pixel drops with probability exactly `dropout_fraction`; per-material dropout likewise
+   with a second field and a per-pixel threshold from `material_dropout`.
+
+Randomness: only the `rng` argument. Each call draws exactly one fixed-size block from it
+(seeds for independent per-component streams), whatever the config, so the caller's later
+draws do not depend on the noise settings, and toggling one artefact leaves the others'
+random values unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
+from numbers import Integral, Real
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.ndimage import gaussian_filter, gaussian_filter1d
+from scipy.special import ndtri
+
+from .camera import Intrinsics
+
+__all__ = [
+    "MASK_NAMES",
+    "NOISE_PRESETS",
+    "NoiseConfig",
+    "NoisyDepth",
+    "apply_noise",
+    "noise_preset",
+]
+
+# Keys of NoisyDepth.masks. All but `flying` are causes of invalidity; they may overlap.
+MASK_NAMES: tuple[str, ...] = ("no_surface", "out_of_range", "shadow", "left_band", "dropout",
+                               "material", "flying")
+
+# Materials of procgen.spec.MATERIALS; listed in every preset because OmegaConf merges dicts
+# key by key (a preset can set a material to 0 but cannot delete a key it does not list).
+_MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
+
+
+def _d455_materials() -> dict[str, float]:
+    # Specular surfaces scatter the projector pattern away or mirror the emitter: bare metal
+    # drops most, glazed tile and gloss paint a little; matte materials not at all.
+    return {"concrete": 0.0, "wood": 0.0, "carpet": 0.0, "tile": 0.05, "painted": 0.02,
+            "metal": 0.3, "stone": 0.0, "plaster": 0.0}
+
+
+@dataclass
+class NoiseConfig:
+    """Depth-noise schema (structured config; Hydra group `sensor`, key `noise`).
+
+    Defaults are the "d455" preset. Lengths in metres, disparities and scales in pixels of the
+    depth image, probabilities and fractions in [0, 1].
+
+    enabled: False returns the clean depth untouched (no-surface pixels -> 0, nothing else).
+    sigma_d_px_range: (lo, hi) per-pixel disparity noise std, drawn U(lo, hi) once per frame
+        (lo == hi for a fixed value). 0.08 px is Intel's good-texture figure; measured D4xx
+        noise is 2-3x that.
+    undulation_px: std (px) of the low-frequency correlated disparity error.
+    undulation_scale_px: its correlation length: sigma (px) of the Gaussian kernel smoothing
+        white noise (field autocorrelation exp(-r^2 / (4 scale^2))).
+    subpixel_px: disparity quantisation step (px); 1/32 px is the D4xx disparity resolution
+        (librealsense: 5 fractional bits). 0 disables.
+    depth_unit_m: output depth quantisation (Z16 with 1 mm units). 0 disables.
+    min_range_m, max_range_m: measured depths outside [min, max] are invalid (max may be inf).
+    max_disparity_px: disparity search range (D4xx: 126 px), so Z >= f*B/126 (0.34 m at 848
+        wide, 0.51 m at 1280). inf disables.
+    stereo_shadow, left_band: enable the two stereo-geometry invalidations.
+    flying_pixels_prob: probability that a pixel at a depth jump becomes a mixed pixel.
+    flying_pixel_jump_m: depth difference (m) between 4-neighbours that counts as a jump.
+    dropout_fraction: expected fraction of otherwise-valid pixels lost in blobs.
+    dropout_blob_scale_px: correlation length (px) of the dropout field.
+    material_dropout: per-material probability that a pixel of that material drops out (in
+        blobs); names absent from it, and pixels without a material, never drop for this cause;
+        names in it that the scene does not use are ignored.
+    material_blob_scale_px: correlation length (px) of the material-dropout field.
+    """
+
+    enabled: bool = True
+    sigma_d_px_range: tuple[float, float] = (0.05, 0.25)
+    undulation_px: float = 0.05
+    undulation_scale_px: float = 40.0
+    subpixel_px: float = 0.03125
+    depth_unit_m: float = 0.001
+    min_range_m: float = 0.4
+    max_range_m: float = 6.0
+    max_disparity_px: float = 126.0
+    stereo_shadow: bool = True
+    left_band: bool = True
+    flying_pixels_prob: float = 0.3
+    flying_pixel_jump_m: float = 0.1
+    dropout_fraction: float = 0.03
+    dropout_blob_scale_px: float = 12.0
+    material_dropout: dict[str, float] = field(default_factory=_d455_materials)
+    material_blob_scale_px: float = 6.0
+
+    def __post_init__(self) -> None:
+        # OmegaConf hands sequences and mappings over as list / dict: normalise them so that
+        # a config loaded from YAML compares equal to the same preset built in Python.
+        if isinstance(self.sigma_d_px_range, (list, tuple)):
+            self.sigma_d_px_range = tuple(self.sigma_d_px_range)
+        if isinstance(self.material_dropout, Mapping):
+            self.material_dropout = dict(self.material_dropout)
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field and the value received."""
+        o = "NoiseConfig"
+        for name in ("enabled", "stereo_shadow", "left_band"):
+            v = getattr(self, name)
+            if not isinstance(v, (bool, np.bool_)):
+                raise ValueError(f"{o}.{name} must be a bool, got {v!r}")
+        r = self.sigma_d_px_range
+        if (not isinstance(r, (tuple, list)) or len(r) != 2
+                or not all(_is_real(x) and math.isfinite(x) and x >= 0 for x in r)
+                or r[0] > r[1]):
+            raise ValueError(f"{o}.sigma_d_px_range must be [lo, hi] with 0 <= lo <= hi "
+                             f"(px), got {r!r}")
+        _nonneg(o, "undulation_px", self.undulation_px)
+        _positive(o, "undulation_scale_px", self.undulation_scale_px)
+        _nonneg(o, "subpixel_px", self.subpixel_px)
+        _nonneg(o, "depth_unit_m", self.depth_unit_m)
+        _nonneg(o, "min_range_m", self.min_range_m)
+        _positive(o, "max_range_m", self.max_range_m, allow_inf=True)
+        if not self.min_range_m < self.max_range_m:
+            raise ValueError(f"{o}.min_range_m must be < max_range_m, got min_range_m="
+                             f"{self.min_range_m!r}, max_range_m={self.max_range_m!r}")
+        _positive(o, "max_disparity_px", self.max_disparity_px, allow_inf=True)
+        _probability(o, "flying_pixels_prob", self.flying_pixels_prob)
+        _positive(o, "flying_pixel_jump_m", self.flying_pixel_jump_m)
+        _probability(o, "dropout_fraction", self.dropout_fraction)
+        _positive(o, "dropout_blob_scale_px", self.dropout_blob_scale_px)
+        if not isinstance(self.material_dropout, Mapping):
+            raise ValueError(f"{o}.material_dropout must be a mapping name -> probability, "
+                             f"got {self.material_dropout!r}")
+        for k, v in self.material_dropout.items():
+            if not isinstance(k, str):
+                raise ValueError(f"{o}.material_dropout keys must be str, got {k!r}")
+            _probability(o, f"material_dropout[{k!r}]", v)
+        _positive(o, "material_blob_scale_px", self.material_blob_scale_px)
+
+
+def _is_real(x) -> bool:
+    return isinstance(x, Real) and not isinstance(x, bool) and not math.isnan(x)
+
+
+def _nonneg(owner: str, name: str, v) -> None:
+    if not (_is_real(v) and math.isfinite(v) and v >= 0):
+        raise ValueError(f"{owner}.{name} must be a finite number >= 0, got {v!r}")
+
+
+def _positive(owner: str, name: str, v, allow_inf: bool = False) -> None:
+    if not (_is_real(v) and (allow_inf or math.isfinite(v)) and v > 0):
+        raise ValueError(f"{owner}.{name} must be a {'' if allow_inf else 'finite '}number > 0, "
+                         f"got {v!r}")
+
+
+def _probability(owner: str, name: str, v) -> None:
+    if not (_is_real(v) and 0.0 <= v <= 1.0):
+        raise ValueError(f"{owner}.{name} must be in [0, 1], got {v!r}")
+
+
+_NOISE_PRESETS: dict[str, NoiseConfig] = {
+    # A perfect depth sensor: output == input wherever there is a surface.
+    "clean": NoiseConfig(
+        enabled=False, sigma_d_px_range=(0.0, 0.0), undulation_px=0.0, subpixel_px=0.0,
+        depth_unit_m=0.0, min_range_m=0.0, max_range_m=math.inf, max_disparity_px=math.inf,
+        stereo_shadow=False, left_band=False, flying_pixels_prob=0.0, dropout_fraction=0.0,
+        material_dropout={m: 0.0 for m in _MATERIALS}),
+    "d455": NoiseConfig(),
+    # Outdoor / worn unit: more noise and undulation, large sunlight wash-out blobs, more
+    # mixed pixels, more specular loss.
+    "d455_harsh": NoiseConfig(
+        sigma_d_px_range=(0.15, 0.4), undulation_px=0.15, undulation_scale_px=60.0,
+        flying_pixels_prob=0.6, dropout_fraction=0.12, dropout_blob_scale_px=30.0,
+        material_dropout={"concrete": 0.0, "wood": 0.0, "carpet": 0.0, "tile": 0.15,
+                          "painted": 0.08, "metal": 0.5, "stone": 0.0, "plaster": 0.03},
+        material_blob_scale_px=8.0),
+}
+NOISE_PRESETS: tuple[str, ...] = tuple(_NOISE_PRESETS)
+
+
+def noise_preset(name: str) -> NoiseConfig:
+    """A fresh NoiseConfig for a named preset: "clean", "d455", "d455_harsh"."""
+    if name not in _NOISE_PRESETS:
+        raise ValueError(f"unknown noise preset name={name!r}; known: {', '.join(NOISE_PRESETS)}")
+    p = _NOISE_PRESETS[name]
+    return NoiseConfig(**{f.name: getattr(p, f.name) for f in fields(p)})
+
+
+@dataclass(frozen=True)
+class NoisyDepth:
+    """One noisy depth frame.
+
+    depth_m: (H, W) float32, metres, z-depth; 0 where invalid.
+    valid: (H, W) bool, depth_m > 0.
+    sigma_d_px: the per-pixel disparity noise std (px) drawn for this frame (0 when disabled).
+    masks: name -> (H, W) bool, one per cause (see MASK_NAMES); causes may overlap:
+        no_surface (clean depth 0 / nan / inf), out_of_range, shadow, left_band, dropout,
+        material, and flying (mixed pixels; NOT a cause of invalidity). Each cause mask only
+        covers pixels that have a surface. valid == ~(union of all but `flying`).
+    """
+
+    depth_m: np.ndarray
+    valid: np.ndarray
+    sigma_d_px: float
+    masks: dict[str, np.ndarray]
+
+
+# ---------------------------------------------------------------------------------------------
+# Smooth random fields
+
+
+@lru_cache(maxsize=32)
+def _field_plan(n_rows: int, n_cols: int, scale_px: float):
+    """Coarse-grid plan for a unit-variance Gaussian random field of correlation length scale_px.
+
+    White noise on a grid of spacing `step` = scale/2 px (2 grid cells per kernel sigma) is
+    Gaussian-filtered (periodic, padded so that the wrap never couples image cells) and
+    bilinearly upsampled. Bilinear interpolation lowers the variance between grid nodes; the
+    exact per-pixel variance is known (the covariance is separable), so the interpolation
+    weights are divided by its square root: every pixel is then exactly N(0, 1), which makes
+    quantile thresholds exact in expectation. Arrays returned are read-only.
+    """
+    step = max(1.0, scale_px / 2.0)
+    sigma_c = scale_px / step
+    pad = int(math.ceil(4.0 * sigma_c)) + 1
+
+    def axis(n: int):
+        t = np.arange(n, dtype=np.float64) / step + pad
+        i0 = np.floor(t).astype(np.intp)
+        frac = t - i0
+        n_coarse = int(i0[-1]) + 2 + pad
+        delta = np.zeros(n_coarse)
+        delta[n_coarse // 2] = 1.0
+        k = gaussian_filter1d(delta, sigma_c, mode="wrap")  # the filter's impulse response
+        var = float(np.dot(k, k))
+        rho1 = float(np.dot(k, np.roll(k, 1))) / var       # lag-1 correlation of the field
+        v = ((1 - frac) ** 2 + frac ** 2 + 2 * frac * (1 - frac) * rho1) * var
+        s = 1.0 / np.sqrt(v)
+        w0 = ((1 - frac) * s).astype(np.float32)
+        w1 = (frac * s).astype(np.float32)
+        for a in (i0, w0, w1):
+            a.setflags(write=False)
+        return i0, w0, w1, n_coarse
+
+    return axis(n_rows), axis(n_cols), sigma_c
+
+
+def _unit_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator) -> np.ndarray:
+    """(H, W) float32 stationary Gaussian field, N(0, 1) at every pixel, correlation ~ scale_px."""
+    (iy, wy0, wy1, ny), (ix, wx0, wx1, nx), sigma_c = _field_plan(shape[0], shape[1],
+                                                                  float(scale_px))
+    g = rng.standard_normal((ny, nx), dtype=np.float32)
+    g = gaussian_filter(g, sigma_c, mode="wrap")
+    rows = g[iy] * wy0[:, None] + g[iy + 1] * wy1[:, None]        # (H, nx)
+    out = rows[:, ix]
+    out *= wx0
+    out += rows[:, ix + 1] * wx1
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Stereo geometry
+
+
+def _stereo_shadow(disp: np.ndarray, cols: np.ndarray, surface: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels whose point the right imager (at +x) cannot see.
+
+    A point at left column u projects to right column u_r = u - d. Along the epipolar line
+    (image row) the right imager's ray to it crosses the left-visible surface at columns
+    u' > u, and is blocked iff some u' > u has u_r(u') < u_r(u): a running minimum from the
+    right, a per-row z-buffer. Pixels without a surface have d = 0 and never block.
+    """
+    u_r = cols - disp
+    run_min = np.minimum.accumulate(u_r[:, ::-1], axis=1)[:, ::-1]
+    blocked = np.zeros_like(surface)
+    # 1e-3 px guards float rounding on surfaces that are exactly monotone.
+    np.less(run_min[:, 1:], u_r[:, :-1] - 1e-3, out=blocked[:, :-1])
+    blocked &= surface
+    return blocked
+
+
+def _flying_pixels(z: np.ndarray, disp: np.ndarray, surface: np.ndarray, jump_m: float,
+                   prob: float, rng: np.random.Generator):
+    """Mixed pixels at depth jumps.
+
+    Returns (mask (H, W) bool, (n,) float32 new disparities, (rows, cols) of those n pixels).
+    """
+    H, W = z.shape
+    jump_h = surface[:, :-1] & surface[:, 1:] & (np.abs(z[:, 1:] - z[:, :-1]) > jump_m)
+    jump_v = surface[:-1, :] & surface[1:, :] & (np.abs(z[1:, :] - z[:-1, :]) > jump_m)
+    cand = np.zeros((H, W), dtype=bool)
+    cand[:, :-1] |= jump_h
+    cand[:, 1:] |= jump_h
+    cand[:-1, :] |= jump_v
+    cand[1:, :] |= jump_v
+    rows, cols = np.nonzero(cand)
+    keep = rng.random(rows.size) < prob
+    rows, cols = rows[keep], cols[keep]
+    # Mix towards the neighbour across the largest jump (zero-padded: no surface = no jump).
+    zp = np.pad(np.where(surface, z, 0.0), 1)
+    dp = np.pad(disp, 1)
+    r, c = rows + 1, cols + 1
+    best = np.zeros(rows.size, dtype=z.dtype)
+    d_other = disp[rows, cols].copy()
+    for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        zn = zp[r + dr, c + dc]
+        jump = np.where(zn > 0, np.abs(zn - z[rows, cols]), 0.0)
+        better = jump > best
+        best = np.where(better, jump, best)
+        d_other = np.where(better, dp[r + dr, c + dc], d_other)
+    t = rng.random(rows.size).astype(np.float32)
+    d_self = disp[rows, cols]
+    mask = np.zeros((H, W), dtype=bool)
+    mask[rows, cols] = True
+    return mask, (d_self + t * (d_other - d_self)).astype(np.float32), (rows, cols)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids, material_names):
+    if not isinstance(intr, Intrinsics):
+        raise ValueError(f"intr must be an Intrinsics, got {type(intr).__name__}")
+    if not isinstance(cfg, NoiseConfig):
+        raise ValueError(f"cfg must be a NoiseConfig, got {type(cfg).__name__}")
+    cfg.validate()  # configs are mutable dataclasses: check again at the point of use
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if not (_is_real(baseline_m) and math.isfinite(baseline_m) and baseline_m > 0):
+        raise ValueError(f"baseline_m must be a finite number > 0 (metres), got {baseline_m!r}")
+    if not isinstance(depth_m, np.ndarray):
+        raise ValueError(f"depth_m must be a numpy array, got {type(depth_m).__name__}")
+    if depth_m.shape != intr.shape:
+        raise ValueError(f"depth_m must have shape (height, width) = {intr.shape}, "
+                         f"got {depth_m.shape}")
+    if depth_m.dtype not in (np.float32, np.float64):
+        raise ValueError(f"depth_m must be float32 metres (float64 accepted), "
+                         f"got dtype {depth_m.dtype}")
+    depth = depth_m.astype(np.float32, copy=False)
+    if np.any(depth < 0):  # nan compares False: nan is allowed (no surface)
+        raise ValueError(f"depth_m must be >= 0 (0/nan/inf = no surface), got min "
+                         f"{float(np.nanmin(depth))!r}")
+    ids = None
+    if material_ids is not None:
+        ids = np.asarray(material_ids)
+        if ids.shape != intr.shape:
+            raise ValueError(f"material_ids must have shape {intr.shape}, got {ids.shape}")
+        if not np.issubdtype(ids.dtype, np.integer):
+            raise ValueError(f"material_ids must be an integer array, got dtype {ids.dtype}")
+        if material_names is None:
+            raise ValueError("material_names is required when material_ids is given, got None")
+        names = list(material_names)
+        if not all(isinstance(n, str) for n in names):
+            raise ValueError(f"material_names must be strings, got {names!r}")
+        if ids.size and (ids.min() < -1 or ids.max() >= len(names)):
+            raise ValueError(f"material_ids must lie in [-1, {len(names) - 1}] "
+                             f"(len(material_names) = {len(names)}), got range "
+                             f"[{int(ids.min())}, {int(ids.max())}]")
+    return depth, ids
+
+
+# Independent random streams, one per component.
+_S_SIGMA, _S_PIXEL, _S_UNDUL, _S_FLY, _S_DROP, _S_MAT = range(6)
+_N_STREAMS = 6
+
+
+def apply_noise(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: NoiseConfig,
+                rng: np.random.Generator, material_ids: np.ndarray | None = None,
+                material_names: Sequence[str] | None = None) -> NoisyDepth:
+    """Simulate one D455-like depth frame from a clean render (see the module docstring).
+
+    Left-reference stereo: the occlusion shadow lies on the background on the LEFT side of
+    foreground objects (f*B*(1/z_fg - 1/z_bg) px wide), the invalid band at the left image edge.
+
+    depth_m: (H, W) float32 (float64 accepted), metres, clean z-depth in the depth imager's
+        optical frame; 0, nan or inf = no surface. (H, W) == (intr.height, intr.width).
+    intr: intrinsics of the depth (left) imager; f = intr.fx is used for disparity.
+    baseline_m: distance (m) to the right imager, which sits on the +x side.
+    cfg: noise parameters. rng: the only source of randomness (see module docstring).
+    material_ids: optional (H, W) int, index into material_names, -1 = no material.
+    material_names: names for material_ids (required with it).
+    Returns NoisyDepth; same inputs and same rng state give identical bytes.
+    """
+    depth, ids = _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids,
+                               material_names)
+    seeds = rng.integers(0, 2**63 - 1, size=_N_STREAMS, dtype=np.int64)
+    shape = intr.shape
+    surface = np.isfinite(depth) & (depth > 0)
+    no_surface = ~surface
+    masks = {name: np.zeros(shape, dtype=bool) for name in MASK_NAMES}
+    masks["no_surface"] = no_surface
+
+    if not cfg.enabled:
+        out = np.where(surface, depth, np.float32(0.0)).astype(np.float32, copy=False)
+        return NoisyDepth(depth_m=out, valid=surface, sigma_d_px=0.0, masks=masks)
+
+    def stream(i: int) -> np.random.Generator:
+        return np.random.Generator(np.random.PCG64(int(seeds[i])))
+
+    fB = np.float32(intr.fx * baseline_m)  # px * m
+    z = np.where(surface, depth, np.float32(0.0))
+    disp = np.zeros(shape, dtype=np.float32)
+    np.divide(fB, z, out=disp, where=surface)
+    cols = np.arange(shape[1], dtype=np.float32)[None, :]
+
+    # Stereo geometry: from the clean scene, independent of the noise.
+    if cfg.stereo_shadow:
+        masks["shadow"] = _stereo_shadow(disp, cols, surface)
+    if cfg.left_band:
+        masks["left_band"] = surface & (cols < disp)
+
+    # Flying pixels: replace their clean disparity by a mix of both sides of the jump.
+    d = disp
+    if cfg.flying_pixels_prob > 0:
+        fly, d_fly, (fr, fc) = _flying_pixels(z, disp, surface, cfg.flying_pixel_jump_m,
+                                               cfg.flying_pixels_prob, stream(_S_FLY))
+        masks["flying"] = fly
+        d = disp.copy()
+        d[fr, fc] = d_fly
+
+    # Disparity noise: per-frame sigma_d, i.i.d. pixel noise, correlated undulation.
+    lo, hi = (float(x) for x in cfg.sigma_d_px_range)
+    sigma_d = lo + (hi - lo) * float(stream(_S_SIGMA).random())
+    dn = stream(_S_PIXEL).standard_normal(shape, dtype=np.float32)
+    dn *= np.float32(sigma_d)
+    dn += d
+    if cfg.undulation_px > 0:
+        u = _unit_field(shape, cfg.undulation_scale_px, stream(_S_UNDUL))
+        u *= np.float32(cfg.undulation_px)
+        dn += u
+    if cfg.subpixel_px > 0:
+        q = np.float32(cfg.subpixel_px)
+        np.round(dn / q, out=dn)
+        dn *= q
+
+    # Back to depth, then Z16 quantisation.
+    positive = surface & (dn > 0)
+    zn = np.zeros(shape, dtype=np.float32)
+    np.divide(fB, dn, out=zn, where=positive)
+    if cfg.depth_unit_m > 0:
+        unit = np.float32(cfg.depth_unit_m)
+        np.round(zn / unit, out=zn)
+        zn *= unit
+    in_range = positive & (zn >= np.float32(cfg.min_range_m))
+    if math.isfinite(cfg.max_range_m):
+        in_range &= zn <= np.float32(cfg.max_range_m)
+    if math.isfinite(cfg.max_disparity_px):
+        in_range &= dn <= np.float32(cfg.max_disparity_px)
+    masks["out_of_range"] = surface & ~in_range
+
+    # Correlated dropout blobs: P(field > ndtri(1 - p)) == p exactly, per pixel.
+    p = float(cfg.dropout_fraction)
+    if p >= 1.0:
+        masks["dropout"] = surface.copy()
+    elif p > 0.0:
+        f = _unit_field(shape, cfg.dropout_blob_scale_px, stream(_S_DROP))
+        masks["dropout"] = surface & (f > np.float32(ndtri(1.0 - p)))
+
+    if ids is not None:
+        probs = np.array([float(cfg.material_dropout.get(n, 0.0)) for n in material_names],
+                         dtype=np.float64)
+        if np.any(probs > 0):
+            # Threshold per material; the extra last entry (+inf) serves id -1 (no material).
+            thr = np.append(ndtri(1.0 - probs), np.inf).astype(np.float32)
+            f = _unit_field(shape, cfg.material_blob_scale_px, stream(_S_MAT))
+            masks["material"] = surface & (f > thr[ids])
+
+    invalid = no_surface | masks["out_of_range"] | masks["shadow"] | masks["left_band"] \
+        | masks["dropout"] | masks["material"]
+    valid = ~invalid
+    out = np.where(valid, zn, np.float32(0.0))
+    return NoisyDepth(depth_m=out, valid=valid, sigma_d_px=float(sigma_d), masks=masks)
