@@ -15,6 +15,10 @@ from simstairs.config import ConfigError, conf_dir, to_schema
 COMMANDS = {
     "scene": ("simstairs.apps.scene", "simstairs.config:SceneConfig",
               "sample one staircase; write MJCF, mesh, truth JSON and a PNG render"),
+    "generate": ("simstairs.apps.generate", "simstairs.dataset.generate:GenerateConfig",
+                 "render a labeled synthetic dataset (shards + manifest), resumable"),
+    "view": ("simstairs.apps.view", "simstairs.apps.view:ViewConfig",
+             "PNG of one sample: depth, classes, steps, truth centres and normals"),
 }
 
 

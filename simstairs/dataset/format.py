@@ -82,7 +82,8 @@ def write_shard(path: str | os.PathLike, samples: list[Sample]) -> Path:
             info = zipfile.ZipInfo(name + ".npy", date_time=_ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
             buf = io.BytesIO()
-            np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
+            np.lib.format.write_array(buf, np.ascontiguousarray(arr) if arr.ndim else arr,
+                                    allow_pickle=False)
             zf.writestr(info, buf.getvalue(), compresslevel=1)
     os.replace(tmp, path)
     return path

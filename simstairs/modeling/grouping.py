@@ -42,10 +42,11 @@ def split_by_height(heights: np.ndarray, gap_m: float, min_points: int,
     dense when it holds more than max(2, sparse_frac * M) points, so stray points (RANSAC
     outliers, flying pixels) between or around treads neither bridge a gap nor form a
     cluster. Dense bins separated by fewer than gap_m of sparse bins belong to one cluster.
-    A cluster (all points from its first to its last dense bin) counts when it holds at
-    least `min_points` points and `min_frac` of the group. Returns index arrays into
-    `heights` for two or more such clusters, ordered by increasing height; otherwise a
-    single piece holding every index (nothing to split).
+    A cluster (the points from its first to its last dense bin) counts when it holds at
+    least `min_points` points and `min_frac` of the group. With two or more such clusters
+    the group is cut half-way between them, so every point (stray ones too) lands in the
+    nearer cluster's piece; returns those index arrays ordered by increasing height.
+    Otherwise a single piece holding every index (nothing to split).
     """
     m = heights.size
     everything = [np.arange(m)]
@@ -68,9 +69,12 @@ def split_by_height(heights: np.ndarray, gap_m: float, min_points: int,
     lasts = np.concatenate([dense[breaks], dense[-1:]])
     if firsts.size < 2:
         return everything
-    pieces = []
-    for a, b in zip(firsts.tolist(), lasts.tolist()):
-        idx = np.flatnonzero((bins >= a) & (bins <= b))
-        if idx.size >= min_points and idx.size >= min_frac * m:
-            pieces.append(idx)
-    return pieces if len(pieces) > 1 else everything
+    members = [np.count_nonzero((bins >= a) & (bins <= b)) for a, b in zip(firsts, lasts)]
+    keep = [i for i, c in enumerate(members) if c >= min_points and c >= min_frac * m]
+    if len(keep) < 2:
+        return everything
+    # Cut half-way between kept clusters; stray points go to the nearer cluster (the
+    # plane refit treats them as outliers).
+    cuts = np.array([(lasts[i] + firsts[j] + 1) / 2.0 for i, j in zip(keep[:-1], keep[1:])])
+    piece = np.searchsorted(cuts, bins + 0.5)
+    return [np.flatnonzero(piece == j) for j in range(len(keep))]

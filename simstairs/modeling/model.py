@@ -173,10 +173,10 @@ def _validate(points, labels, up):
         frac = ~np.isfinite(lab) | (lab != np.round(lab))
         if frac.any():
             i = int(np.flatnonzero(frac)[0])
-            raise ValueError(f"labels must be integers; got non-integer value {lab[i]!r} at index {i}")
+            raise ValueError(f"labels must be integers; got non-integer value {lab[i].item()!r} at index {i}")
     if lab.size and lab.min() < 0:
         i = int(np.argmin(lab))
-        raise ValueError(f"labels must be >= 0; got {lab[i]!r} at index {i}")
+        raise ValueError(f"labels must be >= 0; got {lab[i].item()!r} at index {i}")
     lab = lab.astype(np.int64)
 
     u = None

@@ -27,7 +27,7 @@ from simstairs.sensor.camera import Intrinsics  # noqa: E402
 
 # optical frame (x right, y down, z forward) -> MuJoCo camera frame (x right, y up, looks -z)
 _OPT_TO_MJ = np.diag([1.0, -1.0, -1.0])
-BACKENDS = ("mujoco", "multiray")
+BACKENDS = ("mujoco", "multiray", "open3d")
 
 
 @dataclass(frozen=True)
@@ -191,11 +191,53 @@ class MultiRayRenderer:
         pass
 
 
+class Open3DRenderer:
+    """Peer backend: Open3D `RaycastingScene` over the scene's triangle mesh (12 triangles a
+    box, so triangle // 12 is the geom id); depth and primitive ids come from one cast."""
+
+    def __init__(self, sm: SceneModel):
+        self.set_scene(sm)
+
+    def set_scene(self, sm: SceneModel) -> None:
+        import open3d as o3d
+
+        from procgen.mesh import scene_mesh
+
+        self.sm = sm
+        mesh = scene_mesh(sm.geometry)
+        self._scene = o3d.t.geometry.RaycastingScene()
+        self._scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
+                                  o3d.core.Tensor(mesh.faces.astype(np.uint32)))
+        rays = sm.intr.pixel_rays().reshape(-1, 3)
+        self._norm = np.linalg.norm(rays, axis=1)
+        self._dirs_cam = rays / self._norm[:, None]
+
+    def render(self, T_world_cam: np.ndarray) -> RenderOut:
+        import open3d as o3d
+
+        T = np.asarray(T_world_cam, dtype=float)
+        d = self._dirs_cam @ T[:3, :3].T
+        rays = np.concatenate([np.broadcast_to(T[:3, 3], d.shape), d], axis=1).astype(np.float32)
+        ans = self._scene.cast_rays(o3d.core.Tensor(rays))
+        t = ans["t_hit"].numpy()
+        prim = ans["primitive_ids"].numpy().astype(np.int64)
+        hit = np.isfinite(t)
+        H, W = self.sm.intr.height, self.sm.intr.width
+        geom_id = np.where(hit, prim // 12, -1).astype(np.int32).reshape(H, W)
+        depth = np.where(hit, t / self._norm, 0.0).astype(np.float32).reshape(H, W)
+        return RenderOut(depth, geom_id)
+
+    def close(self) -> None:
+        pass
+
+
 def make_renderer(backend: str, sm: SceneModel):
     if backend == "mujoco":
         return MujocoGLRenderer(sm)
     if backend == "multiray":
         return MultiRayRenderer(sm)
+    if backend == "open3d":
+        return Open3DRenderer(sm)
     raise ValueError(f"render backend must be one of {BACKENDS}, got {backend!r}")
 
 

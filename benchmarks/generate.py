@@ -1,0 +1,92 @@
+"""Benchmark: labeled 10k-point clouds per second at 848x480 (run by hand, prints a table).
+
+    python benchmarks/generate.py [--n 48]
+
+For each backend (mujoco GL, mj_multiRay, Open3D RaycastingScene as the peer), measures the
+per-stage medians in one process (render, noise, labelling = point pick + exact labels) and
+end-to-end throughput of `simstairs generate` with 1 and 2 worker processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from simstairs.dataset.generate import GenerateConfig, SampleMaker, run  # noqa: E402
+from simstairs.sensor.cloud import make_cloud  # noqa: E402
+from simstairs.sensor.config import sensor_preset  # noqa: E402
+from simstairs.sensor.noise import apply_noise  # noqa: E402
+
+
+def stage_times(backend: str, n: int) -> dict[str, float]:
+    cfg = GenerateConfig(backend=backend, sensor=sensor_preset("d455"), keep_depth=False)
+    m = SampleMaker(cfg)
+    m.make(0)
+    rend, noise, label, total = [], [], [], []
+    for i in range(1, n + 1):
+        spec, sm, truth = m._scene(i)
+        rng = np.random.default_rng(i)
+        s = m.make(i)
+        vp_T = s.cloud.T_world_cam
+        t0 = time.perf_counter()
+        out = m._renderer.render(vp_T)
+        t1 = time.perf_counter()
+        apply_noise(out.depth_m, sm.intr, 0.095, cfg.sensor.noise, rng)
+        t2 = time.perf_counter()
+        from simstairs.sensor.viewpoint import Viewpoint
+
+        vp = Viewpoint(vp_T, s.cloud.approach, s.cloud.stand_k, False, 0, 0, 0, 0, 0)
+        make_cloud(out, sm, truth, vp, cfg.sensor.noise, 0.095, 10000, rng)
+        t3 = time.perf_counter()
+        rend.append(t1 - t0)
+        noise.append(t2 - t1)
+        label.append((t3 - t2) - (t2 - t1))  # make_cloud includes a noise pass
+        total.append(t3 - t0 - (t2 - t1))
+    m.close()
+    ms = lambda a: 1000 * float(np.median(a))  # noqa: E731
+    return {"render": ms(rend), "noise": ms(noise), "label": ms(label), "frame": ms(total)}
+
+
+def throughput(backend: str, workers: int, n: int) -> float:
+    out = tempfile.mkdtemp(prefix="simstairs-bench-")
+    try:
+        cfg = GenerateConfig(n=n, out=out, workers=workers, shard_size=max(1, n // (4 * workers)),
+                             backend=backend, sensor=sensor_preset("d455"), keep_depth=False,
+                             progress=False)
+        t0 = time.perf_counter()
+        run(cfg)
+        return n / (time.perf_counter() - t0)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=48, help="clouds per throughput run")
+    ap.add_argument("--frames", type=int, default=20, help="frames for the stage medians")
+    ap.add_argument("--backends", default="mujoco,multiray,open3d")
+    a = ap.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, "
+          f"{platform.platform()}")
+    print(f"848x480, 10,000 points a cloud, d455 noise; stage medians over {a.frames} frames, "
+          f"throughput over {a.n} clouds (incl. pool start-up and view resampling)\n")
+    print("| backend | render ms | noise ms | pick + label ms | frame ms | clouds/s 1 worker | clouds/s 2 workers |")
+    print("|---|---|---|---|---|---|---|")
+    for b in a.backends.split(","):
+        st = stage_times(b, a.frames)
+        t1 = throughput(b, 1, a.n)
+        t2 = throughput(b, 2, a.n)
+        print(f"| {b} | {st['render']:.1f} | {st['noise']:.1f} | {st['label']:.1f} | "
+              f"{st['frame']:.1f} | {t1:.1f} | {t2:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,113 @@
+"""Benchmark of stair modeling alone (no segmentation), run by hand:
+
+    python3 benchmarks/modeling.py [--repeats 200] [--trials 100]
+
+1. Plane fit back ends (numpy RANSAC vs Open3D segment_plane) on 500-3000 point treads
+   with 20 % uniform outliers and 3 mm noise: median time, normal error, failures.
+2. `model_stairs` on a ~10k-point analytic frame (5 steps, risers, floor, 3 mm noise,
+   camera 1.2 m high, 35 deg down, 20 deg yaw) for each plane method: median / p95 time.
+Prints markdown tables naming the machine. Target: <= 10 ms median per frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from simstairs.modeling import ModelingConfig, model_stairs
+from simstairs.modeling.planes import fit_plane
+from simstairs.modeling.synthetic import analytic_stair_cloud
+
+
+def _methods() -> list[str]:
+    try:
+        import open3d  # noqa: F401
+    except ImportError:
+        return ["numpy"]
+    return ["numpy", "open3d"]
+
+
+def _machine() -> str:
+    proc = platform.processor() or platform.machine()
+    model = ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), "")
+    except OSError:
+        pass
+    return (f"{model or proc} ({platform.machine()}), {os.cpu_count()} logical CPUs, "
+            f"{platform.system()} {platform.release()}, Python {platform.python_version()}, "
+            f"numpy {np.__version__}")
+
+
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def bench_plane_fit(trials: int) -> list[str]:
+    rows = ["| points | method | median ms | median err deg | max err deg | failures (> 2 deg) |",
+            "|---:|---|---:|---:|---:|---:|"]
+    for n in (500, 1000, 3000):
+        for method in _methods():
+            rng = np.random.default_rng(n)
+            fit_plane(rng.normal(size=(n, 3)), dist_m=0.01, iters=100, rng=rng, method=method)
+            times, errs = [], []
+            for _ in range(trials):
+                q = _rotation(rng)
+                pts = np.c_[rng.uniform(-0.5, 0.5, n), rng.uniform(-0.15, 0.15, n),
+                            rng.normal(0.0, 0.003, n)]
+                k = n // 5
+                pts[:k] = rng.uniform(-0.5, 0.5, (k, 3))
+                pts = pts @ q.T + [0.2, 0.4, 2.0]
+                t = time.perf_counter()
+                fit = fit_plane(pts, dist_m=0.01, iters=100, rng=rng, method=method)
+                times.append(time.perf_counter() - t)
+                errs.append(np.degrees(np.arccos(min(1.0, abs(float(fit.normal @ q[:, 2]))))))
+            errs = np.asarray(errs)
+            rows.append(f"| {n} | {method} | {np.median(times) * 1e3:.3f} | {np.median(errs):.3f} "
+                        f"| {errs.max():.3f} | {int((errs > 2).sum())}/{trials} |")
+    return rows
+
+
+def bench_frame(repeats: int) -> list[str]:
+    cloud = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35,
+                                 rng=np.random.default_rng(0))
+    rows = [f"| plane_method | points | median ms | p95 ms | plane_fit ms | correction | h err mm | d err mm |",
+            "|---|---:|---:|---:|---:|---|---:|---:|"]
+    for method in _methods():
+        cfg = ModelingConfig(plane_method=method)
+        for i in range(5):  # warm-up (imports, caches)
+            model_stairs(cloud.points, cloud.labels, cfg=cfg, rng=np.random.default_rng(i))
+        totals, fits = [], []
+        for i in range(repeats):
+            t = time.perf_counter()
+            m = model_stairs(cloud.points, cloud.labels, cfg=cfg, rng=np.random.default_rng(i))
+            totals.append(time.perf_counter() - t)
+            fits.append(m.timing_s["plane_fit"])
+        rows.append(f"| {method} | {len(cloud.points)} | {np.median(totals) * 1e3:.2f} "
+                    f"| {np.percentile(totals, 95) * 1e3:.2f} | {np.median(fits) * 1e3:.2f} "
+                    f"| {m.correction_method} | {abs(m.step_height_m - cloud.rise_m) * 1e3:.2f} "
+                    f"| {abs(m.step_depth_m - cloud.going_m) * 1e3:.2f} |")
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=200, help="model_stairs runs per method")
+    ap.add_argument("--trials", type=int, default=100, help="plane fits per size and method")
+    args = ap.parse_args()
+    print(f"Machine: {_machine()}\n")
+    print("Plane fit, 20 % outliers, 3 mm noise, dist 0.01 m, <= 100 hypotheses:\n")
+    print("\n".join(bench_plane_fit(args.trials)))
+    print("\nmodel_stairs on one analytic frame (defaults otherwise):\n")
+    print("\n".join(bench_frame(args.repeats)))
+
+
+if __name__ == "__main__":
+    main()

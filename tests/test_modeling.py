@@ -1,0 +1,394 @@
+"""Known-geometry tests of simstairs.modeling (analytic stair clouds with exact answers)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from simstairs.modeling import ModelingConfig, StairModel, model_stairs
+from simstairs.modeling.grouping import group_by_label, split_by_height
+from simstairs.modeling.planes import fit_plane
+from simstairs.modeling.synthetic import analytic_stair_cloud
+
+RISE, GOING = 0.17, 0.30
+
+POSES = [
+    dict(),                                                      # 1.2 m, 30 deg down
+    dict(pitch_deg=45, yaw_deg=25, roll_deg=5, lateral_m=0.2),   # humanoid, turned, rolled
+    dict(cam_height_m=0.4, pitch_deg=15, yaw_deg=-30, cam_distance_m=0.6),  # quadruped
+]
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+def _with_outliers(cloud, frac: float, rng: np.random.Generator):
+    """Add frac * (tread points) uniform outliers to every tread's label."""
+    pts, labs = [cloud.points], [cloud.labels]
+    lo, hi = cloud.points.min(axis=0), cloud.points.max(axis=0)
+    for k in range(1, int(cloud.labels.max()) + 1):
+        n = int(frac / (1 - frac) * np.count_nonzero(cloud.labels == k))
+        pts.append(rng.uniform(lo, hi, (n, 3)))
+        labs.append(np.full(n, k))
+    return np.concatenate(pts), np.concatenate(labs)
+
+
+# ----------------------------------------------------------------------------- accuracy
+
+@pytest.mark.parametrize("pose", POSES)
+def test_clean_ascending_exact(pose):
+    c = analytic_stair_cloud(rise_m=RISE, going_m=GOING, num_steps=5, **pose)
+    m = model_stairs(c.points, c.labels)
+    assert m.reason == "" and m.num_treads == 5
+    assert [t.index for t in m.treads] == [1, 2, 3, 4, 5]
+    assert m.direction == "up" and m.correction_method == "tread_riser"
+    assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
+    np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-6)
+    np.testing.assert_allclose(m.step_depths_m, GOING, atol=1e-6)
+    for t, centre in zip(m.treads, c.tread_centers):
+        assert t.normal @ c.up > 0.9999
+        np.testing.assert_allclose(t.center, centre, atol=1e-9)
+        assert t.inlier_ratio == 1.0 and t.plane_rms_m < 1e-9
+        np.testing.assert_allclose(t.extent_m, [GOING, 1.0], atol=0.02)  # less one grid cell
+    np.testing.assert_allclose(m.R, c.R_true, atol=1e-6)
+    np.testing.assert_allclose(m.up, c.up, atol=1e-6)
+    np.testing.assert_allclose(m.riser_normal, -c.R_true[2], atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noise_3mm(seed):
+    c = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35,
+                             rng=np.random.default_rng(seed))
+    m = model_stairs(c.points, c.labels, rng=np.random.default_rng(seed))
+    assert m.num_treads == 5
+    assert abs(m.step_height_m - RISE) < 3e-3 and abs(m.step_depth_m - GOING) < 3e-3
+    for t in m.treads:
+        assert t.normal @ c.up > 0.9999
+
+
+def test_outliers_20pct_both_plane_methods():
+    pytest.importorskip("open3d")
+    rng = np.random.default_rng(5)
+    c = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35, rng=rng)
+    pts, labs = _with_outliers(c, 0.2, rng)
+    for method in ("numpy", "open3d"):
+        m = model_stairs(pts, labs, cfg=ModelingConfig(plane_method=method),
+                         rng=np.random.default_rng(1))
+        assert m.num_treads == 5, (method, m.notes)  # outliers must not cause splits
+        assert abs(m.step_height_m - RISE) < 3e-3 and abs(m.step_depth_m - GOING) < 3e-3
+        for t in m.treads:
+            assert 0.78 < t.inlier_ratio < 0.82
+            assert t.normal @ c.up > 0.9999
+
+
+def test_open3d_matches_numpy_on_clean_cloud():
+    pytest.importorskip("open3d")
+    c = analytic_stair_cloud(yaw_deg=15)
+    a = model_stairs(c.points, c.labels, cfg=ModelingConfig(plane_method="numpy"))
+    b = model_stairs(c.points, c.labels, cfg=ModelingConfig(plane_method="open3d"))
+    assert abs(a.step_height_m - b.step_height_m) < 1e-9
+    assert abs(a.step_depth_m - b.step_depth_m) < 1e-9
+
+
+def test_aggregate_lstsq_and_median_agree_on_clean():
+    c = analytic_stair_cloud(yaw_deg=10)
+    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(aggregate="lstsq"))
+    assert abs(m.step_height_m - RISE) < 1e-9 and abs(m.step_depth_m - GOING) < 1e-9
+
+
+def test_up_source_nearest_also_exact():
+    c = analytic_stair_cloud(yaw_deg=10, pitch_deg=40)
+    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(up_source="nearest"))
+    assert abs(m.step_height_m - RISE) < 1e-9
+
+
+# ----------------------------------------------------------------------------- correction
+
+def test_correction_ablation_none_is_worse():
+    c = analytic_stair_cloud(yaw_deg=25, pitch_deg=40, roll_deg=4)
+    auto = model_stairs(c.points, c.labels)
+    none = model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="none"))
+    assert none.correction_method == "none"
+    np.testing.assert_array_equal(none.R, np.eye(3))
+    err = lambda m: max(abs(m.step_height_m - RISE), abs(m.step_depth_m - GOING))  # noqa: E731
+    assert err(auto) < 1e-6
+    assert err(none) > 0.05  # tilted view: raw y/z differences mix rise and going
+    # The uncorrected value is the paper's Eq. 6 in the raw camera frame.
+    h_raw = -(c.tread_centers[1, 1] - c.tread_centers[0, 1])
+    assert abs(none.step_heights_m[0] - abs(h_raw)) < 1e-9 or abs(none.step_heights_m[0] + abs(h_raw)) < 1e-9
+
+
+def test_open_risers_use_pca_and_stay_exact():
+    c = analytic_stair_cloud(risers=False, yaw_deg=20, pitch_deg=35)
+    m = model_stairs(c.points, c.labels)
+    assert m.correction_method == "pca" and m.riser_normal is None
+    assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
+    np.testing.assert_allclose(m.R, c.R_true, atol=1e-6)
+
+
+def test_side_walls_are_not_risers():
+    c = analytic_stair_cloud(risers=False, walls=True, yaw_deg=30)
+    m = model_stairs(c.points, c.labels)
+    assert m.correction_method == "pca"
+    c = analytic_stair_cloud(risers=True, walls=True, yaw_deg=30)
+    m = model_stairs(c.points, c.labels)
+    assert m.correction_method == "tread_riser"
+    np.testing.assert_allclose(m.riser_normal, -c.R_true[2], atol=1e-6)
+
+
+def test_forced_pca_ignores_risers():
+    c = analytic_stair_cloud(yaw_deg=20)
+    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="pca"))
+    assert m.correction_method == "pca" and m.riser_normal is None
+    assert abs(m.step_depth_m - GOING) < 1e-6
+
+
+def test_tread_riser_without_riser_aligns_tread_only():
+    c = analytic_stair_cloud(risers=False, yaw_deg=25, pitch_deg=30)
+    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="tread_riser"))
+    assert m.correction_method == "tread" and any("no riser" in n for n in m.notes)
+    np.testing.assert_allclose(m.R @ c.up, [0, -1, 0], atol=1e-9)
+    # Heights are right once up is aligned; depth keeps the yaw error d*cos(yaw).
+    assert abs(m.step_height_m - RISE) < 1e-6
+    assert abs(m.step_depth_m - GOING * math.cos(math.radians(25))) < 1e-6
+
+
+def test_gravity_correction():
+    c = analytic_stair_cloud(yaw_deg=20, pitch_deg=40, noise_m=0.002)
+    m = model_stairs(c.points, c.labels, up=c.up, cfg=ModelingConfig(correction="gravity"))
+    assert m.correction_method == "gravity"
+    np.testing.assert_allclose(m.up, c.up, atol=1e-12)
+    assert abs(m.step_height_m - RISE) < 2e-3 and abs(m.step_depth_m - GOING) < 2e-3
+    with pytest.raises(ValueError, match="up"):
+        model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="gravity"))
+
+
+def test_descending():
+    c = analytic_stair_cloud(approach="descending", yaw_deg=15, pitch_deg=40)
+    m = model_stairs(c.points, c.labels)
+    assert m.direction == "down" and m.num_treads == 5
+    assert m.correction_method == "pca"  # back-facing risers are not seen
+    assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
+    assert all(h > 0 for h in m.step_heights_m)
+    for t in m.treads:
+        assert t.normal @ c.up > 0.9999
+    np.testing.assert_allclose(m.R, c.R_true, atol=1e-6)
+    # z-up world cloud with the caller's up: same answer.
+    pw = c.points @ c.T_world_cam[:3, :3].T + c.T_world_cam[:3, 3]
+    w = model_stairs(pw, c.labels, up=[0.0, 0.0, 1.0])
+    assert w.direction == "down" and abs(w.step_height_m - RISE) < 1e-6
+    assert abs(w.step_depth_m - GOING) < 1e-6
+
+
+# ----------------------------------------------------------------------------- equivariance
+
+@pytest.mark.parametrize("correction", ["auto", "pca", "gravity"])
+@pytest.mark.parametrize("noise", [0.0, 0.003])
+def test_rigid_transform_equivariance(correction, noise):
+    c = analytic_stair_cloud(yaw_deg=20, pitch_deg=35, noise_m=noise,
+                             rng=np.random.default_rng(3))
+    cfg = ModelingConfig(correction=correction)
+    base = model_stairs(c.points, c.labels, up=c.up, cfg=cfg, rng=np.random.default_rng(7))
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        q = _random_rotation(rng)
+        t = rng.uniform(-5, 5, 3)
+        m = model_stairs(c.points @ q.T + t, c.labels, up=q @ c.up, cfg=cfg,
+                         rng=np.random.default_rng(7))
+        assert m.correction_method == base.correction_method
+        assert m.num_treads == base.num_treads
+        for a, b in zip(base.treads, m.treads):
+            np.testing.assert_allclose(b.center, q @ a.center + t, atol=1e-9)
+            np.testing.assert_allclose(b.normal, q @ a.normal, atol=1e-9)
+            assert b.num_inliers == a.num_inliers
+        np.testing.assert_allclose(m.R, base.R @ q.T, atol=1e-9)  # R' = R Q^T
+        np.testing.assert_allclose(m.centers_corrected - m.centers_corrected[0],
+                                   base.centers_corrected - base.centers_corrected[0], atol=1e-9)
+        assert m.step_height_m == pytest.approx(base.step_height_m, rel=1e-6)
+        assert m.step_depth_m == pytest.approx(base.step_depth_m, rel=1e-6)
+
+
+# ----------------------------------------------------------------------------- grouping
+
+def test_merged_labels_are_split_and_renumbered():
+    for approach in ("ascending", "descending"):
+        c = analytic_stair_cloud(approach=approach, yaw_deg=10)
+        lab = c.labels.copy()
+        lab[lab == 3] = 2
+        lab[lab > 3] -= 1  # labels now 1, 2 (two treads), 3, 4
+        m = model_stairs(c.points, lab)
+        assert m.num_treads == 5, approach
+        assert [t.index for t in m.treads] == [1, 2, 3, 4, 5]
+        assert [t.label for t in m.treads] == [1, 2, 2, 3, 4]
+        assert any("split" in n for n in m.notes)
+        assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
+        np.testing.assert_allclose(m.treads[2].center, c.tread_centers[2], atol=1e-9)
+
+
+def test_missing_step_uses_index_difference():
+    c = analytic_stair_cloud()
+    lab = c.labels.copy()
+    lab[lab == 3] = 0
+    m = model_stairs(c.points, lab)
+    assert m.pairs == ((1, 2), (2, 4), (4, 5))
+    np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-9)
+    np.testing.assert_allclose(m.step_depths_m, GOING, atol=1e-9)
+
+
+def test_small_groups_dropped():
+    c = analytic_stair_cloud()
+    pts = np.vstack([c.points, [[0.0, 0.0, 3.0]] * 5])
+    lab = np.concatenate([c.labels, np.full(5, 6)])
+    m = model_stairs(pts, lab)
+    assert m.num_treads == 5 and any("[6] dropped" in n for n in m.notes)
+
+
+def test_group_by_label_and_split_units():
+    groups, dropped = group_by_label(np.array([0, 2, 2, 1, 2, 3, 0]), min_points=2)
+    assert [g[0] for g in groups] == [2] and dropped == [1, 3]
+    np.testing.assert_array_equal(groups[0][1], [1, 2, 4])
+    rng = np.random.default_rng(0)
+    h = np.concatenate([rng.normal(0, 0.003, 500), rng.normal(0.17, 0.003, 300),
+                        rng.uniform(0, 0.17, 6)])  # stray points inside the gap
+    pieces = split_by_height(h, gap_m=0.05, min_points=30)
+    assert len(pieces) == 2 and sum(p.size for p in pieces) == h.size  # strays included
+    assert np.isin(np.arange(500), pieces[0]).all()
+    assert np.isin(np.arange(500, 800), pieces[1]).all()
+    assert h[pieces[0]].max() < h[pieces[1]].min()
+    one = split_by_height(rng.normal(0, 0.01, 800), gap_m=0.05, min_points=30)
+    assert len(one) == 1 and one[0].size == 800
+    spread = split_by_height(np.concatenate([rng.normal(0, 0.003, 800),
+                                             rng.uniform(-1, 1, 200)]), 0.05, 30)
+    assert len(spread) == 1  # uniform outliers are not a tread
+
+
+@pytest.mark.parametrize("method", ["numpy", "open3d"])
+@pytest.mark.parametrize("n", [500, 3000])
+def test_fit_plane_robust(method, n):
+    if method == "open3d":
+        pytest.importorskip("open3d")
+    rng = np.random.default_rng(n)
+    q = _random_rotation(rng)
+    pts = np.c_[rng.uniform(-0.5, 0.5, n), rng.uniform(-0.15, 0.15, n), rng.normal(0, 0.003, n)]
+    k = n // 5
+    pts[:k] = rng.uniform(-0.5, 0.5, (k, 3))
+    pts = pts @ q.T + [0.3, -0.2, 2.0]
+    fit = fit_plane(pts, dist_m=0.01, iters=100, rng=rng, method=method)
+    assert abs(fit.normal @ q[:, 2]) > math.cos(math.radians(0.5))
+    true_inl = np.arange(k, n)
+    assert np.isin(true_inl, fit.inliers).mean() > 0.99
+    assert fit_plane(pts[:2], dist_m=0.01, iters=10, rng=rng) is None
+
+
+# ----------------------------------------------------------------------------- output / bad input
+
+def test_json_and_determinism():
+    c = analytic_stair_cloud(noise_m=0.003)
+    a = model_stairs(c.points, c.labels)
+    b = model_stairs(c.points, c.labels)
+    assert a.step_height_m == b.step_height_m and a.step_depth_m == b.step_depth_m
+    d = json.loads(json.dumps(a.to_json_dict(), allow_nan=False))
+    for key in ("num_treads", "step_height_m", "step_depth_m", "step_heights_m",
+                "step_depths_m", "treads", "correction", "timing_s", "reason"):
+        assert key in d
+    assert set(d["correction"]) >= {"method", "R"} and len(d["correction"]["R"]) == 3
+    assert set(d["treads"][0]) >= {"index", "center", "normal", "num_points", "inlier_ratio"}
+    assert set(a.timing_s) >= {"grouping", "plane_fit", "correction", "params", "total"}
+    assert len(a.navigation) == 5 and a.navigation[0][0] is a.treads[0].center
+
+
+def _assert_no_nan_json(m: StairModel) -> dict:
+    return json.loads(json.dumps(m.to_json_dict(), allow_nan=False))
+
+
+def test_empty_cloud():
+    for pts, lab in ((np.zeros((0, 3)), np.zeros(0, dtype=int)), ([], [])):
+        m = model_stairs(pts, lab)
+        assert m.num_treads == 0 and m.reason == "empty cloud"
+        assert m.step_height_m is None and m.direction == "unknown"
+        _assert_no_nan_json(m)
+
+
+def test_all_labels_zero():
+    c = analytic_stair_cloud()
+    m = model_stairs(c.points, np.zeros(len(c.points), dtype=int))
+    assert m.num_treads == 0 and m.reason == "no step labels"
+    m = model_stairs(c.points[:10], np.ones(10, dtype=int))
+    assert m.num_treads == 0 and "points" in m.reason
+    _assert_no_nan_json(m)
+
+
+def test_single_tread():
+    c = analytic_stair_cloud()
+    keep = c.labels <= 1
+    m = model_stairs(c.points[keep], c.labels[keep])
+    assert m.num_treads == 1 and m.reason == "single tread: height and depth undefined"
+    assert m.step_height_m is None and m.step_depth_m is None and m.step_heights_m == ()
+    np.testing.assert_allclose(m.treads[0].center, c.tread_centers[0], atol=1e-9)
+    d = _assert_no_nan_json(m)
+    assert d["step_height_m"] is None and d["num_treads"] == 1
+    # The in-plane PCA still finds the tread's going axis.
+    np.testing.assert_allclose(m.R, c.R_true, atol=1e-6)
+
+
+def test_float_labels_with_whole_values_accepted():
+    c = analytic_stair_cloud()
+    m = model_stairs(c.points, c.labels.astype(np.float32))
+    assert abs(m.step_height_m - RISE) < 1e-6
+
+
+@pytest.mark.parametrize("points, labels, match", [
+    (np.array([[0.0, 0.0, np.nan], [1.0, 0.0, 0.0]]), [1, 1], r"points must be finite.*row 0"),
+    (np.array([[0.0, 0.0, 1.0], [np.inf, 0.0, 0.0]]), [1, 1], r"points must be finite.*row 1"),
+    (np.zeros((4, 2)), [1, 1, 1, 1], r"points must have shape \(N, 3\); got shape \(4, 2\)"),
+    (np.zeros(4), [1, 1, 1, 1], r"points must have shape \(N, 3\); got shape \(4,\)"),
+    (np.zeros((4, 3)), [1, 1, 1], r"labels .*4 rows.*\(3,\)"),
+    (np.zeros((2, 3)), [[1], [1]], r"labels must have shape \(N,\); got shape \(2, 1\)"),
+    (np.zeros((2, 3)), [1.5, 1.0], r"labels must be integers; got non-integer value 1.5"),
+    (np.zeros((2, 3)), ["a", "b"], r"labels must be integers; got dtype <U1"),
+    (np.zeros((2, 3)), [True, False], r"labels must be integers; got dtype bool"),
+    (np.zeros((2, 3)), [1, -1], r"labels must be >= 0; got -1"),
+    ([["a", "b", "c"]], [1], r"points must be a numeric"),
+])
+def test_bad_input_raises(points, labels, match):
+    with pytest.raises(ValueError, match=match):
+        model_stairs(points, labels)
+
+
+def test_bad_up_cfg_rng():
+    pts, lab = np.zeros((3, 3)), [0, 0, 0]
+    with pytest.raises(ValueError, match=r"up must have shape \(3,\); got shape \(2,\)"):
+        model_stairs(pts, lab, up=[0, 1])
+    with pytest.raises(ValueError, match="up must be a finite non-zero"):
+        model_stairs(pts, lab, up=[0, 0, 0])
+    with pytest.raises(ValueError, match="plane_method.*'ransac'"):
+        ModelingConfig(plane_method="ransac")
+    with pytest.raises(ValueError, match="min_points"):
+        ModelingConfig(min_points=0)
+    with pytest.raises(ValueError, match="unknown ModelingConfig fields"):
+        model_stairs(pts, lab, cfg={"min_pts": 3})
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
+        model_stairs(pts, lab, rng=42)
+    cfg = ModelingConfig()
+    cfg.correction = "magic"  # plain dataclass: mutation is caught at use
+    with pytest.raises(ValueError, match="correction"):
+        model_stairs(pts, lab, cfg=cfg)
+
+
+def test_structured_config_via_omegaconf():
+    omegaconf = pytest.importorskip("omegaconf")
+    conf = omegaconf.OmegaConf.structured(ModelingConfig)
+    conf.plane_dist_m = 0.02
+    c = analytic_stair_cloud()
+    m = model_stairs(c.points, c.labels, cfg=conf)
+    assert abs(m.step_height_m - RISE) < 1e-6
+    with pytest.raises(Exception):
+        conf.ransac_iters = "many"  # the schema's types are enforced
