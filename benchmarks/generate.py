@@ -55,17 +55,25 @@ def stage_times(backend: str, n: int) -> dict[str, float]:
     return {"render": ms(rend), "noise": ms(noise), "label": ms(label), "frame": ms(total)}
 
 
-def throughput(backend: str, workers: int, n: int) -> float:
+def _timed_run(backend: str, workers: int, n: int) -> float:
     out = tempfile.mkdtemp(prefix="simstairs-bench-")
     try:
-        cfg = GenerateConfig(n=n, out=out, workers=workers, shard_size=max(1, n // (4 * workers)),
-                             backend=backend, sensor=sensor_preset("d455"), keep_depth=False,
-                             progress=False)
+        cfg = GenerateConfig(n=n, out=out, workers=workers, shard_size=4, backend=backend,
+                             sensor=sensor_preset("d455"), keep_depth=False, progress=False)
         t0 = time.perf_counter()
         run(cfg)
-        return n / (time.perf_counter() - t0)
+        return time.perf_counter() - t0
     finally:
         shutil.rmtree(out, ignore_errors=True)
+
+
+def throughput(backend: str, workers: int, n: int) -> tuple[float, float]:
+    """(clouds/s of a whole n-cloud run incl. pool start-up, steady-state clouds/s from the
+    difference of an n- and an n/4-cloud run, which cancels the start-up)."""
+    small = max(4 * workers, n // 4)
+    t_small = _timed_run(backend, workers, small)
+    t_full = _timed_run(backend, workers, n)
+    return n / t_full, (n - small) / max(1e-9, t_full - t_small)
 
 
 def main() -> None:
@@ -78,14 +86,16 @@ def main() -> None:
           f"{platform.platform()}")
     print(f"848x480, 10,000 points a cloud, d455 noise; stage medians over {a.frames} frames, "
           f"throughput over {a.n} clouds (incl. pool start-up and view resampling)\n")
-    print("| backend | render ms | noise ms | pick + label ms | frame ms | clouds/s 1 worker | clouds/s 2 workers |")
+    print("| backend | render ms | noise ms | pick + label ms | frame ms | clouds/s 1 worker "
+          "(whole run / steady) | clouds/s 2 workers (whole run / steady) |")
     print("|---|---|---|---|---|---|---|")
     for b in a.backends.split(","):
         st = stage_times(b, a.frames)
         t1 = throughput(b, 1, a.n)
         t2 = throughput(b, 2, a.n)
         print(f"| {b} | {st['render']:.1f} | {st['noise']:.1f} | {st['label']:.1f} | "
-              f"{st['frame']:.1f} | {t1:.1f} | {t2:.1f} |", flush=True)
+              f"{st['frame']:.1f} | {t1[0]:.1f} / {t1[1]:.1f} | {t2[0]:.1f} / {t2[1]:.1f} |",
+              flush=True)
 
 
 if __name__ == "__main__":

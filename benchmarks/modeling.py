@@ -14,13 +14,16 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from simstairs.modeling import ModelingConfig, model_stairs
-from simstairs.modeling.planes import fit_plane
-from simstairs.modeling.synthetic import analytic_stair_cloud
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # also runs from a bare checkout
+from simstairs.modeling import ModelingConfig, model_stairs  # noqa: E402
+from simstairs.modeling.planes import fit_plane  # noqa: E402
+from simstairs.modeling.synthetic import analytic_stair_cloud  # noqa: E402
 
 
 def _methods() -> list[str]:
@@ -36,7 +39,8 @@ def _machine() -> str:
     model = ""
     try:
         with open("/proc/cpuinfo") as fh:
-            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), "")
+            model = next((ln.split(":", 1)[1].strip() for ln in fh
+                          if ln.startswith("model name")), "")
     except OSError:
         pass
     return (f"{model or proc} ({platform.machine()}), {os.cpu_count()} logical CPUs, "
@@ -78,7 +82,8 @@ def bench_plane_fit(trials: int) -> list[str]:
 def bench_frame(repeats: int) -> list[str]:
     cloud = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35,
                                  rng=np.random.default_rng(0))
-    rows = [f"| plane_method | points | median ms | p95 ms | plane_fit ms | correction | h err mm | d err mm |",
+    rows = ["| plane_method | points | median ms | p95 ms | plane_fit ms | correction "
+            "| h err mm | d err mm |",
             "|---|---:|---:|---:|---:|---|---:|---:|"]
     for method in _methods():
         cfg = ModelingConfig(plane_method=method)

@@ -121,9 +121,10 @@ def test_correction_ablation_none_is_worse():
     err = lambda m: max(abs(m.step_height_m - RISE), abs(m.step_depth_m - GOING))  # noqa: E731
     assert err(auto) < 1e-6
     assert err(none) > 0.05  # tilted view: raw y/z differences mix rise and going
-    # The uncorrected value is the paper's Eq. 6 in the raw camera frame.
-    h_raw = -(c.tread_centers[1, 1] - c.tread_centers[0, 1])
-    assert abs(none.step_heights_m[0] - abs(h_raw)) < 1e-9 or abs(none.step_heights_m[0] + abs(h_raw)) < 1e-9
+    # The uncorrected values are the paper's Eq. 5/6 in the raw camera frame.
+    dy, dz = c.tread_centers[1, 1:] - c.tread_centers[0, 1:]
+    assert none.step_heights_m[0] == pytest.approx(-dy, abs=1e-9)
+    assert none.step_depths_m[0] == pytest.approx(dz, abs=1e-9)
 
 
 def test_open_risers_use_pca_and_stay_exact():
@@ -231,6 +232,21 @@ def test_merged_labels_are_split_and_renumbered():
         assert any("split" in n for n in m.notes)
         assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
         np.testing.assert_allclose(m.treads[2].center, c.tread_centers[2], atol=1e-9)
+
+
+def test_partly_visible_tread_biases_pairs_median_absorbs_it():
+    # Descending stairs hide the front of each lower tread under the nosing above. Keep only
+    # the far half of tread 2: its visible centre moves going/4 forward, so Eq. 5 over the
+    # visible centres gives d + going/4 for pair (1, 2) and d - going/4 for (2, 3), exactly
+    # (the paper's method, kept on purpose); the median over the 4 pairs is unaffected.
+    c = analytic_stair_cloud(approach="descending", yaw_deg=10)
+    forward = (c.points - c.tread_centers[1]) @ c.R_true[2]
+    keep = (c.labels != 2) | (forward > 0)
+    m = model_stairs(c.points[keep], c.labels[keep])
+    np.testing.assert_allclose(m.step_depths_m, [GOING * 1.25, GOING * 0.75, GOING, GOING],
+                               atol=1e-6)
+    np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-6)
+    assert abs(m.step_depth_m - GOING) < 1e-6
 
 
 def test_missing_step_uses_index_difference():

@@ -12,7 +12,8 @@ import io
 import json
 import math
 import multiprocessing as mp
-from dataclasses import dataclass, field
+import os
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,10 +25,10 @@ from procgen.spec import StairRanges, sample_spec
 from procgen.truth import stair_truth
 from simstairs.dataset.format import Sample, ShardError, read_shard, write_shard
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir
-from simstairs.sensor.camera import intrinsics
+from simstairs.sensor.camera import Intrinsics, intrinsics
 from simstairs.sensor.cloud import ahead_tread_pixels, make_cloud
 from simstairs.sensor.config import SensorConfig
-from simstairs.sensor.render import BACKENDS, make_renderer, scene_model
+from simstairs.sensor.render import BACKENDS, MultiRayRenderer, make_renderer, scene_model
 from simstairs.sensor.viewpoint import ViewpointConfig, sample_viewpoint
 from simstairs.versions import package_versions
 
@@ -51,6 +52,9 @@ class GenerateConfig:
     stairs: StairRanges = field(default_factory=StairRanges)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     viewpoint: ViewpointConfig = field(default_factory=ViewpointConfig)
+
+
+_PROBE_STRIDE = 8
 
 
 class GenerationError(RuntimeError):
@@ -86,6 +90,12 @@ class SampleMaker:
                 self._renderer = make_renderer(self.cfg.backend, sm)
             else:
                 self._renderer.set_scene(sm)
+            # GL-free coarse probe (every 8th pixel) to reject views that see no tread cheaply
+            s = _PROBE_STRIDE
+            i = sm.intr
+            coarse = Intrinsics(max(1, i.width // s), max(1, i.height // s), i.fx / s, i.fy / s,
+                                (i.cx + 0.5) / s - 0.5, (i.cy + 0.5) / s - 0.5)
+            self._probe = MultiRayRenderer(replace(sm, intr=coarse))
             self._cur = (spec, sm, stair_truth(spec))
             self._scene_key = scene_index
         return self._cur
@@ -94,10 +104,14 @@ class SampleMaker:
         cfg = self.cfg
         spec, sm, truth = self._scene(index // cfg.views_per_scene)
         rng = np.random.default_rng([cfg.seed, 1, index])
+        need = cfg.viewpoint.min_tread_pixels
         for tries in range(1, cfg.viewpoint.max_tries + 1):
             vp = sample_viewpoint(truth, cfg.viewpoint, rng)
+            probe = self._probe.render(vp.T_world_cam)
+            if ahead_tread_pixels(probe, sm, vp) * _PROBE_STRIDE**2 < 0.5 * need:
+                continue
             out = self._renderer.render(vp.T_world_cam)
-            if ahead_tread_pixels(out, sm, vp) >= cfg.viewpoint.min_tread_pixels:
+            if ahead_tread_pixels(out, sm, vp) >= need:
                 break
         else:
             raise GenerationError(
@@ -129,8 +143,11 @@ def _shard_ranges(cfg: GenerateConfig) -> list[range]:
 _WORKER: SampleMaker | None = None
 
 
-def _init_worker(cfg_yaml: str) -> None:
+def _init_worker(cfg_yaml: str, single_thread_gl: bool = False) -> None:
     global _WORKER
+    if single_thread_gl:
+        # one llvmpipe thread per worker process: the workers already fill the cores
+        os.environ["LP_NUM_THREADS"] = "1"
     cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
                                               OmegaConf.create(cfg_yaml)))
     _WORKER = SampleMaker(cfg)  # type: ignore[arg-type]
@@ -217,7 +234,7 @@ def run(cfg: GenerateConfig) -> dict[str, Any]:
         # spawn: each worker starts clean and creates its own GL context
         ctx = mp.get_context("spawn")
         with ctx.Pool(min(cfg.workers, len(tasks)), initializer=_init_worker,
-                      initargs=(cfg_yaml,)) as pool:
+                      initargs=(cfg_yaml, True)) as pool:
             for done in pool.imap_unordered(_make_shard, tasks):
                 bar.update(done)
     bar.close()

@@ -1,0 +1,1 @@
+"""Evaluation: the paper's metrics (`metrics`), benchmarks and regression suites."""

@@ -65,7 +65,8 @@ class FrameTruth:
             raise ValueError(f"FrameTruth.num_visible must be an int in [0, {k}]; got {nv!r}")
         object.__setattr__(self, "num_visible", int(nv))
         if self.direction not in (None, "up", "down"):
-            raise ValueError(f"FrameTruth.direction must be None, 'up' or 'down'; got {self.direction!r}")
+            raise ValueError(
+                f"FrameTruth.direction must be None, 'up' or 'down'; got {self.direction!r}")
 
 
 def _num(v) -> float | None:
@@ -150,7 +151,8 @@ def frame_errors(model, truth: FrameTruth, pred_labels=None, true_labels=None, *
     k = truth.visible_centers.shape[0]
     if match_radius_m is None:
         going = truth.step_depth_m
-        match_radius_m = 0.5 * going if going is not None and math.isfinite(going) and going > 0 else 0.15
+        known = going is not None and math.isfinite(going) and going > 0
+        match_radius_m = 0.5 * going if known else 0.15
     matches = match_treads(pred_c, truth.visible_centers, match_radius_m)
 
     num_pred, num_true = len(treads), truth.num_visible
@@ -193,8 +195,8 @@ def frame_errors(model, truth: FrameTruth, pred_labels=None, true_labels=None, *
     matched_p = {i for i, _, _ in matches}
     matched_t = {kk for _, kk, _ in matches}
     out["unmatched_pred"] = [t.index for i, t in enumerate(treads) if i not in matched_p]
-    out["unmatched_true"] = [kk + 1 for kk in range(k)
-                             if kk not in matched_t and np.isfinite(truth.visible_centers[kk]).all()]
+    visible = np.isfinite(truth.visible_centers).all(axis=1)
+    out["unmatched_true"] = [kk + 1 for kk in range(k) if kk not in matched_t and visible[kk]]
 
     if (pred_labels is None) != (true_labels is None):
         raise ValueError("give both pred_labels and true_labels, or neither")

@@ -128,13 +128,14 @@ def validate_config(cfg: ModelingConfig) -> None:
     if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
         raise ValueError(
             f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")
-    for name in ("split_sparse_frac", "split_min_frac", "riser_margin_frac", "riser_min_inlier_ratio"):
+    for name in ("split_sparse_frac", "split_min_frac", "riser_margin_frac",
+                 "riser_min_inlier_ratio"):
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and 0 <= value < 1):
             raise ValueError(f"ModelingConfig.{name} must be in [0, 1); got {value!r}")
-    if not (isinstance(cfg.riser_lateral_margin_m, (int, float)) and cfg.riser_lateral_margin_m >= 0):
-        raise ValueError(
-            f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {cfg.riser_lateral_margin_m!r}")
+    margin = cfg.riser_lateral_margin_m
+    if not (isinstance(margin, (int, float)) and margin >= 0):
+        raise ValueError(f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {margin!r}")
 
 
 def as_config(cfg: object) -> ModelingConfig:
@@ -147,7 +148,8 @@ def as_config(cfg: object) -> ModelingConfig:
     try:
         items = dict(cfg)  # type: ignore[call-overload]
     except (TypeError, ValueError):
-        raise ValueError(f"cfg must be a ModelingConfig or a mapping; got {type(cfg).__name__}") from None
+        raise ValueError(
+            f"cfg must be a ModelingConfig or a mapping; got {type(cfg).__name__}") from None
     known = {f.name for f in fields(ModelingConfig)}
     unknown = sorted(set(items) - known)
     if unknown:

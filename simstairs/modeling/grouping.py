@@ -13,7 +13,8 @@ import numpy as np
 __all__ = ["group_by_label", "split_by_height"]
 
 
-def group_by_label(labels: np.ndarray, min_points: int) -> tuple[list[tuple[int, np.ndarray]], list[int]]:
+def group_by_label(labels: np.ndarray,
+                   min_points: int) -> tuple[list[tuple[int, np.ndarray]], list[int]]:
     """Split point indices by label.
 
     labels: (N,) int, >= 0. Returns (groups, dropped): groups is a list of (label, (M,) int64

@@ -149,7 +149,8 @@ def _validate(points, labels, up):
     try:
         pts = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"points must be a numeric (N, 3) array; got {type(points).__name__}: {exc}") from None
+        raise ValueError(f"points must be a numeric (N, 3) array; got "
+                         f"{type(points).__name__}: {exc}") from None
     if pts.size == 0 and pts.ndim in (1, 2) and (pts.ndim == 1 or pts.shape[1] in (0, 3)):
         pts = pts.reshape(0, 3)  # an empty cloud is valid input: handled as "empty cloud"
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -173,7 +174,8 @@ def _validate(points, labels, up):
         frac = ~np.isfinite(lab) | (lab != np.round(lab))
         if frac.any():
             i = int(np.flatnonzero(frac)[0])
-            raise ValueError(f"labels must be integers; got non-integer value {lab[i].item()!r} at index {i}")
+            raise ValueError(f"labels must be integers; got non-integer value "
+                             f"{lab[i].item()!r} at index {i}")
     if lab.size and lab.min() < 0:
         i = int(np.argmin(lab))
         raise ValueError(f"labels must be >= 0; got {lab[i].item()!r} at index {i}")
