@@ -19,6 +19,8 @@ COMMANDS = {
                  "render a labeled synthetic dataset (shards + manifest), resumable"),
     "view": ("simstairs.apps.view", "simstairs.apps.view:ViewConfig",
              "PNG of one sample: depth, classes, steps, truth centres and normals"),
+    "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
+                "known-geometry regression suite; exit 1 when outside tolerance"),
 }
 
 

@@ -242,11 +242,18 @@ def test_partly_visible_tread_biases_pairs_median_absorbs_it():
     c = analytic_stair_cloud(approach="descending", yaw_deg=10)
     forward = (c.points - c.tread_centers[1]) @ c.R_true[2]
     keep = (c.labels != 2) | (forward > 0)
-    m = model_stairs(c.points[keep], c.labels[keep])
+    m = model_stairs(c.points[keep], c.labels[keep], cfg={"depth_from": "centers"})
     np.testing.assert_allclose(m.step_depths_m, [GOING * 1.25, GOING * 0.75, GOING, GOING],
                                atol=1e-6)
     np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-6)
     assert abs(m.step_depth_m - GOING) < 1e-6
+    # depth from nosing edges (the default): the half that stays holds tread 2's nosing
+    # (it faces the lower steps), so every pair is exact
+    e = model_stairs(c.points[keep], c.labels[keep])
+    np.testing.assert_allclose(e.step_depths_m, GOING, atol=1e-6)
+    # and hiding the half with the nosing moves only the two pairs around tread 2
+    hide_nosing = model_stairs(c.points[~keep | (c.labels != 2)], c.labels[~keep | (c.labels != 2)])
+    assert abs(hide_nosing.step_depth_m - GOING) < 1e-6
 
 
 def test_missing_step_uses_index_difference():

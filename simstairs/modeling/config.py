@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 PLANE_METHODS = ("numpy", "open3d")
 CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
 UP_SOURCES = ("pooled", "nearest")
+DEPTH_FROM = ("centers", "edges")
 AGGREGATES = ("median", "lstsq")
 
 
@@ -67,6 +68,15 @@ class ModelingConfig:
       riser_max_candidates: how many risers (nearest first) to try.
 
     Parameters
+      depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
+        distance between successive nosing edges along the corrected ascent axis, each edge
+        the `edge_percentile` of the tread's inliers on the side facing the lower steps).
+        Visible centres move with what is seen of a tread (image border, the nosing above
+        hiding the near part of each tread on descending views); nosing edges are seen from
+        both approaches, so "edges" is unbiased where "centers" is not. Heights always come
+        from the centres (a tread's height does not depend on what part of it is seen).
+      edge_percentile: percentile (0-50) of the along-axis coordinate that marks a nosing;
+        a few percent is robust to single stray points while staying on the edge.
       aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
         values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
         corrected centre coordinate against step index, i.e. all pairs at once).
@@ -93,6 +103,8 @@ class ModelingConfig:
     riser_min_inlier_ratio: float = 0.5
     riser_max_candidates: int = 3
     aggregate: str = "median"
+    depth_from: str = "edges"
+    edge_percentile: float = 2.0
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -105,11 +117,14 @@ def validate_config(cfg: ModelingConfig) -> None:
         "correction": CORRECTIONS,
         "up_source": UP_SOURCES,
         "aggregate": AGGREGATES,
+        "depth_from": DEPTH_FROM,
     }
     for name, allowed in choices.items():
         value = getattr(cfg, name)
         if value not in allowed:
             raise ValueError(f"ModelingConfig.{name} must be one of {allowed}; got {value!r}")
+    if not (isinstance(cfg.edge_percentile, (int, float)) and 0 <= cfg.edge_percentile <= 50):
+        raise ValueError(f"ModelingConfig.edge_percentile must be in [0, 50]; got {cfg.edge_percentile!r}")
     positive_int = ("min_points", "ransac_iters", "ransac_score_points", "riser_min_points")
     for name in positive_int:
         value = getattr(cfg, name)

@@ -17,7 +17,7 @@ from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
                          minimal_rotation, stair_up, tread_forward)
 from .grouping import group_by_label, split_by_height
-from .params import step_parameters
+from .params import nosing_depths, step_parameters
 from .planes import PlaneFit, fit_plane
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
@@ -365,6 +365,9 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     corrected = centres @ R.T
     pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices, cfg.aggregate)
     direction = "up" if h > 0 else "down" if h < 0 else "unknown"
+    if cfg.depth_from == "edges":
+        d_pairs, d = nosing_depths([ip @ R.T for ip in inlier_pts], indices, h >= 0,
+                                   cfg.edge_percentile, cfg.aggregate)
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0

@@ -19,7 +19,25 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["step_parameters"]
+__all__ = ["nosing_depths", "step_parameters"]
+
+
+def nosing_depths(inliers_corrected: list[np.ndarray], indices: np.ndarray, ascending: bool,
+                  percentile: float, aggregate: str = "median"):
+    """Per-pair and overall step depth from nosing edges instead of centres.
+
+    inliers_corrected: per tread (M_k, 3) inlier points in the corrected frame (z = ascent
+    axis from step 1 towards step 2). A tread's nosing faces the lower steps: the low-z edge
+    when ascending, the high-z edge when descending; it is taken as the `percentile` (or
+    100 - percentile) of the tread's z. Returns (d_pairs (K-1,), d).
+    """
+    q = percentile if ascending else 100.0 - percentile
+    edge = np.array([np.percentile(p[:, 2], q) for p in inliers_corrected])
+    d_pairs = np.diff(edge) / np.diff(indices.astype(np.float64))
+    if aggregate == "median":
+        return d_pairs, float(np.median(d_pairs))
+    x = indices - indices.mean()
+    return d_pairs, float(x @ (edge - edge.mean()) / float(x @ x))
 
 
 def step_parameters(centres: np.ndarray, indices: np.ndarray, aggregate: str = "median"):

@@ -1,0 +1,21 @@
+"""`simstairs regress`: the known-geometry regression suite; exit code 1 when a case or a
+mean target is outside its tolerance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from simstairs.eval.regress import RegressConfig, format_report, run_suite
+from simstairs.io_utils import ensure_out_dir, write_json
+
+
+def run(cfg: RegressConfig, progress: bool = True) -> int:
+    out = ensure_out_dir(cfg.out)
+    res = run_suite(cfg, progress=progress)
+    report = format_report(res)
+    print(report)
+    write_json(Path(out) / "regress.json", res)
+    (Path(out) / "regress.md").write_text(report + "\n")
+    print(f"\nwrote {out / 'regress.json'} and {out / 'regress.md'}: "
+          f"{'all within tolerance' if res['ok'] else 'OUTSIDE TOLERANCE'}")
+    return 0 if res["ok"] else 1

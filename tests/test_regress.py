@@ -1,0 +1,54 @@
+"""The known-geometry regression suite (the full shipped suite runs here, ~10 s)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from simstairs.apps import regress as regress_app
+from simstairs.cli import compose
+from simstairs.eval.regress import RegressConfig, RegressView, run_suite
+from simstairs.modeling import ModelingConfig
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory):
+    out = tmp_path_factory.mktemp("regress")
+    cfg = compose("regress", [f"out={out}"])
+    assert isinstance(cfg, RegressConfig)
+    code = regress_app.run(cfg, progress=False)
+    return code, json.loads((out / "regress.json").read_text()), cfg
+
+
+def test_shipped_suite_passes_its_targets(shipped):
+    code, res, cfg = shipped
+    assert len(res["cases"]) == 2 * 2 * 3 * 3 * 4 >= 24
+    assert code == 0 and res["ok"], [c for c in res["cases"] if c["fails"]]
+    clean, d455 = res["summary"]["clean"], res["summary"]["d455"]
+    assert clean["HE_m"] <= 0.002 and clean["DE_m"] <= 0.003 and clean["NE"] >= 0.9999
+    assert d455["HE_m"] <= 0.006 and d455["DE_m"] <= 0.012
+    # every case modeled, oracle labels see every visible tread
+    assert all(c["num_pred"] == c["num_visible"] >= 2 for c in res["cases"])
+
+
+def test_correction_ablation_shows_the_correction(shipped):
+    _, res, _ = shipped
+    for key, v in res["ablation"].items():
+        # without correction, tilted views mix depth into height and vice versa
+        assert v["NoCor_HE_m"] > 20 * max(v["HE_m"], 1e-3), key
+        assert v["NoCor_DE_m"] > 10 * max(v["DE_m"], 1e-3), key
+
+
+def test_suite_fails_when_modeling_is_broken(tmp_path):
+    cfg = RegressConfig(sensors=["clean"], open_risers=[False], rises_m=[0.17], goings_m=[0.3],
+                        views=[RegressView("pitched45", "ascending", 1.2, 45.0, 0.0, 0.0, 0.6)],
+                        modeling=ModelingConfig(correction="none"), out=str(tmp_path))
+    assert regress_app.run(cfg, progress=False) == 1
+    res = json.loads((tmp_path / "regress.json").read_text())
+    assert res["cases"][0]["fails"] and not res["ok"]
+
+
+def test_unknown_sensor_tolerance_is_an_error():
+    with pytest.raises(ValueError, match="tolerances has no entry for sensor 'd455_harsh'"):
+        run_suite(RegressConfig(sensors=["d455_harsh"]), progress=False)
