@@ -13,12 +13,18 @@ from simstairs.config import ConfigError, conf_dir, to_schema
 
 # command -> (module with run(cfg), schema dotted name, one-line help)
 COMMANDS = {
+    "demo": ("simstairs.apps.demo", "simstairs.apps.demo:DemoConfig",
+             "the main job on a small default: scene, dataset, view, modeling vs truth"),
     "scene": ("simstairs.apps.scene", "simstairs.config:SceneConfig",
               "sample one staircase; write MJCF, mesh, truth JSON and a PNG render"),
     "generate": ("simstairs.apps.generate", "simstairs.dataset.generate:GenerateConfig",
                  "render a labeled synthetic dataset (shards + manifest), resumable"),
     "view": ("simstairs.apps.view", "simstairs.apps.view:ViewConfig",
              "PNG of one sample: depth, classes, steps, truth centres and normals"),
+    "predict": ("simstairs.apps.predict", "simstairs.apps.predict:PredictConfig",
+                "segment + model one cloud (PLY, PCD, TXT, our samples) -> model.json (+ PNG)"),
+    "eval": ("simstairs.apps.eval", "simstairs.eval.evaluate:EvalConfig",
+             "segmenter + modeling over datasets -> the paper's metrics table"),
     "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
                 "known-geometry regression suite; exit 1 when outside tolerance"),
 }

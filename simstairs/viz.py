@@ -103,3 +103,39 @@ def view_cloud(path, cloud, title: str = "") -> Path:
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str = "") -> Path:
+    """PNG of a modeled cloud: a 3D view with fitted treads (coloured by label), their centres
+    and normals, and the side profile in the corrected frame with h and d."""
+    fig, (a0, a1) = _figure(2, width=6.5, height=5.0, three_d=(0,))
+    p = np.asarray(points, float)
+    lab = np.asarray(labels)
+    rng = np.random.default_rng(0)
+    show = rng.choice(len(p), size=min(len(p), 15000), replace=False) if len(p) else []
+    cols = _step_colors(lab[show])
+    a0.scatter(p[show, 0], p[show, 2], -p[show, 1], s=0.4, c=cols)
+    for tr in model.treads:
+        c, n = np.asarray(tr.center), 0.2 * np.asarray(tr.normal)
+        a0.scatter([c[0]], [c[2]], [-c[1]], c="r", s=25)
+        a0.quiver(c[0], c[2], -c[1], n[0], n[2], -n[1], color="r")
+    a0.set_xlabel("x")
+    a0.set_ylabel("z")
+    a0.set_zlabel("-y")
+    a0.set_title(f"{model.num_treads} treads (colour = label), centres + normals")
+    R = np.asarray(model.R)
+    q = p @ R.T
+    a1.scatter(q[show, 2], -q[show, 1], s=0.4, c=cols)
+    for tr, cc in zip(model.treads, np.asarray(model.centers_corrected).reshape(-1, 3)):
+        a1.plot(cc[2], -cc[1], "r+", ms=10)
+        a1.annotate(str(tr.index), (cc[2], -cc[1]), color="r")
+    a1.set_aspect("equal", adjustable="datalim")
+    a1.set_xlabel("corrected z, forward (m)")
+    a1.set_ylabel("corrected -y, up (m)")
+    h, d = model.step_height_m, model.step_depth_m
+    hd = (f"h = {1000 * h:.1f} mm, d = {1000 * d:.1f} mm" if h is not None and d is not None
+          else model.reason or "h, d undefined")
+    a1.set_title(f"side profile after correction ({model.correction_method}): {hd}")
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)

@@ -1,0 +1,10 @@
+# simstairs eval: segmenter + modeling over labeled datasets (schema: simstairs.eval.evaluate.EvalConfig)
+dataset: [dataset]
+segmenter: oracle
+use_sample_up: false
+max_samples: 0
+min_visible_points: 30
+group_by: [approach]
+seed: 0
+out: eval
+progress: true

@@ -1,0 +1,10 @@
+# simstairs predict: segment + model one cloud (schema: simstairs.apps.predict.PredictConfig)
+input: ""
+index: 0
+segmenter: baseline
+up: []
+use_sample_up: true
+max_points: 10000
+seed: 0
+out: model.json
+png: ""

@@ -1,0 +1,51 @@
+"""`simstairs demo out=demo`: the main job on a small default, end to end, in about a minute.
+
+A sampled scene (MJCF, mesh, truth, render) -> a small labeled D455 dataset -> a picture of
+one sample -> stair modeling of that sample with the learning-free baseline segmenter and
+with the oracle labels, compared with the exact truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from simstairs.apps import predict, scene, view
+from simstairs.config import SceneConfig
+from simstairs.dataset.generate import GenerateConfig
+from simstairs.dataset.generate import run as generate
+from simstairs.sensor.config import sensor_preset
+
+
+@dataclass
+class DemoConfig:
+    out: str = "demo"
+    seed: int = 0
+    n: int = 8
+    workers: int = 1
+    segmenter: str = "baseline"
+    sensor: str = "d455"
+    progress: bool = True
+
+
+def run(cfg: DemoConfig) -> dict[str, Any]:
+    out = Path(cfg.out)
+    paths = scene.run(SceneConfig(seed=cfg.seed, out=str(out / "scene")))
+    generate(GenerateConfig(n=cfg.n, out=str(out / "dataset"), seed=cfg.seed, workers=cfg.workers,
+                            shard_size=max(1, cfg.n // 2), sensor=sensor_preset(cfg.sensor),
+                            progress=cfg.progress))
+    v = view.run(view.ViewConfig(path=str(out / "dataset"), index=0, out=str(out / "view-0.png")))
+    res = {"scene_png": paths["png"], "view_png": v["png"]}
+    for seg in dict.fromkeys([cfg.segmenter, "oracle"]):
+        p = predict.run(predict.PredictConfig(input=str(out / "dataset"), index=0, segmenter=seg,
+                                              out=str(out / f"model-{seg}.json"),
+                                              png=str(out / f"model-{seg}.png")))
+        res[f"{seg}: model"] = p["json"]
+        res[f"{seg}: treads, h, d"] = (p["num_treads"], p["step_height_m"], p["step_depth_m"])
+    import json
+
+    truth = json.loads(Path(res["oracle: model"]).read_text())["truth"]
+    res["truth: step heights"] = [round(x, 4) for x in truth["step_heights_m"]]
+    res["truth: step depths"] = [None if x is None else round(x, 4) for x in truth["step_depths_m"]]
+    return res

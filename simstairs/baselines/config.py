@@ -1,0 +1,193 @@
+"""Structured config of the learning-free tread segmenter (schema and single source of defaults).
+
+`BaselineConfig` is a plain dataclass of primitives, usable as a Hydra/OmegaConf structured
+config (`OmegaConf.structured(BaselineConfig)`); `conf/segmenter/baseline.yaml` mirrors these
+defaults as a named preset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+__all__ = ["BaselineConfig", "PLANE_METHODS", "NORMAL_BACKENDS", "as_config", "validate_config"]
+
+PLANE_METHODS = ("height", "ransac")
+NORMAL_BACKENDS = ("auto", "open3d", "scipy")
+
+
+@dataclass
+class BaselineConfig:
+    """Parameters of `simstairs.baselines.segment_baseline` (metres; degrees where `_deg`).
+
+    Points and normals
+      voxel_size_m: voxel down-sampling before normals and plane extraction (every input
+        point still gets a label: it inherits its voxel's); 0 disables it. The default 0
+        keeps full resolution (a 10k-point frame is already sparse at range).
+      normal_knn: neighbours per point for the PCA normal.
+      normal_radius_m: ... and only neighbours within this radius (Open3D hybrid search);
+        fewer than 3 neighbours leave the normal undefined (the point is no tread candidate).
+      normal_backend: "open3d" (`estimate_normals`, KD-tree in C++), "scipy" (cKDTree +
+        batched numpy eigen-solve), or "auto" (Open3D when importable).
+
+    Up axis (only used when the caller passes up=None)
+      up_prior_deg: up is searched among normals within this angle of the camera's up axis
+        (-y of the optical frame): a robot camera pitches at most ~60 deg down and rolls a
+        few degrees, so the true up lies inside a 75 deg cone about -y.
+      up_support_deg: a candidate up direction is supported by the point normals within
+        this angle of it; the best supported candidate wins (ties: the closer to -y).
+      up_candidates: how many point normals (randomly drawn from the cone) are tried.
+
+    Tread candidates and planes
+      plane_method: "height" (default): candidates (normal within `max_normal_tilt_deg` of
+        up) are clustered by height along up with a 1-D histogram (peaks at least
+        `min_peak_sep_m` apart, points within `height_tol_m` of a peak), then one RANSAC
+        plane per cluster. "ransac": Open3D `segment_plane` run iteratively on the
+        candidates (largest plane first, its inliers removed, at most `max_planes`).
+      max_normal_tilt_deg: a point is a tread candidate when its normal is within this
+        angle of up (estimated normals on a D455 cloud scatter by 10-20 deg at range).
+      height_bin_m: histogram bin of the height clustering.
+      height_tol_m: candidates within this of a height peak belong to its cluster.
+      min_peak_sep_m: two height peaks closer than this are one surface (the weaker peak
+        is suppressed); must stay below min_rise_m.
+      dist_m: RANSAC inlier threshold (point-to-plane distance).
+      ransac_iters: RANSAC hypotheses per plane.
+      max_planes: most planes the "ransac" method extracts.
+      min_plane_points: a plane with fewer inliers (or a final label with fewer points) is
+        dropped.
+      max_plane_tilt_deg: a fitted plane is horizontal (a tread, floor or landing
+        candidate) when its normal is within this angle of up.
+
+    Assigning points to a plane (the labels)
+      assign_sigma: a point belongs to a plane when its distance to the plane is within
+        max(dist_m, assign_sigma * the robust (MAD) spread of the plane's candidates), ...
+      assign_max_frac: ... capped at this fraction of the height gap to the nearest other
+        plane (bands of two planes never overlap) ...
+      assign_max_tilt_deg: ... when its normal is within this angle of up (or undefined;
+        looser than max_normal_tilt_deg so edge points count, strict enough to keep riser
+        and wall points out) ...
+      footprint_cell_m: ... and when it falls in the plane's horizontal footprint: the grid
+        cells of this size holding the plane's inliers, dilated by one cell.
+
+    Which planes are steps, and their order
+      max_tread_depth_m: a horizontal plane deeper than this along the ascent direction
+        (robust 2-98 % extent) is a floor or landing, never a step.
+      under_camera_m: a plane whose far edge lies less than this ahead of the camera along
+        the ascent direction is under the robot (the surface it stands on).
+      border_margin_deg: a plane reaches the bottom image border when its steepest ray is
+        within this angle of the cloud's steepest ray (the cloud's own bottom edge; needs
+        the optical frame: y down, z forward).
+      min_elongation: a tread-sized plane votes for the ascent axis (its horizontal minor
+        axis) only when its major extent is at least this times its minor extent.
+      axis_agree_deg: minor axes within this angle agree; an elongated plane whose minor
+        axis is further than this from the ascent axis (wall top, rail) is not a step.
+      order_tol_m: steps must get further from the camera along the ascent axis as their
+        number grows, give or take this much (the heaviest such chain is kept).
+      min_rise_m, max_rise_m: plausible step rise; the rise is the median of consecutive
+        height gaps inside this range, and a staircase needs one.
+      rise_frac_tol: a plane whose height above the reference surface is further than this
+        fraction of a rise from a whole number of rises is not a step (tables, boxes).
+    """
+
+    voxel_size_m: float = 0.0
+    normal_knn: int = 16
+    normal_radius_m: float = 0.1
+    normal_backend: str = "auto"
+    up_prior_deg: float = 75.0
+    up_support_deg: float = 10.0
+    up_candidates: int = 200
+    plane_method: str = "height"
+    max_normal_tilt_deg: float = 25.0
+    height_bin_m: float = 0.005
+    height_tol_m: float = 0.03
+    min_peak_sep_m: float = 0.04
+    dist_m: float = 0.015
+    ransac_iters: int = 100
+    max_planes: int = 15
+    min_plane_points: int = 40
+    max_plane_tilt_deg: float = 10.0
+    assign_sigma: float = 2.5
+    assign_max_frac: float = 0.45
+    assign_max_tilt_deg: float = 45.0
+    footprint_cell_m: float = 0.05
+    max_tread_depth_m: float = 0.6
+    under_camera_m: float = 0.25
+    border_margin_deg: float = 2.0
+    min_elongation: float = 1.5
+    axis_agree_deg: float = 30.0
+    order_tol_m: float = 0.1
+    min_rise_m: float = 0.05
+    max_rise_m: float = 0.30
+    rise_frac_tol: float = 0.3
+
+    def __post_init__(self) -> None:
+        validate_config(self)
+
+
+def _bad(name: str, value: object, why: str) -> ValueError:
+    return ValueError(f"BaselineConfig.{name} {why}; got {value!r}")
+
+
+def validate_config(cfg: BaselineConfig) -> None:
+    """Raise ValueError naming the field and value when `cfg` holds an invalid setting."""
+    for name, allowed in (("plane_method", PLANE_METHODS), ("normal_backend", NORMAL_BACKENDS)):
+        value = getattr(cfg, name)
+        if value not in allowed:
+            raise _bad(name, value, f"must be one of {allowed}")
+    for name in ("normal_knn", "up_candidates", "ransac_iters", "max_planes", "min_plane_points"):
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise _bad(name, value, "must be an int >= 1")
+    if cfg.normal_knn < 3:
+        raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
+    positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
+                "min_peak_sep_m", "dist_m", "assign_sigma", "footprint_cell_m",
+                "max_tread_depth_m", "min_rise_m", "max_rise_m")
+    for name in positive:
+        value = getattr(cfg, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value <= 0:
+            raise _bad(name, value, "must be a finite number > 0")
+    for name in ("voxel_size_m", "under_camera_m", "border_margin_deg", "order_tol_m"):
+        value = getattr(cfg, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value < 0:
+            raise _bad(name, value, "must be a finite number >= 0")
+    for name in ("up_prior_deg", "max_normal_tilt_deg", "max_plane_tilt_deg",
+                 "assign_max_tilt_deg", "axis_agree_deg"):
+        value = getattr(cfg, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not 0 < value < 90:
+            raise _bad(name, value, "must be in (0, 90) degrees")
+    for name in ("assign_max_frac", "rise_frac_tol"):
+        value = getattr(cfg, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not 0 < value <= 0.5:
+            raise _bad(name, value, "must be in (0, 0.5]")
+    if isinstance(cfg.min_elongation, bool) or not isinstance(cfg.min_elongation, (int, float)) \
+            or not cfg.min_elongation >= 1:
+        raise _bad("min_elongation", cfg.min_elongation, "must be a number >= 1")
+    if cfg.max_rise_m <= cfg.min_rise_m:
+        raise _bad("max_rise_m", cfg.max_rise_m, f"must exceed min_rise_m ({cfg.min_rise_m})")
+    if cfg.min_peak_sep_m >= cfg.min_rise_m:
+        raise _bad("min_peak_sep_m", cfg.min_peak_sep_m,
+                   f"must be below min_rise_m ({cfg.min_rise_m}), or steps would merge")
+
+
+def as_config(cfg: object) -> BaselineConfig:
+    """Accept a BaselineConfig, None (defaults) or any mapping (e.g. an OmegaConf DictConfig)."""
+    if cfg is None:
+        return BaselineConfig()
+    if isinstance(cfg, BaselineConfig):
+        validate_config(cfg)  # plain dataclass: fields may have been mutated after creation
+        return cfg
+    try:
+        items = dict(cfg)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"cfg must be a BaselineConfig or a mapping; got {type(cfg).__name__}") from None
+    known = {f.name for f in fields(BaselineConfig)}
+    unknown = sorted(set(items) - known)
+    if unknown:
+        raise ValueError(f"cfg has unknown BaselineConfig fields: {unknown}")
+    return BaselineConfig(**items)

@@ -1,0 +1,337 @@
+"""Geometry of the learning-free segmenter: normals, the up axis, horizontal planes, and the
+assignment of points to planes.
+
+All functions work on (N, 3) float64 points in metres in the camera optical frame (x right,
+y down, z forward; the sensor at the origin), or in any frame when `up` is given and only
+the origin-dependent parts (normal orientation for the up estimate, "nearest to the camera")
+are read relative to the origin. Open3D is optional and imported inside the functions that
+use it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simstairs.modeling.planes import fit_plane, refit_plane
+
+from .config import BaselineConfig
+
+__all__ = ["Plane", "voxel_downsample", "estimate_normals", "estimate_up", "horizontal_basis",
+           "extract_planes", "assign_points", "pooled_up"]
+
+CAM_UP = np.array([0.0, -1.0, 0.0])  # up of a level camera in the optical frame
+
+
+@dataclass(frozen=True, eq=False)
+class Plane:
+    """A horizontal plane hypothesis: n . p + offset = 0 with n oriented along up.
+
+    normal: (3,) unit. offset: m. center: (3,) mean of the inliers, m. height_m: center . up
+    (m; negative below the camera). inliers: (M,) int64 indices into the points the plane
+    was extracted from. spread_m: robust (MAD) spread of its candidates' distances to the
+    plane. scatter: (3, 3) inlier scatter matrix about center (m^2), for pooling normals.
+    """
+
+    normal: np.ndarray
+    offset: float
+    center: np.ndarray
+    height_m: float
+    inliers: np.ndarray
+    spread_m: float
+    scatter: np.ndarray
+
+
+def voxel_downsample(points: np.ndarray, voxel_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids of the occupied voxels of edge `voxel_m` and, per input point, its voxel.
+
+    points: (N, 3). Returns (centroids (V, 3), inverse (N,) int64 with points[i] in voxel
+    inverse[i]). Voxels are ordered by their integer key, so the result is deterministic.
+    """
+    keys = np.floor(points / voxel_m).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    sums = np.zeros((counts.size, 3))
+    np.add.at(sums, inverse, points)
+    return sums / counts[:, None], inverse
+
+
+def _normals_open3d(points: np.ndarray, knn: int, radius: float) -> np.ndarray:
+    import open3d as o3d  # heavy optional import at the edge
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=knn))
+    return np.asarray(pcd.normals).copy()
+
+
+def _normals_scipy(points: np.ndarray, knn: int, radius: float) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    n = points.shape[0]
+    k = min(knn, n)
+    dist, idx = cKDTree(points).query(points, k=k, distance_upper_bound=radius)
+    dist = dist.reshape(n, k)
+    idx = idx.reshape(n, k)
+    valid = np.isfinite(dist)
+    w = valid.astype(np.float64)
+    cnt = w.sum(axis=1)
+    nb = points[np.minimum(idx, n - 1)]  # (N, k, 3); invalid slots are weighted out
+    mean = (nb * w[..., None]).sum(axis=1) / np.maximum(cnt, 1)[:, None]
+    x = (nb - mean[:, None, :]) * w[..., None]
+    cov = np.einsum("nki,nkj->nij", x, x)
+    _, vecs = np.linalg.eigh(cov)
+    out = vecs[:, :, 0]
+    out[cnt < 3] = np.nan
+    return out
+
+
+def estimate_normals(points: np.ndarray, cfg: BaselineConfig) -> np.ndarray:
+    """(N, 3) unit PCA normals from the `normal_knn` nearest neighbours within
+    `normal_radius_m`, oriented towards the origin (the camera): n . p <= 0. Rows are NaN
+    where a normal is undefined (scipy back end: fewer than 3 neighbours)."""
+    backend = cfg.normal_backend
+    if backend == "auto":
+        try:
+            import open3d  # noqa: F401
+            backend = "open3d"
+        except ImportError:
+            backend = "scipy"
+    if points.shape[0] < 3:
+        return np.full(points.shape, np.nan)
+    if backend == "open3d":
+        nrm = _normals_open3d(points, cfg.normal_knn, cfg.normal_radius_m)
+    else:
+        nrm = _normals_scipy(points, cfg.normal_knn, cfg.normal_radius_m)
+    flip = np.einsum("ij,ij->i", nrm, points) > 0
+    nrm[flip] *= -1.0
+    return nrm
+
+
+def estimate_up(normals: np.ndarray, cfg: BaselineConfig,
+                rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    """Up axis from camera-oriented point normals: the most populated normal direction
+    inside a cone of `up_prior_deg` about the camera up (-y).
+
+    Every visible upward surface (floor, treads, landings) lies below the camera, faces it
+    and shares one normal, up. Risers face the camera horizontally: for a camera pitched
+    down their camera-oriented normals point below the optical horizon, more than 90 deg
+    from -y; side walls' normals are horizontal, about 90 deg from -y (less the roll). So
+    inside the cone the upward surfaces dominate whenever a camera pitched down by less than
+    up_prior_deg sees them at all.
+    `up_candidates` normals drawn from the cone are scored by how many normals lie within
+    `up_support_deg` of them (ties: the closer to -y); the winner is refined by averaging
+    its supporters twice. Returns (up (3,) unit, support count); (-y, 0) when the cone holds
+    fewer than 3 normals.
+    """
+    ok = np.isfinite(normals).all(axis=1)
+    nrm = normals[ok]
+    cone = nrm @ CAM_UP >= math.cos(math.radians(cfg.up_prior_deg))
+    nrm = nrm[cone]
+    if nrm.shape[0] < 3:
+        return CAM_UP.copy(), 0
+    cos_s = math.cos(math.radians(cfg.up_support_deg))
+    score_set = nrm if nrm.shape[0] <= 4000 else nrm[rng.choice(nrm.shape[0], 4000,
+                                                                replace=False)]
+    m = min(cfg.up_candidates, nrm.shape[0])
+    cand = nrm[rng.choice(nrm.shape[0], m, replace=False)]
+    support = np.count_nonzero(cand @ score_set.T >= cos_s, axis=1).astype(np.float64)
+    best = cand[int(np.argmax(support + 1e-3 * (cand @ CAM_UP)))]
+    for _ in range(2):
+        members = nrm[nrm @ best >= cos_s]
+        if members.shape[0] == 0:
+            break
+        v = members.sum(axis=0)
+        best = v / np.linalg.norm(v)
+    return best, int(np.count_nonzero(nrm @ best >= cos_s))
+
+
+def horizontal_basis(up: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal rows spanning the plane orthogonal to `up` (deterministic)."""
+    ref = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = ref - (ref @ up) * up
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    return np.stack([e1, e2])
+
+
+def pooled_up(planes: list[Plane], prior: np.ndarray) -> np.ndarray:
+    """Least-squares normal shared by `planes` (smallest eigenvector of the sum of their
+    scatter matrices), oriented like `prior`."""
+    _, vecs = np.linalg.eigh(sum(p.scatter for p in planes))
+    u = vecs[:, 0]
+    return u if u @ prior >= 0 else -u
+
+
+def _candidates(normals: np.ndarray, up: np.ndarray, tilt_deg: float) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        c = np.abs(normals @ up)
+    return np.flatnonzero(c >= math.cos(math.radians(tilt_deg)))  # NaN rows compare False
+
+
+def _height_peaks(h: np.ndarray, cfg: BaselineConfig) -> np.ndarray:
+    """Heights (m) of the peaks of the smoothed candidate-height histogram, strongest first,
+    no two within min_peak_sep_m, each holding at least min_plane_points / 4 per bin-width
+    of height_tol_m (so a plane of min_plane_points points spread over the tolerance band
+    can still peak)."""
+    b = cfg.height_bin_m
+    lo = float(h.min()) - 3 * b
+    nb = int(math.ceil((float(h.max()) + 3 * b - lo) / b)) + 1
+    counts = np.bincount(((h - lo) / b).astype(np.int64), minlength=nb).astype(np.float64)
+    # Gaussian smoothing (sigma about a third of the tolerance) merges noisy far treads
+    sig = max(1.0, cfg.height_tol_m / (3 * b))
+    r = int(math.ceil(3 * sig))
+    x = np.arange(-r, r + 1)
+    kern = np.exp(-0.5 * (x / sig) ** 2)
+    sm = np.convolve(counts, kern / kern.sum(), mode="same")
+    left = np.r_[-np.inf, sm[:-1]]
+    right = np.r_[sm[1:], -np.inf]
+    is_peak = (sm >= left) & (sm > right)
+    floor = cfg.min_plane_points * b / (4.0 * cfg.height_tol_m)
+    idx = np.flatnonzero(is_peak & (sm >= floor))
+    idx = idx[np.argsort(-sm[idx], kind="stable")]
+    centers = lo + (idx + 0.5) * b
+    kept: list[float] = []
+    for c in centers.tolist():
+        if all(abs(c - k) >= cfg.min_peak_sep_m for k in kept):
+            kept.append(c)
+    return np.array(kept)
+
+
+def _plane_from(points: np.ndarray, idx: np.ndarray, fit_inliers: np.ndarray, up: np.ndarray,
+                cfg: BaselineConfig) -> Plane | None:
+    """Least-squares plane on idx[fit_inliers]; None when too small or not horizontal."""
+    fit = refit_plane(points[idx], fit_inliers, cfg.dist_m, refine_iters=2)
+    if fit is None or fit.num_inliers < cfg.min_plane_points:
+        return None
+    n, off = fit.normal, fit.offset
+    if n @ up < 0:
+        n, off = -n, -off
+    if n @ up < math.cos(math.radians(cfg.max_plane_tilt_deg)):
+        return None
+    resid = points[idx] @ n + off
+    spread = 1.4826 * float(np.median(np.abs(resid - np.median(resid))))
+    return Plane(normal=n, offset=float(off), center=fit.center, height_m=float(fit.center @ up),
+                 inliers=idx[fit.inliers], spread_m=spread, scatter=fit.scatter)
+
+
+def _planes_height(points, normals, up, cfg, rng) -> list[Plane]:
+    cand = _candidates(normals, up, cfg.max_normal_tilt_deg)
+    if cand.size < cfg.min_plane_points:
+        return []
+    h = points[cand] @ up
+    peaks = _height_peaks(h, cfg)
+    if peaks.size == 0:
+        return []
+    # each candidate joins its nearest peak when within height_tol_m
+    dist = np.abs(h[:, None] - peaks[None, :])
+    near = np.argmin(dist, axis=1)
+    near_d = dist[np.arange(h.size), near]
+    planes = []
+    for j in range(peaks.size):
+        idx = cand[(near == j) & (near_d <= cfg.height_tol_m)]
+        if idx.size < cfg.min_plane_points:
+            continue
+        fit = fit_plane(points[idx], dist_m=cfg.dist_m, iters=cfg.ransac_iters, rng=rng,
+                        refine_iters=0)
+        if fit is None:
+            continue
+        p = _plane_from(points, idx, fit.inliers, up, cfg)
+        if p is not None:
+            planes.append(p)
+    return planes
+
+
+def _planes_ransac(points, normals, up, cfg, rng) -> list[Plane]:
+    import open3d as o3d  # heavy optional import at the edge
+
+    remaining = _candidates(normals, up, cfg.max_normal_tilt_deg)
+    planes: list[Plane] = []
+    o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
+    for _ in range(cfg.max_planes):
+        if remaining.size < cfg.min_plane_points:
+            break
+        sub = points[remaining]
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sub - sub.mean(axis=0)))
+        _, inl = pcd.segment_plane(distance_threshold=float(cfg.dist_m), ransac_n=3,
+                                   num_iterations=int(cfg.ransac_iters))
+        inl = np.asarray(inl, dtype=np.int64)
+        if inl.size < cfg.min_plane_points:
+            break
+        p = _plane_from(points, remaining, inl, up, cfg)
+        if p is not None:
+            planes.append(p)
+        keep = np.ones(remaining.size, dtype=bool)
+        keep[inl] = False
+        remaining = remaining[keep]
+    return planes
+
+
+def _merge_same_height(planes: list[Plane], points, up, cfg) -> list[Plane]:
+    """Planes whose heights differ by less than min_peak_sep_m are one surface: refit."""
+    planes = sorted(planes, key=lambda p: p.height_m)
+    out: list[Plane] = []
+    for p in planes:
+        if out and p.height_m - out[-1].height_m < cfg.min_peak_sep_m:
+            q = out.pop()
+            idx = np.union1d(q.inliers, p.inliers)
+            merged = _plane_from(points, idx, np.arange(idx.size), up, cfg)
+            out.append(merged if merged is not None else max((p, q),
+                                                             key=lambda a: a.inliers.size))
+        else:
+            out.append(p)
+    return out
+
+
+def extract_planes(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
+                   cfg: BaselineConfig, rng: np.random.Generator) -> list[Plane]:
+    """Horizontal planes (within max_plane_tilt_deg of `up`) among the tread candidates,
+    by `cfg.plane_method`, ordered by increasing height. points, normals: (N, 3)."""
+    if cfg.plane_method == "height":
+        planes = _planes_height(points, normals, up, cfg, rng)
+    else:
+        planes = _planes_ransac(points, normals, up, cfg, rng)
+    return _merge_same_height(planes, points, up, cfg)
+
+
+def _cell_keys(ab: np.ndarray, cell: float) -> np.ndarray:
+    ij = np.floor(ab / cell).astype(np.int64)
+    return ij[:, 0] * (1 << 32) + ij[:, 1]
+
+
+def assign_points(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
+                  planes: list[Plane], cfg: BaselineConfig) -> np.ndarray:
+    """Per point, the index of the plane it belongs to, or -1 (see BaselineConfig:
+    assign_sigma, assign_max_frac, assign_max_tilt_deg, footprint_cell_m). planes must be
+    ordered by height. Returns (N,) int64."""
+    n = points.shape[0]
+    owner = np.full(n, -1, dtype=np.int64)
+    if not planes:
+        return owner
+    best = np.full(n, np.inf)
+    basis = horizontal_basis(up)
+    ab = points @ basis.T
+    with np.errstate(invalid="ignore"):
+        tilt_ok = ~(np.abs(normals @ up) < math.cos(math.radians(cfg.assign_max_tilt_deg)))
+    heights = np.array([p.height_m for p in planes])
+    offs = np.array([[di, dj] for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64)
+    cell = cfg.footprint_cell_m
+    for j, p in enumerate(planes):
+        band = max(cfg.dist_m, cfg.assign_sigma * p.spread_m)
+        gaps = np.abs(np.delete(heights, j) - p.height_m)
+        if gaps.size:
+            band = min(band, cfg.assign_max_frac * float(gaps.min()))
+        d = np.abs(points @ p.normal + p.offset)
+        sel = np.flatnonzero((d < band) & tilt_ok)
+        if sel.size == 0:
+            continue
+        ij = np.floor(ab[p.inliers] / cell).astype(np.int64)
+        occ = np.unique((ij[:, None, :] + offs[None, :, :]).reshape(-1, 2), axis=0)
+        occ_keys = occ[:, 0] * (1 << 32) + occ[:, 1]
+        sel = sel[np.isin(_cell_keys(ab[sel], cell), occ_keys)]
+        score = d[sel] / band
+        win = score < best[sel]
+        owner[sel[win]] = j
+        best[sel[win]] = score[win]
+    return owner

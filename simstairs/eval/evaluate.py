@@ -1,0 +1,116 @@
+"""`simstairs eval`: segmenter + modeling over datasets, scored with the paper's metrics."""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from simstairs.baselines import BaselineConfig
+from simstairs.dataset.store import SimDataset
+from simstairs.eval.metrics import aggregate, frame_errors
+from simstairs.eval.truth import frame_truth
+from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
+from simstairs.modeling import ModelingConfig
+
+
+@dataclass
+class EvalConfig:
+    """Evaluate a segmenter on labeled datasets (structured-config schema)."""
+
+    #: dataset folders (or shard files); each is one group of the table
+    dataset: list[str] = field(default_factory=lambda: ["dataset"])
+    segmenter: str = "oracle"
+    #: give the pipeline the sample's gravity-up (IMU); false: camera frame only, as the paper
+    use_sample_up: bool = False
+    #: 0 = every sample
+    max_samples: int = 0
+    #: a tread needs this many points to count as visible (FP/FN, h/d truth)
+    min_visible_points: int = 30
+    #: also group rows by these manifest-like keys (approach, kind, open_risers)
+    group_by: list[str] = field(default_factory=lambda: ["approach"])
+    seed: int = 0
+    out: str = "eval"
+    progress: bool = True
+    modeling: ModelingConfig = field(default_factory=ModelingConfig)
+    baseline: BaselineConfig = field(default_factory=BaselineConfig)
+
+
+COLUMNS = [("DE_m", "DE (m)", 4), ("HE_m", "HE (m)", 4), ("FP_pct", "FP (%)", 1),
+           ("FN_pct", "FN (%)", 1), ("CPE_visible_m", "CPE vis (m)", 3),
+           ("CPE_full_m", "CPE full (m)", 3), ("NE", "NE", 4), ("precision", "P", 3),
+           ("recall", "R", 3), ("mIoU", "mIoU", 3), ("TC_median_s", "TC med (ms)", -1),
+           ("TC_p95_s", "TC p95 (ms)", -1)]
+
+
+def _fmt(v, nd: int) -> str:
+    if v is None:
+        return "-"
+    return f"{1000 * v:.1f}" if nd < 0 else f"{v:.{nd}f}"
+
+
+def evaluate(cfg: EvalConfig) -> dict[str, Any]:
+    """Per-frame results and aggregates per group; see `format_table`."""
+    from tqdm import tqdm
+
+    from simstairs.apps.predict import predict_cloud
+
+    frames: list[dict[str, Any]] = []
+    for path in cfg.dataset:
+        ds = SimDataset(path)
+        n = len(ds) if not cfg.max_samples else min(cfg.max_samples, len(ds))
+        name = Path(path).name
+        for i in tqdm(range(n), desc=f"eval {name}", disable=not cfg.progress):
+            s = ds[i]
+            c = s.cloud
+            rng = np.random.default_rng([cfg.seed, i])
+            up = c.up_cam if cfg.use_sample_up else None
+            pts = c.points.astype(np.float64)
+            t0 = time.perf_counter()
+            pred, model, _ = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=c.label,
+                                           modeling=cfg.modeling, baseline=cfg.baseline, rng=rng)
+            tc = time.perf_counter() - t0
+            fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
+            spec = s.meta.get("spec", {})
+            frames.append({"dataset": name, "index": i, "approach": c.approach,
+                           "kind": spec.get("kind"), "open_risers": spec.get("open_risers"),
+                           "TC_s": tc, "reason": model.reason, "frame": fe})
+    groups: dict[str, list[dict]] = {}
+    for f in frames:
+        groups.setdefault(f"{f['dataset']}", []).append(f)
+        for key in cfg.group_by:
+            groups.setdefault(f"{f['dataset']} / {key}={f[key]}", []).append(f)
+        groups.setdefault("overall", []).append(f)
+    table = {g: aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs])
+             for g, fs in groups.items()}
+    return {"segmenter": cfg.segmenter, "groups": table, "frames": frames}
+
+
+def format_table(res: dict[str, Any]) -> str:
+    head = "| group | frames | " + " | ".join(c[1] for c in COLUMNS) + " |"
+    out = [head, "|" + "---|" * (len(COLUMNS) + 2)]
+    for g, a in res["groups"].items():
+        out.append(f"| {g} | {a['num_frames']} | " +
+                   " | ".join(_fmt(a.get(k), nd) for k, _, nd in COLUMNS) + " |")
+    return "\n".join(out)
+
+
+def run(cfg: EvalConfig) -> dict[str, Any]:
+    out = ensure_out_dir(cfg.out)
+    res = evaluate(cfg)
+    md = format_table(res)
+    print(f"segmenter={cfg.segmenter}\n\n{md}\n")
+    write_json(out / "eval.json", res)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["group", "frames"] + [k for k, _, _ in COLUMNS])
+    for g, a in res["groups"].items():
+        w.writerow([g, a["num_frames"]] + ["" if a.get(k) is None else a.get(k) for k, _, _ in COLUMNS])
+    atomic_write_bytes(out / "eval.csv", buf.getvalue().encode())
+    atomic_write_bytes(out / "eval.md", (md + "\n").encode())
+    return {"json": out / "eval.json", "csv": out / "eval.csv", "md": out / "eval.md"}

@@ -1,0 +1,411 @@
+"""PointNet++ sampling and grouping indices, computed outside autograd with numba.
+
+Everything here is numpy in, numpy out (no torch), so indices can be computed in a data
+pipeline, cached per cloud and collated into torch tensors later (`collate_indices`).
+
+Levels. Level 0 is the input cloud (N points). Set-abstraction level l (1..L) samples
+`cfg.npoints[l-1]` centroids from level l-1 by farthest point sampling (FPS) and groups, for
+each centroid, `cfg.nsample` level-(l-1) points within `cfg.radii[l-1]` (ball query). Feature
+propagation from level l back to level l-1 interpolates from the 3 nearest level-l points
+(inverse-distance weights). All indices of level l point into the point array of level l-1.
+
+Validity under transforms. Every index depends only on pairwise Euclidean distances between
+the cloud's points (FPS starts at point 0), so a cached `CloudIndices` stays valid under any
+rigid motion of the cloud: rotation about the gravity-up axis (`augment.RotateUp`), any other
+rotation, translation. (Float rounding may change an exact FPS tie; the result is still a
+valid FPS.) It is NOT valid after scaling (the radii are in metres), after removing, adding
+or reordering points (RRS, RRNS, RBS, RRPG, Resample), and only approximately after jitter
+(RGP: a neighbour near the radius may change sides; harmless for training).
+
+Timing on the 2-core dev VM (see PERF-NOTES.md): all levels for one 4096-point cloud with the
+default config take ~10 ms; the first call in a process loads the numba cache (or compiles
+once, a few seconds, then caches under __pycache__).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+from numba import njit
+
+if TYPE_CHECKING:  # pragma: no cover
+    import torch
+
+    from simstairs.nn.pointnet2 import PointNet2Config
+
+
+# --------------------------------------------------------------------------- numba kernels
+
+
+# The kernels take (N, 3) float32 arrays, split them into contiguous x/y/z columns and keep
+# the hot loops branch-free so that LLVM vectorises them (fastmath: SIMD min/max reductions).
+# Distances are squared float32. fastmath assumes no inf/NaN: inputs are checked finite and
+# "infinity" is the finite _BIG.
+
+_BIG = np.float32(3.0e38)
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _fps_kernel(xyz: np.ndarray, m: int, start: int) -> np.ndarray:
+    n = xyz.shape[0]
+    x = np.ascontiguousarray(xyz[:, 0])
+    y = np.ascontiguousarray(xyz[:, 1])
+    z = np.ascontiguousarray(xyz[:, 2])
+    out = np.empty(m, dtype=np.int64)
+    dist = np.full(n, _BIG, dtype=np.float32)
+    lanes = 16
+    acc = np.empty(lanes, dtype=np.float32)
+    nn = (n // lanes) * lanes
+    far = start
+    for k in range(m):
+        out[k] = far
+        cx = x[far]
+        cy = y[far]
+        cz = z[far]
+        for i in range(n):  # vectorised update of the distance to the chosen set
+            dx = x[i] - cx
+            dy = y[i] - cy
+            dz = z[i] - cz
+            d = dx * dx + dy * dy + dz * dz
+            dist[i] = d if d < dist[i] else dist[i]
+        for lane in range(lanes):  # vectorised max over `lanes` accumulators
+            acc[lane] = np.float32(-1.0)
+        for i in range(0, nn, lanes):
+            for lane in range(lanes):
+                v = dist[i + lane]
+                acc[lane] = v if v > acc[lane] else acc[lane]
+        best = np.float32(-1.0)
+        for lane in range(lanes):
+            if acc[lane] > best:
+                best = acc[lane]
+        for i in range(nn, n):
+            if dist[i] > best:
+                best = dist[i]
+        for i in range(n):  # first index attaining the max
+            if dist[i] == best:
+                far = i
+                break
+    return out
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _ball_query_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
+                       nsample: int) -> np.ndarray:
+    n = xyz.shape[0]
+    m = centers.shape[0]
+    x = np.ascontiguousarray(xyz[:, 0])
+    y = np.ascontiguousarray(xyz[:, 1])
+    z = np.ascontiguousarray(xyz[:, 2])
+    r2 = np.float32(radius * radius)
+    out = np.zeros((m, nsample), dtype=np.int64)
+    d = np.empty(n, dtype=np.float32)
+    for c in range(m):
+        cx = centers[c, 0]
+        cy = centers[c, 1]
+        cz = centers[c, 2]
+        for i in range(n):  # vectorised distances of the whole row
+            dx = x[i] - cx
+            dy = y[i] - cy
+            dz = z[i] - cz
+            d[i] = dx * dx + dy * dy + dz * dz
+        cnt = 0
+        for i in range(n):  # the first nsample in index order
+            if d[i] < r2:
+                out[c, cnt] = i
+                cnt += 1
+                if cnt == nsample:
+                    break
+        if cnt == 0:
+            # no point within the radius (only possible when the centre is not a point of
+            # xyz): fall back to the nearest point
+            best = _BIG
+            for i in range(n):
+                if d[i] < best:
+                    best = d[i]
+                    out[c, 0] = i
+            cnt = 1
+        first = out[c, 0]
+        for k in range(cnt, nsample):
+            out[c, k] = first
+    return out
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _three_nn_kernel(unknown: np.ndarray, known: np.ndarray):
+    n = unknown.shape[0]
+    m = known.shape[0]
+    kx = np.ascontiguousarray(known[:, 0])
+    ky = np.ascontiguousarray(known[:, 1])
+    kz = np.ascontiguousarray(known[:, 2])
+    idx = np.zeros((n, 3), dtype=np.int64)
+    w = np.zeros((n, 3), dtype=np.float32)
+    d = np.empty(m, dtype=np.float32)
+    inf = _BIG
+    kk = min(3, m)
+    for i in range(n):
+        ux = unknown[i, 0]
+        uy = unknown[i, 1]
+        uz = unknown[i, 2]
+        for j in range(m):  # vectorised distances of the whole row
+            dx = kx[j] - ux
+            dy = ky[j] - uy
+            dz = kz[j] - uz
+            d[j] = dx * dx + dy * dy + dz * dz
+        d0 = inf
+        d1 = inf
+        d2 = inf
+        i0 = 0
+        i1 = 0
+        i2 = 0
+        for j in range(m):  # top-3 insertion; the first test rejects almost every j
+            dj = d[j]
+            if dj < d2:
+                if dj < d1:
+                    d2 = d1
+                    i2 = i1
+                    if dj < d0:
+                        d1 = d0
+                        i1 = i0
+                        d0 = dj
+                        i0 = j
+                    else:
+                        d1 = dj
+                        i1 = j
+                else:
+                    d2 = dj
+                    i2 = j
+        r0 = 1.0 / (np.sqrt(d0) + 1e-8)
+        r1 = 1.0 / (np.sqrt(d1) + 1e-8) if kk > 1 else 0.0
+        r2 = 1.0 / (np.sqrt(d2) + 1e-8) if kk > 2 else 0.0
+        s = r0 + r1 + r2
+        idx[i, 0] = i0
+        idx[i, 1] = i1 if kk > 1 else i0  # fewer than 3 known points: repeat the nearest
+        idx[i, 2] = i2 if kk > 2 else i0  # with weight 0
+        w[i, 0] = r0 / s
+        w[i, 1] = r1 / s
+        w[i, 2] = r2 / s
+    return idx, w
+
+
+# --------------------------------------------------------------------------- public numpy API
+
+
+def _as_xyz(xyz: Any, name: str = "xyz") -> np.ndarray:
+    a = np.ascontiguousarray(xyz, dtype=np.float32)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} holds non-finite coordinates")
+    return a
+
+
+def farthest_point_sample(xyz: np.ndarray, m: int, start: int = 0) -> np.ndarray:
+    """(m,) int64 indices into xyz (N, 3) chosen by farthest point sampling from `start`:
+    point k is the point farthest from the points 0..k-1 already chosen (first index on
+    ties). Needs 1 <= m <= N."""
+    a = _as_xyz(xyz)
+    n = a.shape[0]
+    if not 1 <= m <= n:
+        raise ValueError(f"FPS of {m} points needs 1 <= m <= N = {n}")
+    if not 0 <= start < n:
+        raise ValueError(f"FPS start index {start} out of range [0, {n})")
+    return _fps_kernel(a, int(m), int(start))
+
+
+def ball_query(xyz: np.ndarray, centers: np.ndarray, radius: float, nsample: int) -> np.ndarray:
+    """(M, nsample) int64 indices into xyz: for each centre the first `nsample` points (in
+    index order) closer than `radius` (strictly); when fewer are found the row is padded
+    with the first one found, as the reference PointNet++ implementation does. A centre with
+    no point in range (not a point of xyz) gets its nearest point."""
+    a = _as_xyz(xyz)
+    c = _as_xyz(centers, "centers")
+    if radius <= 0 or nsample < 1:
+        raise ValueError(f"ball query needs radius > 0 and nsample >= 1, got {radius}, {nsample}")
+    if a.shape[0] == 0:
+        raise ValueError("ball query on an empty cloud")
+    return _ball_query_kernel(a, c, float(radius), int(nsample))
+
+
+def three_nn(unknown: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each `unknown` point its 3 nearest `known` points: (n, 3) int64 indices (nearest
+    first) and (n, 3) float32 inverse-distance weights 1/(d + 1e-8), normalised to sum 1.
+    With fewer than 3 known points the missing slots repeat the nearest with weight 0."""
+    u = _as_xyz(unknown, "unknown")
+    k = _as_xyz(known, "known")
+    if k.shape[0] == 0:
+        raise ValueError("three_nn needs at least one known point")
+    return _three_nn_kernel(u, k)
+
+
+@dataclass(frozen=True)
+class CloudIndices:
+    """All sampling/grouping indices of one cloud (numpy; see the module docstring).
+
+    fps[l]: (M_l,) int64 centroids of level l+1 as indices into level l's points;
+    group[l]: (M_l, nsample) int64 ball-query neighbours (indices into level l's points);
+    interp_idx[l]: (M_{l-1}, 3) int64 3-NN of each level-l point among level l+1's points;
+    interp_w[l]: (M_{l-1}, 3) float32 their weights (M_{-1} = N, the input size).
+    """
+
+    fps: tuple[np.ndarray, ...]
+    group: tuple[np.ndarray, ...]
+    interp_idx: tuple[np.ndarray, ...]
+    interp_w: tuple[np.ndarray, ...]
+
+    @property
+    def num_points(self) -> int:
+        """N, the number of input points these indices were computed for."""
+        return int(self.interp_idx[0].shape[0])
+
+
+def _check_cfg(n: int, npoints: Sequence[int], radii: Sequence[float]) -> None:
+    if len(npoints) == 0 or len(npoints) != len(radii):
+        raise ValueError(f"npoints {list(npoints)} and radii {list(radii)} must be non-empty "
+                         "and of equal length")
+    prev = n
+    for l, m in enumerate(npoints):
+        if not 1 <= m <= prev:
+            raise ValueError(f"level {l + 1} samples {m} points from {prev}: needs 1 <= "
+                             f"npoints[{l}] <= {prev} (the cloud has N = {n} points)")
+        prev = m
+
+
+def compute_indices(xyz: np.ndarray, cfg: "PointNet2Config") -> CloudIndices:
+    """All levels' FPS, ball-query and 3-NN indices for one cloud xyz (N, 3) metres under
+    `cfg` (npoints, radii, nsample). N must be >= cfg.npoints[0]."""
+    pts = _as_xyz(xyz)
+    npoints = list(cfg.npoints)
+    radii = list(cfg.radii)
+    _check_cfg(pts.shape[0], npoints, radii)
+    fps, group, iidx, iw = [], [], [], []
+    level = pts
+    for m, r in zip(npoints, radii):
+        sel = _fps_kernel(level, int(m), 0)
+        centers = np.ascontiguousarray(level[sel])
+        grp = _ball_query_kernel(level, centers, float(r), int(cfg.nsample))
+        idx, w = _three_nn_kernel(level, centers)
+        fps.append(sel)
+        group.append(grp)
+        iidx.append(idx)
+        iw.append(w)
+        level = centers
+    return CloudIndices(tuple(fps), tuple(group), tuple(iidx), tuple(iw))
+
+
+@dataclass(frozen=True)
+class BatchIndices:
+    """A batch of CloudIndices as torch tensors with flat (batch-offset) indices, ready for
+    `index_select` on (B * M, C) feature rows; all clouds must share N (and the config).
+
+    fps[l]: (B * M_{l+1},) int64; group[l]: (B * M_{l+1} * nsample,) int64;
+    interp_idx[l]: (B * M_l * 3,) int64; interp_w[l]: (B, M_l, 3) float32;
+    sizes: (N, M_1, ..., M_L); batch: B; nsample.
+    """
+
+    fps: tuple["torch.Tensor", ...]
+    group: tuple["torch.Tensor", ...]
+    interp_idx: tuple["torch.Tensor", ...]
+    interp_w: tuple["torch.Tensor", ...]
+    sizes: tuple[int, ...]
+    batch: int
+    nsample: int
+
+    def to(self, device: Any, non_blocking: bool = False) -> "BatchIndices":
+        """These indices on `device`."""
+        mv = lambda ts: tuple(t.to(device, non_blocking=non_blocking) for t in ts)  # noqa: E731
+        return BatchIndices(mv(self.fps), mv(self.group), mv(self.interp_idx), mv(self.interp_w),
+                            self.sizes, self.batch, self.nsample)
+
+
+def collate_indices(items: Sequence[CloudIndices]) -> BatchIndices:
+    """Stack per-cloud indices into a BatchIndices (torch, CPU). All must have the same
+    sizes (same N and config)."""
+    import torch
+
+    items = list(items)
+    if not items:
+        raise ValueError("collate_indices needs at least one CloudIndices")
+    ref = items[0]
+    sizes = (ref.num_points,) + tuple(int(f.shape[0]) for f in ref.fps)
+    nsample = int(ref.group[0].shape[1])
+    for i, it in enumerate(items):
+        s = (it.num_points,) + tuple(int(f.shape[0]) for f in it.fps)
+        if s != sizes or int(it.group[0].shape[1]) != nsample:
+            raise ValueError(f"collate_indices: cloud {i} has level sizes {s} x {it.group[0].shape[1]}"
+                             f", cloud 0 has {sizes} x {nsample}; resample clouds to one N")
+    b = len(items)
+    fps, group, iidx, iw = [], [], [], []
+    for l in range(len(sizes) - 1):
+        n_prev, m = sizes[l], sizes[l + 1]
+        off = (np.arange(b, dtype=np.int64) * n_prev)
+        fps.append(torch.from_numpy((np.stack([it.fps[l] for it in items]) + off[:, None]).reshape(-1)))
+        group.append(torch.from_numpy(
+            (np.stack([it.group[l] for it in items]) + off[:, None, None]).reshape(-1)))
+        off_m = (np.arange(b, dtype=np.int64) * m)
+        iidx.append(torch.from_numpy(
+            (np.stack([it.interp_idx[l] for it in items]) + off_m[:, None, None]).reshape(-1)))
+        iw.append(torch.from_numpy(np.ascontiguousarray(np.stack([it.interp_w[l] for it in items]))))
+    return BatchIndices(tuple(fps), tuple(group), tuple(iidx), tuple(iw), sizes, b, nsample)
+
+
+# --------------------------------------------------------------------------- inference helpers
+
+
+def voxel_select(points: np.ndarray, target: int, rng: np.random.Generator,
+                 max_iter: int = 8) -> np.ndarray:
+    """Indices of about `target` points spread over `points` (N, 3) by voxel downsampling:
+    one random point per occupied voxel, the voxel size tuned (a few passes) so that at least
+    `target` voxels are occupied, then a random crop to exactly `target` (sorted indices).
+    With N <= target all indices are returned. Much cheaper than FPS (PERF-NOTES)."""
+    pts = np.asarray(points)
+    n = pts.shape[0]
+    if n <= target:
+        return np.arange(n, dtype=np.int64)
+    lo = pts.min(axis=0)
+    ext = pts.max(axis=0) - lo
+    # a surface cloud fills ~ area / v^2 voxels; start from the bounding box's largest face
+    area = max(float(np.sort(ext)[1:].prod()), 1e-9)
+    v = np.sqrt(area / target)
+    best = None
+    for _ in range(max_iter):
+        q = np.floor((pts - lo) / v).astype(np.int64)
+        dims = q.max(axis=0) + 1
+        key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+        # random representative per voxel: shuffle, then take the first of each key
+        perm = rng.permutation(n)
+        _, first = np.unique(key[perm], return_index=True)
+        reps = perm[first]
+        cnt = reps.shape[0]
+        if cnt >= target:
+            best = reps
+            if cnt <= 1.15 * target:
+                break
+            v *= np.sqrt(cnt / target) * 1.02  # coarser
+        else:
+            v *= np.sqrt(cnt / target) * 0.97  # finer
+    if best is None:  # could not reach target voxels: fill up with random other points
+        rest = np.setdiff1d(np.arange(n), reps, assume_unique=False)
+        best = np.concatenate([reps, rng.choice(rest, target - cnt, replace=False)])
+    sel = rng.choice(best, target, replace=False) if best.shape[0] > target else best
+    return np.sort(sel)
+
+
+def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
+    """(N, 3) float32 unit PCA normals of the k nearest neighbours (scipy cKDTree), oriented
+    towards the origin (the camera): n . p <= 0. For `use_normals` nets fed raw points."""
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, dtype=np.float64)
+    n = pts.shape[0]
+    k = max(3, min(k, n))
+    _, idx = cKDTree(pts).query(pts, k=k)
+    nb = pts[idx.reshape(n, k)]
+    x = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", x, x)
+    _, vecs = np.linalg.eigh(cov)
+    nrm = vecs[:, :, 0]
+    flip = np.einsum("ij,ij->i", nrm, pts) > 0
+    nrm[flip] *= -1.0
+    return nrm.astype(np.float32)

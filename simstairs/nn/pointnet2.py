@@ -1,0 +1,457 @@
+"""PointNet++ (single-scale grouping) per-point segmentation of stair treads (paper III.B).
+
+The net predicts for every point one of K+1 classes: 0 non-step, 1..K the step order (the
+paper's labels; 1 = the first step the robot would step onto).
+
+Layout (PERF-NOTES.md): features are channel-last rows (B * points, C) through `Linear` +
+`BatchNorm1d`, and all sampling/grouping indices are computed outside autograd by numba
+(`simstairs.nn.ops.compute_indices`, cacheable per cloud) and passed in as `BatchIndices`.
+
+Architecture (`width="ssg"`; `"lite"` halves every channel count):
+  input features f0 = [xyz (+ normals)]                            (N, 3 | 6)
+  SA_l, l = 1..4: FPS npoints[l-1] centroids, ball query radii[l-1] x nsample,
+     MLP [32,32,64] [64,64,128] [128,128,256] [256,256,512] on [(x_j - c)/r, f_j], max-pool
+  FP_l, l = 4..1: 3-NN inverse-distance interpolation + skip features,
+     MLP [256,256] [256,256] [256,128] [128,128,128]
+  head: Linear 128 + BN + ReLU (+ dropout) + Linear K+1 -> logits
+Relative group coordinates are divided by the level's radius (unit-scale inputs to every
+level). The first Linear of each SA/FP MLP is evaluated before gathering (on the source
+points, then gathered/interpolated), which is the same function as applying it to each
+grouped row, at a fraction of the cost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
+    estimate_normals, voxel_select
+
+__all__ = [
+    "PointNet2Config", "PointNet2Seg", "CheckpointError", "validate_config", "prepare_inference",
+    "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
+]
+
+_SA_SSG = ((32, 32, 64), (64, 64, 128), (128, 128, 256), (256, 256, 512))
+_FP_SSG = ((256, 256), (256, 256), (256, 128), (128, 128, 128))
+_HEAD_SSG = 128
+
+
+@dataclass
+class PointNet2Config:
+    """PointNet++ segmentation net (structured-config schema; `model:` group).
+
+    Every net trained with one config must be fed clouds indexed with the same config
+    (`compute_indices(xyz, cfg)`); checkpoints store it.
+    """
+
+    #: K, the largest step index predicted; the net has K+1 classes (0 non-step, 1..K order)
+    num_steps: int = 16
+    #: channel widths: "ssg" the standard PointNet++ SSG channels (~0.96M parameters),
+    #: "lite" half of every channel count (~0.24M parameters, ~3x faster on CPU)
+    width: str = "ssg"
+    #: centroids sampled (FPS) at each set-abstraction level; len = number of levels;
+    #: npoints[0] <= input_points, non-increasing
+    npoints: list[int] = field(default_factory=lambda: [1024, 256, 64, 16])
+    #: ball-query radius of each level, metres (len = len(npoints))
+    radii: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.4, 0.8])
+    #: neighbours grouped per centroid (ball query, padded with the first neighbour)
+    nsample: int = 32
+    #: also feed per-point unit normals (estimated, or exact in simulation) as features
+    use_normals: bool = False
+    #: dropout before the last head layer (0 = off; dropout's mask RNG is slow on CPU)
+    dropout: float = 0.0
+    #: points the net sees per cloud (training resamples to it; inference voxel-downsamples
+    #: and pads/crops to it)
+    input_points: int = 4096
+
+
+def validate_config(cfg: PointNet2Config) -> None:
+    """Raise ValueError naming the first inconsistent field of `cfg`."""
+    if cfg.num_steps < 1:
+        raise ValueError(f"model.num_steps must be >= 1, got {cfg.num_steps}")
+    if cfg.width not in ("ssg", "lite"):
+        raise ValueError(f"model.width must be 'ssg' or 'lite', got {cfg.width!r}")
+    npts, radii = list(cfg.npoints), list(cfg.radii)
+    if not npts or len(npts) != len(radii):
+        raise ValueError(f"model.npoints {npts} and model.radii {radii} must be non-empty and "
+                         "of equal length")
+    if len(npts) > len(_SA_SSG):
+        raise ValueError(f"model.npoints: at most {len(_SA_SSG)} levels, got {len(npts)}")
+    if any(int(b) > int(a) for a, b in zip(npts, npts[1:])) or min(npts) < 1:
+        raise ValueError(f"model.npoints must be positive and non-increasing, got {npts}")
+    if npts[0] > cfg.input_points:
+        raise ValueError(f"model.npoints[0] = {npts[0]} exceeds model.input_points = "
+                         f"{cfg.input_points}")
+    if min(radii) <= 0:
+        raise ValueError(f"model.radii must be > 0, got {radii}")
+    if cfg.nsample < 1:
+        raise ValueError(f"model.nsample must be >= 1, got {cfg.nsample}")
+    if not 0.0 <= cfg.dropout < 1.0:
+        raise ValueError(f"model.dropout must be in [0, 1), got {cfg.dropout}")
+
+
+def _width(c: int, width: str) -> int:
+    return c if width == "ssg" else max(1, c // 2)
+
+
+class _Rows(nn.Module):
+    """Linear(no bias) + BatchNorm1d + ReLU layers on (rows, C) tensors."""
+
+    def __init__(self, cin: int, chans: tuple[int, ...]):
+        super().__init__()
+        layers: list[nn.Module] = []
+        for c in chans:
+            layers += [nn.Linear(cin, c, bias=False), nn.BatchNorm1d(c), nn.ReLU(inplace=True)]
+            cin = c
+        self.net = nn.Sequential(*layers)
+        self.out_channels = cin
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class _SetAbstraction(nn.Module):
+    def __init__(self, cin_feat: int, chans: tuple[int, ...], radius: float):
+        super().__init__()
+        self.radius = float(radius)
+        self.lin0 = nn.Linear(3 + cin_feat, chans[0], bias=False)
+        self.bn0 = nn.BatchNorm1d(chans[0])
+        self.rest = _Rows(chans[0], chans[1:])
+        self.out_channels = chans[-1]
+
+    def forward(self, xyz: torch.Tensor, feats: torch.Tensor, fps: torch.Tensor,
+                group: torch.Tensor, nsample: int) -> tuple[torch.Tensor, torch.Tensor]:
+        # xyz (R, 3), feats (R, C) rows of the previous level; returns (R', 3), (R', C')
+        inv_r = 1.0 / self.radius
+        new_xyz = xyz.index_select(0, fps)
+        # W [(x_j - c)/r, f_j] = W [x_j/r, f_j] - W_xyz c/r : first layer before gathering
+        h = self.lin0(torch.cat([xyz * inv_r, feats], dim=1))
+        hc = F.linear(new_xyz * inv_r, self.lin0.weight[:, :3])
+        c0 = h.shape[1]
+        g = h.index_select(0, group).view(-1, nsample, c0) - hc.unsqueeze(1)
+        g = F.relu(self.bn0(g.view(-1, c0)), inplace=True)
+        g = self.rest(g)
+        out = g.view(-1, nsample, g.shape[1]).max(dim=1).values
+        return new_xyz, out
+
+
+class _FeaturePropagation(nn.Module):
+    def __init__(self, c_coarse: int, c_skip: int, chans: tuple[int, ...]):
+        super().__init__()
+        self.lin_coarse = nn.Linear(c_coarse, chans[0], bias=False)
+        self.lin_skip = nn.Linear(c_skip, chans[0], bias=False) if c_skip > 0 else None
+        self.bn0 = nn.BatchNorm1d(chans[0])
+        self.rest = _Rows(chans[0], chans[1:])
+        self.out_channels = chans[-1]
+
+    def forward(self, coarse: torch.Tensor, skip: torch.Tensor | None, idx: torch.Tensor,
+                w: torch.Tensor) -> torch.Tensor:
+        # coarse (Rc, Cc); skip (Rf, Cf); idx (Rf * 3,) flat; w (B, Mf, 3)
+        hc = self.lin_coarse(coarse)  # linear commutes with the interpolation
+        c0 = hc.shape[1]
+        h = (hc.index_select(0, idx).view(-1, 3, c0) * w.reshape(-1, 3, 1)).sum(dim=1)
+        if self.lin_skip is not None and skip is not None:
+            h = h + self.lin_skip(skip)
+        h = F.relu(self.bn0(h), inplace=True)
+        return self.rest(h)
+
+
+class PointNet2Seg(nn.Module):
+    """PointNet++ SSG segmentation net; see the module docstring for the architecture.
+
+    forward(xyz (B, N, 3) float32 metres, idx: BatchIndices of those clouds (computed with
+    this net's config), feats (B, N, 3) unit normals when cfg.use_normals else None)
+    -> logits (B, N, K+1) float32.
+    """
+
+    def __init__(self, cfg: PointNet2Config):
+        super().__init__()
+        validate_config(cfg)
+        self.cfg = cfg
+        wd = cfg.width
+        cin = 3 + (3 if cfg.use_normals else 0)  # level-0 features: xyz (+ normals)
+        self.in_channels = cin
+        levels = len(cfg.npoints)
+        self.sa = nn.ModuleList()
+        chans = [cin]
+        for l in range(levels):
+            mlp = tuple(_width(c, wd) for c in _SA_SSG[l])
+            self.sa.append(_SetAbstraction(chans[-1], mlp, cfg.radii[l]))
+            chans.append(mlp[-1])
+        # FP modules from the deepest level up; _FP_SSG[-levels:] keeps the last (finest) ones
+        self.fp = nn.ModuleList()
+        c_coarse = chans[-1]
+        fp_specs = _FP_SSG[len(_FP_SSG) - levels:]
+        for j, l in enumerate(range(levels, 0, -1)):
+            mlp = tuple(_width(c, wd) for c in fp_specs[j])
+            self.fp.append(_FeaturePropagation(c_coarse, chans[l - 1], mlp))
+            c_coarse = mlp[-1]
+        hid = _width(_HEAD_SSG, wd)
+        head: list[nn.Module] = [nn.Linear(c_coarse, hid, bias=False), nn.BatchNorm1d(hid),
+                                 nn.ReLU(inplace=True)]
+        if cfg.dropout > 0:
+            head.append(nn.Dropout(cfg.dropout))
+        head.append(nn.Linear(hid, cfg.num_steps + 1))
+        self.head = nn.Sequential(*head)
+
+    @property
+    def num_classes(self) -> int:
+        return self.cfg.num_steps + 1
+
+    def forward(self, xyz: torch.Tensor, idx: BatchIndices,
+                feats: torch.Tensor | None = None) -> torch.Tensor:
+        if xyz.dim() != 3 or xyz.shape[-1] != 3:
+            raise ValueError(f"xyz must have shape (B, N, 3), got {tuple(xyz.shape)}")
+        b, n, _ = xyz.shape
+        levels = len(self.sa)
+        if idx.batch != b or idx.sizes[0] != n or len(idx.fps) != levels \
+                or idx.nsample != self.cfg.nsample:
+            raise ValueError(f"indices (batch {idx.batch}, sizes {idx.sizes}, nsample "
+                             f"{idx.nsample}) do not match xyz {tuple(xyz.shape)} and the config "
+                             f"(levels {levels}, nsample {self.cfg.nsample})")
+        if self.cfg.use_normals:
+            if feats is None or tuple(feats.shape) != (b, n, 3):
+                raise ValueError("this net uses normals: pass feats (B, N, 3), got "
+                                 f"{None if feats is None else tuple(feats.shape)}")
+            f0 = torch.cat([xyz, feats.to(xyz.dtype)], dim=-1)
+        else:
+            if feats is not None:
+                raise ValueError("this net was configured without normals (use_normals=False) "
+                                 "but feats were passed")
+            f0 = xyz
+        xyz_rows = xyz.reshape(b * n, 3)
+        pos = [xyz_rows]
+        fs = [f0.reshape(b * n, self.in_channels)]
+        for l, sa in enumerate(self.sa):
+            p, f = sa(pos[-1], fs[-1], idx.fps[l], idx.group[l], idx.nsample)
+            pos.append(p)
+            fs.append(f)
+        h = fs[-1]
+        for j, fp in enumerate(self.fp):
+            l = levels - 1 - j  # propagate level l+1 -> level l
+            h = fp(h, fs[l], idx.interp_idx[l], idx.interp_w[l])
+        return self.head(h).view(b, n, self.num_classes)
+
+
+# --------------------------------------------------------------------------- inference
+
+
+def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
+                      rng: np.random.Generator) -> tuple[np.ndarray, CloudIndices]:
+    """Pick the net's `cfg.input_points` points of a raw cloud (N, 3): voxel downsampling
+    tuned to about that count, a random crop to exactly it, or — for smaller clouds — all
+    points padded with random repeats (duplicates are harmless to max-pooling). Returns
+    sel (input_points,) int64 indices into `points` and the CloudIndices of points[sel]."""
+    pts = np.asarray(points, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    n = pts.shape[0]
+    if n == 0:
+        raise ValueError("prepare_inference: empty cloud")
+    target = cfg.input_points
+    sel = voxel_select(pts, target, rng)
+    if sel.shape[0] < target:
+        sel = np.concatenate([sel, rng.choice(sel, target - sel.shape[0], replace=True)])
+    return sel, compute_indices(pts[sel], cfg)
+
+
+def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
+                   device: str | torch.device = "cpu", rng: np.random.Generator | None = None,
+                   normals: np.ndarray | None = None) -> np.ndarray:
+    """(N,) int16 predicted labels (0 non-step, k step order) of every point of a raw cloud
+    (N, 3) camera-frame metres: the net runs on `prepare_inference`'s points, the argmax
+    labels go back to all N points by their nearest selected point (scipy cKDTree).
+    With cfg.use_normals, `normals` (N, 3) are used, or estimated (kNN PCA) when None.
+    cfg defaults to the model's; rng to default_rng(0) (a deterministic subset)."""
+    from scipy.spatial import cKDTree
+
+    cfg = cfg if cfg is not None else model.cfg
+    rng = rng if rng is not None else np.random.default_rng(0)
+    pts = np.asarray(points, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    if pts.shape[0] == 0:
+        return np.zeros(0, dtype=np.int16)
+    dev = resolve_device(device) if isinstance(device, str) else device
+    sel, ci = prepare_inference(pts, cfg, rng)
+    xyz = pts[sel]
+    feats = None
+    if cfg.use_normals:
+        nrm = estimate_normals(xyz) if normals is None else np.asarray(normals, np.float32)[sel]
+        feats = torch.from_numpy(np.ascontiguousarray(nrm))[None].to(dev)
+    bi = collate_indices([ci]).to(dev)
+    was_training = model.training
+    model.eval()
+    try:
+        with torch.inference_mode():
+            logits = model(torch.from_numpy(np.ascontiguousarray(xyz))[None].to(dev), bi, feats)
+            lab_sel = logits[0].argmax(dim=-1).to(torch.int16).cpu().numpy()
+    finally:
+        model.train(was_training)
+    if pts.shape[0] <= cfg.input_points:  # every point was selected (plus repeats)
+        out = np.empty(pts.shape[0], dtype=np.int16)
+        out[sel] = lab_sel
+        return out
+    _, nn_idx = cKDTree(xyz).query(pts, k=1)
+    return lab_sel[nn_idx].astype(np.int16)
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be read or does not match its own config."""
+
+
+_FORMAT = "simstairs.pointnet2"
+_VERSION = 1
+
+
+def _plain(x: Any, where: str) -> Any:
+    """x as tensors and plain python types only (what torch.load(weights_only=True) reads)."""
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu()
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(x))
+    if isinstance(x, Path):
+        return str(x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return _plain(dataclasses.asdict(x), where)
+    if isinstance(x, dict):
+        out = {}
+        for k, v in x.items():
+            if not isinstance(k, (str, int)):
+                raise TypeError(f"checkpoint extra{where}: key {k!r} is not a str or int")
+            out[k] = _plain(v, f"{where}[{k!r}]")
+        return out
+    if isinstance(x, (list, tuple)):
+        vals = [_plain(v, f"{where}[{i}]") for i, v in enumerate(x)]
+        return vals if isinstance(x, list) else tuple(vals)
+    try:  # omegaconf containers
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(x, (DictConfig, ListConfig)):
+            return _plain(OmegaConf.to_container(x, resolve=True), where)
+    except ImportError:  # pragma: no cover
+        pass
+    raise TypeError(f"checkpoint extra{where}: {type(x).__name__} is not a tensor or plain "
+                    "python value")
+
+
+def save_checkpoint(path: str | os.PathLike, model: PointNet2Seg, cfg: PointNet2Config,
+                    extra: dict | None = None) -> Path:
+    """Write {format, version, config (plain dict), state_dict, extra} to `path` with
+    torch.save, atomically (a temporary file in the same folder, then renamed). `extra`
+    (resolved training config, metrics, epoch, optimizer state ...) may hold tensors, numpy
+    arrays/scalars (converted), dataclasses / OmegaConf containers (converted) and plain
+    python values; anything else raises TypeError before writing."""
+    path = Path(path)
+    payload = {
+        "format": _FORMAT,
+        "version": _VERSION,
+        "config": _plain(dataclasses.asdict(cfg), ".config"),
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "extra": _plain(dict(extra or {}), ""),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            torch.save(payload, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu"
+                    ) -> tuple[PointNet2Seg, PointNet2Config, dict]:
+    """(model in eval mode on `device`, its config, extra) from a save_checkpoint file.
+    Reads with torch.load(weights_only=True). A missing, corrupt or truncated file, a file
+    of another format, or a state dict that does not match the stored config (missing or
+    unexpected keys, shape mismatches) raises CheckpointError naming the file."""
+    path = Path(path)
+    dev = resolve_device(device) if isinstance(device, str) else device
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path}: file not found")
+    try:
+        data = torch.load(path, map_location=dev, weights_only=True)
+    except Exception as e:  # pickle/zip errors for corrupt or truncated files
+        raise CheckpointError(f"checkpoint {path}: cannot be read (corrupt or truncated?): "
+                              f"{type(e).__name__}: {e}") from e
+    if not isinstance(data, dict) or data.get("format") != _FORMAT:
+        raise CheckpointError(f"checkpoint {path}: not a {_FORMAT} checkpoint")
+    if data.get("version") != _VERSION:
+        raise CheckpointError(f"checkpoint {path}: version {data.get('version')!r}, this code "
+                              f"reads version {_VERSION}")
+    for key in ("config", "state_dict", "extra"):
+        if not isinstance(data.get(key), dict):
+            raise CheckpointError(f"checkpoint {path}: missing or invalid {key!r}")
+    names = {f.name for f in dataclasses.fields(PointNet2Config)}
+    unknown = sorted(set(data["config"]) - names)
+    if unknown:
+        raise CheckpointError(f"checkpoint {path}: unknown config keys {unknown}")
+    try:
+        cfg = PointNet2Config(**data["config"])
+        model = PointNet2Seg(cfg)
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"checkpoint {path}: invalid config: {e}") from e
+    sd = data["state_dict"]
+    ref = model.state_dict()
+    missing = sorted(set(ref) - set(sd))
+    unexpected = sorted(set(sd) - set(ref))
+    shapes = [f"{k}: file {tuple(sd[k].shape)} vs config {tuple(ref[k].shape)}"
+              for k in ref if k in sd and (not isinstance(sd[k], torch.Tensor)
+                                           or tuple(sd[k].shape) != tuple(ref[k].shape))]
+    if missing or unexpected or shapes:
+        parts = []
+        if missing:
+            parts.append(f"missing keys {missing[:5]}{' ...' if len(missing) > 5 else ''}")
+        if unexpected:
+            parts.append(f"unexpected keys {unexpected[:5]}{' ...' if len(unexpected) > 5 else ''}")
+        if shapes:
+            parts.append(f"shape mismatch {shapes[:3]}{' ...' if len(shapes) > 3 else ''}")
+        raise CheckpointError(f"checkpoint {path}: state dict does not match its config "
+                              f"({cfg.width}, {cfg.num_steps} steps): " + "; ".join(parts))
+    model.load_state_dict(sd, strict=True)
+    model.to(dev).eval()
+    return model, cfg, data["extra"]
+
+
+def resolve_device(name: str | torch.device = "auto") -> torch.device:
+    """torch.device for a config value: "auto" = cuda when available else cpu; "cpu",
+    "cuda", "cuda:1" ... as given (ValueError for an unknown name or cuda without a GPU)."""
+    if isinstance(name, torch.device):
+        return name
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        dev = torch.device(name)
+    except (RuntimeError, TypeError) as e:
+        raise ValueError(f"device must be 'auto', 'cpu' or 'cuda[:i]', got {name!r}") from e
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {name!r} requested but CUDA is not available (use 'auto' or 'cpu')")
+    if dev.type not in ("cpu", "cuda"):
+        raise ValueError(f"device must be 'auto', 'cpu' or 'cuda[:i]', got {name!r}")
+    return dev

@@ -1,0 +1,356 @@
+"""Training of the PointNet++ tread segmenter (`simstairs train`).
+
+Data are a weighted list of sources (our synthetic dataset folders / shards, and labeled real
+clouds in our format or the paper's TXT), so simulation and real data mix by weight. Each
+epoch draws `samples_per_epoch` clouds from the training split by source weight (seeded by
+epoch, so a resumed run draws the same clouds), augments them (simstairs.augment), resamples
+to the net's input size, computes the sampling/grouping indices outside autograd and steps
+AdamW with a warm-up + cosine schedule on the CE or CSCE loss. Checkpoints (`last.pt`,
+`best.pt`) hold the resolved config; `log.csv` and `curves.png` show the run.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from simstairs.augment import PointSample, build_augmentations
+from simstairs.nn.loss import csce_loss
+from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
+from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
+                                    resolve_device, save_checkpoint)
+
+
+@dataclass
+class SourceConfig:
+    """One data source: a dataset folder / shard (ours), a .txt (paper format) / .ply file or a
+    folder of them; `weight` is its share of each epoch's draws."""
+
+    path: str = "dataset"
+    weight: float = 1.0
+    #: optional cap on the clouds taken from this source (0 = all)
+    max_samples: int = 0
+
+
+@dataclass
+class DataConfig:
+    sources: list[SourceConfig] = field(default_factory=lambda: [SourceConfig()])
+    #: fraction of every source held out for validation (a fixed, seeded split)
+    val_fraction: float = 0.1
+    samples_per_epoch: int = 512
+
+
+@dataclass
+class OptimConfig:
+    epochs: int = 20
+    batch_size: int = 8
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup_epochs: float = 1.0
+    #: "ce" or "csce" (the paper's curvature-suppression CE from `csce_switch_epoch` on)
+    loss: str = "csce"
+    csce_switch_epoch: int = 5
+    csce_lambda: float = 1.0
+    device: str = "auto"
+    threads: int = 2
+    #: validate with the full modeling metrics every this many epochs (0: only at the end)
+    val_every: int = 1
+
+
+@dataclass
+class TrainConfig:
+    """`simstairs train` (structured-config schema; groups model/train/augment/data)."""
+
+    model: PointNet2Config = field(default_factory=PointNet2Config)
+    train: OptimConfig = field(default_factory=OptimConfig)
+    #: augmentations in order, e.g. [{name: rrs, prob: 0.5}, {name: rgp, sigma_m: 0.003}]
+    augment: list[dict[str, Any]] = field(default_factory=list)
+    data: DataConfig = field(default_factory=DataConfig)
+    out: str = "runs/train"
+    seed: int = 0
+    #: continue from out/last.pt when it exists
+    resume: bool = True
+    progress: bool = True
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """A training cloud: points (N,3) float32 camera frame, labels (N,) paper labels,
+    cls (N,) uint8 or None, normals (N,3) float32 or None, up (3,), source index."""
+
+    points: np.ndarray
+    labels: np.ndarray
+    cls: np.ndarray | None
+    normals: np.ndarray | None
+    up: np.ndarray
+    source: int
+
+
+def _load_source(i: int, src: SourceConfig) -> list[Cloud]:
+    from simstairs.dataset.readers import read_cloud
+    from simstairs.dataset.store import SimDataset
+
+    p = Path(src.path)
+    out: list[Cloud] = []
+    if p.is_dir() and any(p.glob("shard-*.npz")) or p.suffix == ".npz":
+        for s in SimDataset(p):
+            c = s.cloud
+            out.append(Cloud(c.points, c.label, c.cls, c.normals, c.up_cam.astype(np.float32), i))
+            if src.max_samples and len(out) >= src.max_samples:
+                break
+        return out
+    files = sorted(p.glob("*.txt")) + sorted(p.glob("*.ply")) if p.is_dir() else [p]
+    if not files:
+        raise ValueError(f"data.sources: {src.path!r} holds no shards, .txt or .ply files")
+    for f in files[: src.max_samples or None]:
+        ic = read_cloud(f)
+        if ic.labels is None:
+            raise ValueError(f"data.sources: {f} has no per-point labels (needed for training)")
+        pts = ic.points.astype(np.float32)
+        nrm = ic.normals.astype(np.float32) if ic.normals is not None else estimate_normals(pts)
+        up = ic.up if ic.up is not None else np.array([0.0, -1.0, 0.0])
+        out.append(Cloud(pts, ic.labels.astype(np.int16), None, nrm, up.astype(np.float32), i))
+    return out
+
+
+def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[Cloud]]]:
+    """(train, val) clouds per source; the split is fixed by `seed`."""
+    if not cfg.sources:
+        raise ValueError("data.sources is empty")
+    if not 0 <= cfg.val_fraction < 1:
+        raise ValueError(f"data.val_fraction must be in [0, 1), got {cfg.val_fraction}")
+    train, val = [], []
+    for i, src in enumerate(cfg.sources):
+        if src.weight < 0:
+            raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
+        clouds = _load_source(i, src)
+        perm = np.random.default_rng([seed, 7, i]).permutation(len(clouds))
+        n_val = int(round(cfg.val_fraction * len(clouds)))
+        val.append([clouds[j] for j in perm[:n_val]])
+        train.append([clouds[j] for j in perm[n_val:]])
+    if not any(train):
+        raise ValueError("data.sources: no training clouds")
+    return train, val
+
+
+def _as_sample(c: Cloud) -> PointSample:
+    return PointSample(points=c.points, labels=c.labels, cls=c.cls, normals=c.normals, up=c.up)
+
+
+def _resample(s: PointSample, n: int, rng: np.random.Generator) -> PointSample:
+    m = len(s.points)
+    sel = rng.choice(m, n, replace=m < n)
+    return PointSample(points=s.points[sel], labels=s.labels[sel],
+                       cls=None if s.cls is None else s.cls[sel],
+                       normals=None if s.normals is None else s.normals[sel], up=s.up)
+
+
+def make_batch(samples: list[PointSample], mcfg: PointNet2Config, device):
+    """Tensors for a batch: xyz (B,N,3), labels (B,N) long (clipped to K), normals (B,N,3),
+    feats or None, BatchIndices."""
+    xyz = np.stack([s.points for s in samples]).astype(np.float32)
+    lab = np.stack([np.minimum(s.labels, mcfg.num_steps) for s in samples]).astype(np.int64)
+    nrm = np.stack([s.normals if s.normals is not None else estimate_normals(s.points)
+                    for s in samples]).astype(np.float32)
+    idx = collate_indices([compute_indices(x, mcfg) for x in xyz]).to(device)
+    t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(device)  # noqa: E731
+    return t(xyz), t(lab), t(nrm), (t(nrm) if mcfg.use_normals else None), idx
+
+
+def _lr_at(step: float, total: float, warm: float, base: float) -> float:
+    if step < warm:
+        return base * (step + 1) / max(1.0, warm)
+    p = (step - warm) / max(1.0, total - warm)
+    return base * 0.5 * (1 + math.cos(math.pi * min(1.0, p)))
+
+
+def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, device,
+                 seed: int, full: bool = True) -> dict[str, Any]:
+    """Point accuracy and label mIoU on the val clouds; with `full`, also the modeling
+    metrics (HE, DE, FP, FN) from the predicted labels vs the oracle labels' model."""
+    from simstairs.modeling import model_stairs
+    from simstairs.nn.pointnet2 import predict_labels
+
+    if not val:
+        return {}
+    inter = np.zeros(mcfg.num_steps + 1)
+    union = np.zeros(mcfg.num_steps + 1)
+    correct = total = 0
+    he, de, cnt_ok = [], [], 0
+    for i, c in enumerate(val):
+        pred = predict_labels(model, c.points, mcfg, device, np.random.default_rng([seed, i]),
+                              normals=c.normals)
+        true = np.minimum(c.labels, mcfg.num_steps)
+        correct += int((pred == true).sum())
+        total += len(true)
+        for k in range(mcfg.num_steps + 1):
+            a, b = pred == k, true == k
+            inter[k] += (a & b).sum()
+            union[k] += (a | b).sum()
+        if full:
+            mp = model_stairs(c.points, pred)
+            mt = model_stairs(c.points, true)
+            cnt_ok += int(mp.num_treads == mt.num_treads)
+            if mp.step_height_m is not None and mt.step_height_m is not None:
+                he.append(abs(mp.step_height_m - mt.step_height_m))
+                de.append(abs(mp.step_depth_m - mt.step_depth_m))
+    present = union > 0
+    out = {"val_acc": correct / max(1, total),
+           "val_miou": float((inter[present] / union[present]).mean())}
+    if full:
+        out.update({"val_count_ok": cnt_ok / len(val),
+                    "val_HE_m": float(np.mean(he)) if he else None,
+                    "val_DE_m": float(np.mean(de)) if de else None})
+    return out
+
+
+LOG_FIELDS = ("epoch", "lr", "train_loss", "train_ce", "train_cs", "train_acc", "val_acc",
+              "val_miou", "val_count_ok", "val_HE_m", "val_DE_m", "samples_per_s", "epoch_s")
+
+
+def _plot_curves(log_path: Path, png: Path) -> None:
+    from simstairs.viz import _figure, _save
+
+    with open(log_path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return
+    ep = [int(r["epoch"]) for r in rows]
+    g = lambda k: [float(r[k]) if r[k] not in ("", "None") else np.nan for r in rows]  # noqa: E731
+    fig, (a0, a1, a2) = _figure(3, width=5, height=3.6)
+    a0.plot(ep, g("train_loss"), label="loss")
+    a0.plot(ep, g("train_ce"), label="CE")
+    a0.plot(ep, g("train_cs"), label="L_cs")
+    a0.set_title("training loss")
+    a0.legend()
+    a1.plot(ep, g("train_acc"), label="train acc")
+    a1.plot(ep, g("val_acc"), label="val acc")
+    a1.plot(ep, g("val_miou"), label="val mIoU")
+    a1.set_title("labels")
+    a1.legend()
+    a2.plot(ep, [1000 * v for v in g("val_HE_m")], label="HE mm")
+    a2.plot(ep, [1000 * v for v in g("val_DE_m")], label="DE mm")
+    a2.set_title("val modeling error vs oracle")
+    a2.legend()
+    for a in (a0, a1, a2):
+        a.set_xlabel("epoch")
+    _save(fig, png)
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    """Run (or resume) a training; returns the final metrics and paths."""
+    from tqdm import tqdm
+
+    if cfg.train.loss not in ("ce", "csce"):
+        raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
+    torch.set_num_threads(max(1, cfg.train.threads))
+    device = resolve_device(cfg.train.device)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    augment = build_augmentations(cfg.augment)
+    train_sets, val_sets = load_data(cfg.data, cfg.seed)
+    val = [c for v in val_sets for c in v]
+    weights = np.array([s.weight if len(t) else 0.0 for s, t in zip(cfg.data.sources, train_sets)])
+    if weights.sum() <= 0:
+        raise ValueError("data.sources: every source with training clouds has weight 0")
+    weights = weights / weights.sum()
+    torch.manual_seed(cfg.seed)
+    model = PointNet2Seg(cfg.model).to(device)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.train.lr, weight_decay=cfg.train.weight_decay)
+    resolved = _resolved(cfg)
+    start, best = 0, -1.0
+    last = out / "last.pt"
+    log_path = out / "log.csv"
+    if cfg.resume and last.is_file():
+        m, mcfg, extra = load_checkpoint(last, device)
+        if asdict(mcfg) != asdict(cfg.model):
+            raise ValueError(f"{last}: its model config differs from model=...; use another out=")
+        model.load_state_dict(m.state_dict())
+        if "optimizer" in extra:
+            opt.load_state_dict(extra["optimizer"])
+        start, best = int(extra["epoch"]), float(extra.get("best_val_miou", -1.0))
+    elif log_path.exists():
+        log_path.unlink()
+    bs = cfg.train.batch_size
+    steps_per_epoch = max(1, cfg.data.samples_per_epoch // bs)
+    total = cfg.train.epochs * steps_per_epoch
+    warm = cfg.train.warmup_epochs * steps_per_epoch
+    metrics: dict[str, Any] = {}
+    for epoch in range(start, cfg.train.epochs):
+        rng = np.random.default_rng([cfg.seed, 1, epoch])
+        model.train()
+        t0 = time.perf_counter()
+        sums = {"loss": 0.0, "ce": 0.0, "cs": 0.0}
+        correct = seen = 0
+        bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.train.epochs}",
+                   disable=not cfg.progress, leave=False)
+        for step in bar:
+            batch = []
+            for _ in range(bs):
+                src = int(rng.choice(len(weights), p=weights))
+                c = train_sets[src][int(rng.integers(len(train_sets[src])))]
+                s = augment(_as_sample(c), rng)
+                if len(s.points) < 16:  # an augmentation removed nearly everything
+                    s = _as_sample(c)
+                batch.append(_resample(s, cfg.model.input_points, rng))
+            xyz, lab, nrm, feats, idx = make_batch(batch, cfg.model, device)
+            for g in opt.param_groups:
+                g["lr"] = _lr_at(epoch * steps_per_epoch + step, total, warm, cfg.train.lr)
+            logits = model(xyz, idx, feats)
+            switch = cfg.train.csce_switch_epoch if cfg.train.loss == "csce" else 10**9
+            loss, parts = csce_loss(logits, lab, nrm, epoch, switch, cfg.train.csce_lambda)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sums["loss"] += float(loss)
+            sums["ce"] += float(parts.get("ce", loss))
+            sums["cs"] += float(parts.get("cs", 0.0))
+            correct += int((logits.argmax(-1) == lab).sum())
+            seen += lab.numel()
+            bar.set_postfix(loss=f"{float(loss):.3f}")
+        epoch_s = time.perf_counter() - t0
+        full = cfg.train.val_every > 0 and (epoch + 1) % cfg.train.val_every == 0 \
+            or epoch + 1 == cfg.train.epochs
+        vm = evaluate_val(model, val, cfg.model, device, cfg.seed, full=full)
+        row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"],
+               "train_loss": sums["loss"] / steps_per_epoch, "train_ce": sums["ce"] / steps_per_epoch,
+               "train_cs": sums["cs"] / steps_per_epoch, "train_acc": correct / max(1, seen),
+               "samples_per_s": steps_per_epoch * bs / epoch_s, "epoch_s": epoch_s, **vm}
+        new_file = not log_path.exists()
+        with open(log_path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=LOG_FIELDS, extrasaction="ignore")
+            if new_file:
+                w.writeheader()
+            w.writerow({k: row.get(k, "") for k in LOG_FIELDS})
+        score = vm.get("val_miou", row["train_acc"])
+        extra = {"epoch": epoch + 1, "config": resolved, "metrics": row,
+                 "best_val_miou": max(best, score), "optimizer": opt.state_dict()}
+        if score > best:
+            best = score
+            save_checkpoint(out / "best.pt", model, cfg.model, {k: v for k, v in extra.items()
+                                                                  if k != "optimizer"})
+        save_checkpoint(last, model, cfg.model, extra)
+        _plot_curves(log_path, out / "curves.png")
+        metrics = row
+        if cfg.progress:
+            print(f"epoch {epoch + 1}: loss {row['train_loss']:.4f} acc {row['train_acc']:.3f} "
+                  f"val mIoU {vm.get('val_miou', float('nan')):.3f} "
+                  f"({row['samples_per_s']:.1f} samples/s)", flush=True)
+    return {"out": str(out), "best": str(out / "best.pt"), "last": str(last), "metrics": metrics}
+
+
+def _resolved(cfg: TrainConfig) -> dict[str, Any]:
+    from omegaconf import OmegaConf
+
+    from simstairs.versions import package_versions
+
+    return {"config": OmegaConf.to_container(OmegaConf.structured(cfg)),
+            "versions": package_versions(), "pid": os.getpid()}
