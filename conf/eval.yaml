@@ -8,3 +8,5 @@ group_by: [approach]
 seed: 0
 out: eval
 progress: true
+checkpoint: ""
+device: cpu

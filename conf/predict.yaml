@@ -8,3 +8,5 @@ max_points: 10000
 seed: 0
 out: model.json
 png: ""
+checkpoint: ""
+device: cpu

@@ -25,6 +25,10 @@ COMMANDS = {
                 "segment + model one cloud (PLY, PCD, TXT, our samples) -> model.json (+ PNG)"),
     "eval": ("simstairs.apps.eval", "simstairs.eval.evaluate:EvalConfig",
              "segmenter + modeling over datasets -> the paper's metrics table"),
+    "train": ("simstairs.apps.train", "simstairs.nn.train:TrainConfig",
+              "train the PointNet++ tread segmenter (weighted sim/real sources)"),
+    "ablate": ("simstairs.apps.ablate", "simstairs.nn.ablate:AblateConfig",
+               "the paper's Table I ablation on synthetic val + generalization sets"),
     "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
                 "known-geometry regression suite; exit 1 when outside tolerance"),
 }

@@ -4,16 +4,20 @@ Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 =
 1 = the first step the robot would step onto), which `simstairs.modeling.model_stairs` takes.
 - `oracle`: the ground-truth labels that come with a sample (modeling on known geometry);
 - `baseline`: the learning-free plane-segmentation method (simstairs.baselines);
-- `pointnet2`: the learned segmenter (comes with the learning work; not available yet).
+- `pointnet2`: the learned PointNet++ segmenter from a checkpoint (simstairs.nn).
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-SEGMENTERS = ("oracle", "baseline")
+SEGMENTERS = ("oracle", "baseline", "pointnet2")
+#: the checkpoint shipped with the repository (see README: regenerating it is one command)
+SHIPPED_CHECKPOINT = "checkpoints/pointnet2_small.pt"
 
 Segmenter = Callable[..., np.ndarray]
 
@@ -32,19 +36,49 @@ def _oracle(points: np.ndarray, *, up=None, labels=None, rng=None) -> np.ndarray
     return labels.astype(np.int16)
 
 
-def get_segmenter(name: str, cfg: Any = None) -> Segmenter:
-    """The segment function called `name` (cfg: that segmenter's config, or None)."""
+def _resolve_checkpoint(path: str) -> Path:
+    p = Path(path or SHIPPED_CHECKPOINT)
+    if not p.is_absolute() and not p.exists():
+        repo = Path(__file__).resolve().parent.parent / p  # relative to the repository
+        if repo.exists():
+            return repo
+    if not p.exists():
+        raise SegmenterError(f"checkpoint={str(p)!r}: no such file")
+    return p
+
+
+@lru_cache(maxsize=4)
+def _load(path: str, device: str):
+    from simstairs.nn.pointnet2 import load_checkpoint
+
+    return load_checkpoint(path, device)
+
+
+def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
+                  device: str = "cpu") -> Segmenter:
+    """The segment function called `name`. baseline: BaselineConfig for `baseline`;
+    checkpoint, device: the PointNet++ checkpoint for `pointnet2` (default: the shipped one)."""
     if name == "oracle":
         return _oracle
     if name == "baseline":
         from simstairs.baselines import BaselineConfig, segment_baseline
 
-        bcfg = cfg if cfg is not None else BaselineConfig()
+        bcfg = baseline if baseline is not None else BaselineConfig()
 
         def _baseline(points, *, up=None, labels=None, rng=None):
             return segment_baseline(points, up=up, cfg=bcfg, rng=rng)
 
         return _baseline
     if name == "pointnet2":
-        raise SegmenterError("segmenter=pointnet2 is not available yet (the learning issue adds it)")
+        import torch
+
+        from simstairs.nn.pointnet2 import predict_labels
+
+        model, mcfg, _ = _load(str(_resolve_checkpoint(checkpoint)), device)
+
+        def _net(points, *, up=None, labels=None, rng=None, normals=None):
+            with torch.inference_mode():
+                return predict_labels(model, points, mcfg, device, rng, normals=normals)
+
+        return _net
     raise SegmenterError(f"segmenter must be one of {SEGMENTERS}, got {name!r}")

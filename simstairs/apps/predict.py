@@ -25,6 +25,9 @@ class PredictConfig:
     input: str = ""
     index: int = 0
     segmenter: str = "baseline"
+    #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
+    checkpoint: str = ""
+    device: str = "cpu"
     #: gravity-up in the cloud's frame, e.g. [-1, 0, 0] for the Kinect v2 sample, [0, 0, 1]
     #: for a z-up map; empty: the sample's own up for our data, else none (camera frame assumed)
     up: list[float] = field(default_factory=list)
@@ -41,9 +44,10 @@ class PredictConfig:
 
 def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   modeling: ModelingConfig | None = None, baseline: BaselineConfig | None = None,
-                  rng: np.random.Generator | None = None):
+                  rng: np.random.Generator | None = None, checkpoint: str = "",
+                  device: str = "cpu"):
     """(labels, StairModel, segment seconds) for one cloud."""
-    seg = get_segmenter(segmenter, baseline)
+    seg = get_segmenter(segmenter, baseline, checkpoint, device)
     t0 = time.perf_counter()
     pred = seg(points, up=up, labels=labels, rng=rng)
     t_seg = time.perf_counter() - t0
@@ -65,7 +69,8 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
         pts = pts[keep]
         labels = None if labels is None else labels[keep]
     pred, model, t_seg = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=labels,
-                                       modeling=cfg.modeling, baseline=cfg.baseline, rng=rng)
+                                       modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
+                                       checkpoint=cfg.checkpoint, device=cfg.device)
     out = model.to_json_dict()
     out["timing_s"] = {**out.get("timing_s", {}), "segment": t_seg,
                        "pipeline": t_seg + (out.get("timing_s", {}).get("total") or 0.0)}

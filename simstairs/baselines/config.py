@@ -59,8 +59,10 @@ class BaselineConfig:
         candidate) when its normal is within this angle of up.
 
     Assigning points to a plane (the labels)
-      assign_sigma: a point belongs to a plane when its distance to the plane is within
-        max(dist_m, assign_sigma * the robust (MAD) spread of the plane's candidates), ...
+      assign_sigma, assign_min_m: a point belongs to a plane when its distance to the plane
+        is within max(assign_min_m, assign_sigma * the robust (MAD) spread of the plane's
+        candidates) (a noise-scaled band: tight on clean data, so little of the risers and
+        slab sides below a tread's edges gets in), ...
       assign_max_frac: ... capped at this fraction of the height gap to the nearest other
         plane (bands of two planes never overlap) ...
       assign_max_tilt_deg: ... when its normal is within this angle of up (or undefined;
@@ -68,6 +70,10 @@ class BaselineConfig:
         and wall points out) ...
       footprint_cell_m: ... and when it falls in the plane's horizontal footprint: the grid
         cells of this size holding the plane's inliers, dilated by one cell.
+      component_cell_rad: a plane's points are split into surfaces connected in the image:
+        cells of this size in the tangent plane (x / z, y / z; 0.03 is about 13 px of a
+        D455 at 848 px), 8-neighbourhood, so a box top at a tread's height is a surface of
+        its own while a tread stays whole at any range.
 
     Which planes are steps, and their order
       max_tread_depth_m: a horizontal plane deeper than this along the ascent direction
@@ -90,7 +96,7 @@ class BaselineConfig:
     """
 
     voxel_size_m: float = 0.0
-    normal_knn: int = 16
+    normal_knn: int = 10
     normal_radius_m: float = 0.1
     normal_backend: str = "auto"
     up_prior_deg: float = 75.0
@@ -104,12 +110,14 @@ class BaselineConfig:
     dist_m: float = 0.015
     ransac_iters: int = 100
     max_planes: int = 15
-    min_plane_points: int = 40
+    min_plane_points: int = 30
     max_plane_tilt_deg: float = 10.0
     assign_sigma: float = 2.5
+    assign_min_m: float = 0.006
     assign_max_frac: float = 0.45
-    assign_max_tilt_deg: float = 45.0
+    assign_max_tilt_deg: float = 60.0
     footprint_cell_m: float = 0.05
+    component_cell_rad: float = 0.03
     max_tread_depth_m: float = 0.6
     under_camera_m: float = 0.25
     border_margin_deg: float = 2.0
@@ -141,7 +149,7 @@ def validate_config(cfg: BaselineConfig) -> None:
     if cfg.normal_knn < 3:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
     positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
-                "min_peak_sep_m", "dist_m", "assign_sigma", "footprint_cell_m",
+                "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m", "component_cell_rad",
                 "max_tread_depth_m", "min_rise_m", "max_rise_m")
     for name in positive:
         value = getattr(cfg, name)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simstairs.modeling.planes import fit_plane, refit_plane
+from simstairs.modeling.planes import refit_plane
 
 from .config import BaselineConfig
 
@@ -199,21 +199,32 @@ def _height_peaks(h: np.ndarray, cfg: BaselineConfig) -> np.ndarray:
     return np.array(kept)
 
 
-def _plane_from(points: np.ndarray, idx: np.ndarray, fit_inliers: np.ndarray, up: np.ndarray,
-                cfg: BaselineConfig) -> Plane | None:
-    """Least-squares plane on idx[fit_inliers]; None when too small or not horizontal."""
-    fit = refit_plane(points[idx], fit_inliers, cfg.dist_m, refine_iters=2)
-    if fit is None or fit.num_inliers < cfg.min_plane_points:
-        return None
-    n, off = fit.normal, fit.offset
-    if n @ up < 0:
-        n, off = -n, -off
-    if n @ up < math.cos(math.radians(cfg.max_plane_tilt_deg)):
-        return None
-    resid = points[idx] @ n + off
+def _level_plane(points: np.ndarray, idx: np.ndarray, seed: np.ndarray, up: np.ndarray,
+                 cfg: BaselineConfig) -> Plane | None:
+    """Horizontal plane (normal = up) through the cluster points[idx].
+
+    Its height starts at the median height of the seed points (indices into idx) and is
+    refined three times as the mean height of the cluster points within dist_m of it.
+    Fitting the height only, with the normal fixed to up, is what keeps narrow, noisy far
+    treads horizontal: a free least-squares plane on a 0.2 m deep strip whose noise runs
+    along the viewing rays tilts by 10-20 deg on a D455 cloud. None when fewer than
+    min_plane_points inliers remain.
+    """
+    h = points[idx] @ up
+    h0 = float(np.median(h[seed]))
+    inl = np.zeros(idx.size, dtype=bool)
+    for _ in range(3):
+        inl = np.abs(h - h0) < cfg.dist_m
+        if np.count_nonzero(inl) < cfg.min_plane_points:
+            return None
+        h0 = float(h[inl].mean())
+    resid = h - h0
     spread = 1.4826 * float(np.median(np.abs(resid - np.median(resid))))
-    return Plane(normal=n, offset=float(off), center=fit.center, height_m=float(fit.center @ up),
-                 inliers=idx[fit.inliers], spread_m=spread, scatter=fit.scatter)
+    q = points[idx[inl]]
+    center = q.mean(axis=0)
+    x = q - center
+    return Plane(normal=up.copy(), offset=-h0, center=center, height_m=h0,
+                 inliers=idx[inl], spread_m=spread, scatter=x.T @ x)
 
 
 def _planes_height(points, normals, up, cfg, rng) -> list[Plane]:
@@ -233,11 +244,7 @@ def _planes_height(points, normals, up, cfg, rng) -> list[Plane]:
         idx = cand[(near == j) & (near_d <= cfg.height_tol_m)]
         if idx.size < cfg.min_plane_points:
             continue
-        fit = fit_plane(points[idx], dist_m=cfg.dist_m, iters=cfg.ransac_iters, rng=rng,
-                        refine_iters=0)
-        if fit is None:
-            continue
-        p = _plane_from(points, idx, fit.inliers, up, cfg)
+        p = _level_plane(points, idx, np.arange(idx.size), up, cfg)
         if p is not None:
             planes.append(p)
     return planes
@@ -259,9 +266,12 @@ def _planes_ransac(points, normals, up, cfg, rng) -> list[Plane]:
         inl = np.asarray(inl, dtype=np.int64)
         if inl.size < cfg.min_plane_points:
             break
-        p = _plane_from(points, remaining, inl, up, cfg)
-        if p is not None:
-            planes.append(p)
+        fit = refit_plane(points[remaining], inl, cfg.dist_m, refine_iters=1)
+        if fit is not None and abs(float(fit.normal @ up)) >= \
+                math.cos(math.radians(cfg.max_plane_tilt_deg)):
+            p = _level_plane(points, remaining, fit.inliers, up, cfg)
+            if p is not None:
+                planes.append(p)
         keep = np.ones(remaining.size, dtype=bool)
         keep[inl] = False
         remaining = remaining[keep]
@@ -276,7 +286,7 @@ def _merge_same_height(planes: list[Plane], points, up, cfg) -> list[Plane]:
         if out and p.height_m - out[-1].height_m < cfg.min_peak_sep_m:
             q = out.pop()
             idx = np.union1d(q.inliers, p.inliers)
-            merged = _plane_from(points, idx, np.arange(idx.size), up, cfg)
+            merged = _level_plane(points, idx, np.arange(idx.size), up, cfg)
             out.append(merged if merged is not None else max((p, q),
                                                              key=lambda a: a.inliers.size))
         else:
@@ -295,9 +305,22 @@ def extract_planes(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
     return _merge_same_height(planes, points, up, cfg)
 
 
-def _cell_keys(ab: np.ndarray, cell: float) -> np.ndarray:
-    ij = np.floor(ab / cell).astype(np.int64)
-    return ij[:, 0] * (1 << 32) + ij[:, 1]
+def _in_footprint(ab_ref: np.ndarray, ab: np.ndarray, cell: float) -> np.ndarray:
+    """(M,) bool: which of the (M, 2) horizontal points `ab` fall in the cells (edge `cell`)
+    occupied by `ab_ref`, dilated by one cell (8-neighbourhood)."""
+    from scipy import ndimage
+
+    ij_ref = np.floor(ab_ref / cell).astype(np.int64)
+    lo = ij_ref.min(axis=0) - 1
+    ij_ref -= lo
+    grid = np.zeros(tuple(ij_ref.max(axis=0) + 2), dtype=bool)
+    grid[ij_ref[:, 0], ij_ref[:, 1]] = True
+    grid = ndimage.binary_dilation(grid, structure=np.ones((3, 3), dtype=bool))
+    ij = np.floor(ab / cell).astype(np.int64) - lo
+    inside = (ij >= 0).all(axis=1) & (ij[:, 0] < grid.shape[0]) & (ij[:, 1] < grid.shape[1])
+    out = np.zeros(ab.shape[0], dtype=bool)
+    out[inside] = grid[ij[inside, 0], ij[inside, 1]]
+    return out
 
 
 def assign_points(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
@@ -315,10 +338,9 @@ def assign_points(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
     with np.errstate(invalid="ignore"):
         tilt_ok = ~(np.abs(normals @ up) < math.cos(math.radians(cfg.assign_max_tilt_deg)))
     heights = np.array([p.height_m for p in planes])
-    offs = np.array([[di, dj] for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64)
     cell = cfg.footprint_cell_m
     for j, p in enumerate(planes):
-        band = max(cfg.dist_m, cfg.assign_sigma * p.spread_m)
+        band = max(cfg.assign_min_m, cfg.assign_sigma * p.spread_m)
         gaps = np.abs(np.delete(heights, j) - p.height_m)
         if gaps.size:
             band = min(band, cfg.assign_max_frac * float(gaps.min()))
@@ -326,10 +348,7 @@ def assign_points(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
         sel = np.flatnonzero((d < band) & tilt_ok)
         if sel.size == 0:
             continue
-        ij = np.floor(ab[p.inliers] / cell).astype(np.int64)
-        occ = np.unique((ij[:, None, :] + offs[None, :, :]).reshape(-1, 2), axis=0)
-        occ_keys = occ[:, 0] * (1 << 32) + occ[:, 1]
-        sel = sel[np.isin(_cell_keys(ab[sel], cell), occ_keys)]
+        sel = sel[_in_footprint(ab[p.inliers], ab[sel], cell)]
         score = d[sel] / band
         win = score < best[sel]
         owner[sel[win]] = j

@@ -26,6 +26,9 @@ class EvalConfig:
     #: dataset folders (or shard files); each is one group of the table
     dataset: list[str] = field(default_factory=lambda: ["dataset"])
     segmenter: str = "oracle"
+    #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
+    checkpoint: str = ""
+    device: str = "cpu"
     #: give the pipeline the sample's gravity-up (IMU); false: camera frame only, as the paper
     use_sample_up: bool = False
     #: 0 = every sample
@@ -73,7 +76,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
             pts = c.points.astype(np.float64)
             t0 = time.perf_counter()
             pred, model, _ = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=c.label,
-                                           modeling=cfg.modeling, baseline=cfg.baseline, rng=rng)
+                                           modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
+                                           checkpoint=cfg.checkpoint, device=cfg.device)
             tc = time.perf_counter() - t0
             fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
             spec = s.meta.get("spec", {})

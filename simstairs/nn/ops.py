@@ -243,10 +243,11 @@ def three_nn(unknown: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.nda
 class CloudIndices:
     """All sampling/grouping indices of one cloud (numpy; see the module docstring).
 
-    fps[l]: (M_l,) int64 centroids of level l+1 as indices into level l's points;
-    group[l]: (M_l, nsample) int64 ball-query neighbours (indices into level l's points);
-    interp_idx[l]: (M_{l-1}, 3) int64 3-NN of each level-l point among level l+1's points;
-    interp_w[l]: (M_{l-1}, 3) float32 their weights (M_{-1} = N, the input size).
+    With level sizes M_0 = N (the input), M_1 .. M_L = cfg.npoints, for l = 0 .. L-1:
+    fps[l]: (M_{l+1},) int64 the level-(l+1) centroids as indices into level l's points;
+    group[l]: (M_{l+1}, nsample) int64 their ball-query neighbours, indices into level l;
+    interp_idx[l]: (M_l, 3) int64 each level-l point's 3 nearest level-(l+1) points;
+    interp_w[l]: (M_l, 3) float32 their inverse-distance weights (rows sum to 1).
     """
 
     fps: tuple[np.ndarray, ...]

@@ -320,12 +320,12 @@ _VERSION = 1
 
 def _plain(x: Any, where: str) -> Any:
     """x as tensors and plain python types only (what torch.load(weights_only=True) reads)."""
+    if isinstance(x, np.generic):  # before float: np.float64 subclasses float
+        return x.item()
     if x is None or isinstance(x, (bool, int, float, str)):
         return x
     if isinstance(x, torch.Tensor):
         return x.detach().cpu()
-    if isinstance(x, np.generic):
-        return x.item()
     if isinstance(x, np.ndarray):
         return torch.from_numpy(np.ascontiguousarray(x))
     if isinstance(x, Path):

@@ -310,12 +310,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
-            sums["loss"] += float(loss)
-            sums["ce"] += float(parts.get("ce", loss))
-            sums["cs"] += float(parts.get("cs", 0.0))
+            sums["loss"] += loss.item()
+            sums["ce"] += float(parts["ce"])
+            sums["cs"] += float(parts["cs"])
             correct += int((logits.argmax(-1) == lab).sum())
             seen += lab.numel()
-            bar.set_postfix(loss=f"{float(loss):.3f}")
+            bar.set_postfix(loss=f"{loss.item():.3f}")
         epoch_s = time.perf_counter() - t0
         full = cfg.train.val_every > 0 and (epoch + 1) % cfg.train.val_every == 0 \
             or epoch + 1 == cfg.train.epochs

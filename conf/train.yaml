@@ -1,0 +1,16 @@
+# simstairs train: PointNet++ tread segmentation (schema: simstairs.nn.train.TrainConfig)
+defaults:
+  - model: lite
+  - train: default
+  - augment: paper
+  - _self_
+
+data:
+  sources:
+    - {path: dataset, weight: 1.0, max_samples: 0}
+  val_fraction: 0.1
+  samples_per_epoch: 512
+out: runs/train
+seed: 0
+resume: true
+progress: true

@@ -1,0 +1,3 @@
+"""`simstairs ablate`: see simstairs.nn.ablate."""
+
+from simstairs.nn.ablate import AblateConfig, run  # noqa: F401
