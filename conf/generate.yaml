@@ -12,5 +12,6 @@ shard_size: 16
 n_points: 10000
 backend: mujoco
 views_per_scene: 1
+max_scene_tries: 5
 keep_depth: true
 progress: true

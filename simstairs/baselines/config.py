@@ -74,6 +74,8 @@ class BaselineConfig:
         cells of this size in the tangent plane (x / z, y / z; 0.03 is about 13 px of a
         D455 at 848 px), 8-neighbourhood, so a box top at a tread's height is a surface of
         its own while a tread stays whole at any range.
+      component_cell_m: the same on a horizontal grid (m), for clouds that are not in a
+        camera optical frame (e.g. a z-up map with up=(0, 0, 1)).
 
     Which planes are steps, and their order
       max_tread_depth_m: a horizontal plane deeper than this along the ascent direction
@@ -81,8 +83,8 @@ class BaselineConfig:
       under_camera_m: a plane whose far edge lies less than this ahead of the camera along
         the ascent direction is under the robot (the surface it stands on).
       border_margin_deg: a plane reaches the bottom image border when its steepest ray is
-        within this angle of the cloud's steepest ray (the cloud's own bottom edge; needs
-        the optical frame: y down, z forward).
+        within this angle of the cloud's steepest ray (the cloud's own bottom edge, "down"
+        being -up projected on the image; camera optical frames only).
       min_elongation: a tread-sized plane votes for the ascent axis (its horizontal minor
         axis) only when its major extent is at least this times its minor extent.
       axis_agree_deg: minor axes within this angle agree; an elongated plane whose minor
@@ -118,6 +120,7 @@ class BaselineConfig:
     assign_max_tilt_deg: float = 60.0
     footprint_cell_m: float = 0.05
     component_cell_rad: float = 0.03
+    component_cell_m: float = 0.1
     max_tread_depth_m: float = 0.6
     under_camera_m: float = 0.25
     border_margin_deg: float = 2.0
@@ -150,6 +153,7 @@ def validate_config(cfg: BaselineConfig) -> None:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
     positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
                 "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m", "component_cell_rad",
+                "component_cell_m",
                 "max_tread_depth_m", "min_rise_m", "max_rise_m")
     for name in positive:
         value = getattr(cfg, name)

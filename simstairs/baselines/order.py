@@ -91,13 +91,29 @@ def _robust_range(x: np.ndarray) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def image_down(points: np.ndarray, up: np.ndarray) -> np.ndarray | None:
+    """Unit (2,) image direction of "down" (-up projected on the image plane, in x / z,
+    y / z coordinates) when `points` look like a camera optical frame (sensor at the
+    origin, z the optical axis): at least 95 % of the points in front (z > 0) and up not
+    along z (a camera pitched by less than ~64 deg). None otherwise (e.g. a z-up map), in
+    which case the image-based cues are not used."""
+    if np.count_nonzero(points[:, 2] > 1e-3) < 0.95 * points.shape[0]:
+        return None
+    d = -up[:2]
+    n = float(np.linalg.norm(d))
+    if abs(float(up[2])) > 0.9 or n < 1e-6:
+        return None
+    return d / n
+
+
 def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
                      up: np.ndarray, cfg: BaselineConfig) -> list[SurfaceDesc]:
-    """Split each plane's points (owner == j) into surfaces connected in the image.
+    """Split each plane's points (owner == j) into connected surfaces.
 
-    Connectivity is taken in the image (the tangent plane x / z, y / z of the optical
-    frame), where a frame's points are evenly dense at any range: points are binned into
-    cells of component_cell_rad and grouped into 8-connected components. Components of at
+    In a camera frame (`image_down`) connectivity is taken in the image (the tangent plane
+    x / z, y / z), where a frame's points are evenly dense at any range: cells of
+    component_cell_rad. In any other frame, on a horizontal grid of component_cell_m.
+    Points are grouped into 8-connected components of occupied cells. Components of at
     least min_plane_points points become surfaces; a smaller fragment joins the nearest one
     when it comes within 3 cells of it, otherwise its points stay unlabelled. A level made
     of fragments only (a sparse, partly occluded far tread) is one surface. Returns the
@@ -109,13 +125,17 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
     out: list[SurfaceDesc] = []
     order = np.argsort(owner, kind="stable")
     levels, starts, counts = np.unique(owner[order], return_index=True, return_counts=True)
-    cell = cfg.component_cell_rad
-    tan = points[:, :2] / np.maximum(points[:, 2:3], 1e-6)
+    if image_down(points, up) is not None:
+        cell = cfg.component_cell_rad
+        plane_xy = points[:, :2] / np.maximum(points[:, 2:3], 1e-6)
+    else:
+        cell = cfg.component_cell_m
+        plane_xy = points @ basis.T
     for j, start, cnt in zip(levels.tolist(), starts.tolist(), counts.tolist()):
         if j < 0 or cnt < cfg.min_plane_points:
             continue
         idx = order[start:start + cnt]
-        ij = np.floor(tan[idx] / cell).astype(np.int64)
+        ij = np.floor(plane_xy[idx] / cell).astype(np.int64)
         ij -= ij.min(axis=0)
         grid = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
         grid[ij[:, 0], ij[:, 1]] = True
@@ -262,13 +282,15 @@ def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
                    cfg: BaselineConfig) -> tuple[np.ndarray | None, str, float | None]:
     """Set role / step / why of every surface in `descs` (see the module docstring).
 
-    points: (N, 3) camera optical frame (the bottom image border is the cloud's steepest
-    ray, y / z). Returns (ascent_dir (3,) or None, direction "up" / "down" / "unknown",
+    points: (N, 3); in a camera optical frame (`image_down`) the bottom image border is
+    the cloud's steepest ray, otherwise the border cue is off. Returns (ascent_dir (3,) or None, direction "up" / "down" / "unknown",
     rise_m or None).
     """
     basis = horizontal_basis(up)
-    ray = np.arctan2(points[:, 1], np.maximum(points[:, 2], 1e-6))
-    bottom_ray = float(ray.max())
+    down = image_down(points, up)
+    if down is not None:  # the bottom image border: the cloud's steepest ray
+        ray = np.arctan((points[:, :2] / np.maximum(points[:, 2:3], 1e-6)) @ down)
+        bottom_ray = float(ray.max())
     margin = math.radians(cfg.border_margin_deg)
     for d in descs:
         x = d.ab - d.ab.mean(axis=0)
@@ -277,7 +299,7 @@ def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
         lo2, hi2 = _robust_range(x @ vecs[:, 1])
         d.minor_axis, d.minor_extent = vecs[:, 0], hi - lo
         d.elongation = (hi2 - lo2) / max(hi - lo, 1e-3)
-        d.bottom = bool(ray[d.idx].max() >= bottom_ray - margin)
+        d.bottom = down is not None and bool(ray[d.idx].max() >= bottom_ray - margin)
     f2 = _ascent_axis(descs, cfg) if descs else None
     if f2 is None:
         _reject(descs, "no tread-sized surface in the cloud")

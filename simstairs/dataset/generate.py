@@ -46,6 +46,8 @@ class GenerateConfig:
     backend: str = "mujoco"
     #: consecutive samples sharing one staircase (different views)
     views_per_scene: int = 1
+    #: staircases drawn for a sample before giving up when no view sees a tread
+    max_scene_tries: int = 5
     #: store each sample's noisy depth image (uint16 mm) for `simstairs view`
     keep_depth: bool = True
     progress: bool = True
@@ -62,7 +64,7 @@ class GenerationError(RuntimeError):
 
 
 def validate(cfg: GenerateConfig) -> None:
-    for name in ("n", "workers", "shard_size", "n_points", "views_per_scene"):
+    for name in ("n", "workers", "shard_size", "n_points", "views_per_scene", "max_scene_tries"):
         v = getattr(cfg, name)
         if not isinstance(v, int) or v < 1:
             raise ValueError(f"GenerateConfig.{name} must be an integer >= 1, got {v!r}")
@@ -80,9 +82,10 @@ class SampleMaker:
         self._renderer = None
         self._scene_key: int | None = None
 
-    def _scene(self, scene_index: int):
-        if self._scene_key != scene_index:
-            rng = np.random.default_rng([self.cfg.seed, 0, scene_index])
+    def _scene(self, scene_index: int, attempt: int = 0):
+        if self._scene_key != (scene_index, attempt):
+            key = [self.cfg.seed, 0, scene_index] + ([attempt] if attempt else [])
+            rng = np.random.default_rng(key)
             spec = sample_spec(self.cfg.stairs, rng)
             geom = build_geometry(spec)
             sm = scene_model(geom, self.intr)
@@ -97,31 +100,42 @@ class SampleMaker:
                                 (i.cx + 0.5) / s - 0.5, (i.cy + 0.5) / s - 0.5)
             self._probe = MultiRayRenderer(replace(sm, intr=coarse))
             self._cur = (spec, sm, stair_truth(spec))
-            self._scene_key = scene_index
+            self._scene_key = (scene_index, attempt)
         return self._cur
 
-    def make(self, index: int) -> Sample:
-        cfg = self.cfg
-        spec, sm, truth = self._scene(index // cfg.views_per_scene)
-        rng = np.random.default_rng([cfg.seed, 1, index])
-        need = cfg.viewpoint.min_tread_pixels
-        for tries in range(1, cfg.viewpoint.max_tries + 1):
-            vp = sample_viewpoint(truth, cfg.viewpoint, rng)
+    def _view(self, sm, truth, rng):
+        """A viewpoint that sees enough treads ahead and its render, or None."""
+        need = self.cfg.viewpoint.min_tread_pixels
+        for tries in range(1, self.cfg.viewpoint.max_tries + 1):
+            vp = sample_viewpoint(truth, self.cfg.viewpoint, rng)
             probe = self._probe.render(vp.T_world_cam)
             if ahead_tread_pixels(probe, sm, vp) * _PROBE_STRIDE**2 < 0.5 * need:
                 continue
             out = self._renderer.render(vp.T_world_cam)
             if ahead_tread_pixels(out, sm, vp) >= need:
+                return vp, out, tries
+        return None
+
+    def make(self, index: int) -> Sample:
+        cfg = self.cfg
+        rng = np.random.default_rng([cfg.seed, 1, index])
+        # a staircase no view can see enough of (e.g. one narrow tread) is redrawn, seeded
+        for attempt in range(cfg.max_scene_tries):
+            spec, sm, truth = self._scene(index // cfg.views_per_scene, attempt)
+            found = self._view(sm, truth, rng)
+            if found is not None:
                 break
         else:
             raise GenerationError(
                 f"sample {index}: no view out of viewpoint.max_tries={cfg.viewpoint.max_tries} "
-                f"saw >= viewpoint.min_tread_pixels={cfg.viewpoint.min_tread_pixels} tread pixels "
-                f"(spec kind={spec.kind}, num_steps={spec.num_steps}); widen the viewpoint ranges")
+                f"on {cfg.max_scene_tries} staircases saw >= viewpoint.min_tread_pixels="
+                f"{cfg.viewpoint.min_tread_pixels} tread pixels; widen the viewpoint ranges")
+        vp, out, tries = found
         cloud = make_cloud(out, sm, truth, vp, cfg.sensor.noise, cfg.sensor.camera.baseline_m,
                            cfg.n_points, rng, keep_depth=cfg.keep_depth)
         meta = {"index": index, "seed": cfg.seed, "scene_index": index // cfg.views_per_scene,
                 "spec": spec.to_dict(), "viewpoint": vp.to_dict(), "view_tries": tries,
+                "scene_attempt": attempt,
                 "backend": cfg.backend, "sensor": cfg.sensor.camera.name}
         return Sample(cloud, meta)
 

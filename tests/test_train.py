@@ -1,0 +1,110 @@
+"""Training loop: weighted sim + real sources, checkpoints, resume, logs, pointnet2 segmenter."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from simstairs.dataset.format import write_paper_txt
+from simstairs.dataset.generate import GenerateConfig, run as generate
+from simstairs.dataset.store import SimDataset
+from simstairs.nn.pointnet2 import PointNet2Config, load_checkpoint
+from simstairs.nn.train import (DataConfig, OptimConfig, SourceConfig, TrainConfig, load_data,
+                                train)
+from simstairs.sensor.config import sensor_preset
+
+TINY = PointNet2Config(width="lite", npoints=[128, 32, 8, 4], radii=[0.1, 0.2, 0.4, 0.8],
+                       nsample=8, input_points=512, num_steps=8)
+
+
+@pytest.fixture(scope="module")
+def sources(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    sim = root / "sim"
+    generate(GenerateConfig(n=6, shard_size=3, n_points=1500, out=str(sim), progress=False,
+                            keep_depth=False, sensor=sensor_preset("d455")))
+    real = root / "real_txt"
+    real.mkdir()
+    for i, s in enumerate(SimDataset(sim)):
+        if i < 3:  # stand-ins for reviewed real captures in the paper's TXT format
+            write_paper_txt(real / f"cap{i}.txt", s.cloud)
+    return sim, real
+
+
+def _cfg(out, sim, real, epochs=2, **kw):
+    return TrainConfig(
+        model=TINY, train=OptimConfig(epochs=epochs, batch_size=2, lr=3e-3, csce_switch_epoch=1,
+                                      val_every=1),
+        augment=[{"name": "rgp", "prob": 1.0, "sigma_m": 0.002},
+                 {"name": "rotate_up", "prob": 1.0, "max_angle_deg": 20.0}],
+        data=DataConfig(sources=[SourceConfig(str(sim), 1.0), SourceConfig(str(real), 0.5)],
+                        val_fraction=0.34, samples_per_epoch=6),
+        out=str(out), progress=False, **kw)
+
+
+def test_sources_split_and_weights(sources):
+    sim, real = sources
+    tr, va = load_data(DataConfig(sources=[SourceConfig(str(sim)), SourceConfig(str(real))],
+                                  val_fraction=0.34), seed=0)
+    assert [len(t) for t in tr] == [4, 2] and [len(v) for v in va] == [2, 1]
+    assert tr[1][0].cls is None and tr[1][0].normals is not None  # TXT: labels + normals
+    with pytest.raises(ValueError, match="nothing_here: no such file"):
+        load_data(DataConfig(sources=[SourceConfig(str(sim / "nothing_here"))]), seed=0)
+    bare = real.parent / "unlabeled"
+    bare.mkdir(exist_ok=True)
+    np.savetxt(bare / "xyz.txt", np.random.default_rng(0).normal(size=(50, 3)))
+    with pytest.raises(ValueError, match="no per-point labels"):
+        load_data(DataConfig(sources=[SourceConfig(str(bare))]), seed=0)
+
+
+def test_train_logs_checkpoints_and_resumes(sources, tmp_path):
+    sim, real = sources
+    res = train(_cfg(tmp_path, sim, real, epochs=2))
+    rows = list(csv.DictReader(open(tmp_path / "log.csv")))
+    assert [r["epoch"] for r in rows] == ["1", "2"]
+    assert float(rows[1]["train_cs"]) >= 0 and rows[1]["val_miou"] != ""
+    assert (tmp_path / "curves.png").stat().st_size > 10_000
+    model, cfg, extra = load_checkpoint(res["last"])
+    assert cfg == TINY and extra["epoch"] == 2
+    assert extra["config"]["config"]["data"]["sources"][1]["weight"] == 0.5
+    # resume: a longer run continues from epoch 2 instead of starting over
+    train(_cfg(tmp_path, sim, real, epochs=3))
+    rows = list(csv.DictReader(open(tmp_path / "log.csv")))
+    assert [r["epoch"] for r in rows] == ["1", "2", "3"]
+    with pytest.raises(ValueError, match="model config differs"):
+        train(TrainConfig(**{**_cfg(tmp_path, sim, real).__dict__,
+                             "model": PointNet2Config(width="lite", input_points=512,
+                                                      npoints=[64, 16, 8, 4], nsample=8)}))
+
+
+def test_pointnet2_segmenter_in_predict(sources, tmp_path):
+    from simstairs.apps.predict import PredictConfig, run as predict
+
+    sim, real = sources
+    res = train(_cfg(tmp_path / "run", sim, real, epochs=1))
+    out = predict(PredictConfig(input=str(sim), index=0, segmenter="pointnet2",
+                                checkpoint=res["last"], out=str(tmp_path / "m.json")))
+    import json
+
+    d = json.loads((tmp_path / "m.json").read_text())
+    assert d["input"]["segmenter"] == "pointnet2" and "timing_s" in d
+    assert out["num_treads"] == d["num_treads"]
+    from simstairs.segmenters import SegmenterError
+
+    with pytest.raises(SegmenterError, match="no such file"):
+        predict(PredictConfig(input=str(sim), segmenter="pointnet2",
+                              checkpoint=str(tmp_path / "nope.pt"), out=str(tmp_path / "x.json")))
+
+
+def test_bad_training_config(sources, tmp_path):
+    sim, real = sources
+    cfg = _cfg(tmp_path, sim, real)
+    cfg.train.loss = "focal"
+    with pytest.raises(ValueError, match="train.loss"):
+        train(cfg)
+    cfg = _cfg(tmp_path, sim, real)
+    cfg.augment = [{"name": "flip"}]
+    with pytest.raises(ValueError, match="unknown augmentation 'flip'"):
+        train(cfg)
