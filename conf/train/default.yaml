@@ -10,3 +10,4 @@ csce_lambda: 1.0
 device: auto
 threads: 2
 val_every: 1
+class_weighting: sqrt_inverse

@@ -41,22 +41,26 @@ class BaselineConfig:
     Tread candidates and planes
       plane_method: "height" (default): candidates (normal within `max_normal_tilt_deg` of
         up) are clustered by height along up with a 1-D histogram (peaks at least
-        `min_peak_sep_m` apart, points within `height_tol_m` of a peak), then one RANSAC
-        plane per cluster. "ransac": Open3D `segment_plane` run iteratively on the
-        candidates (largest plane first, its inliers removed, at most `max_planes`).
+        `min_peak_sep_m` apart, points within `height_tol_m` of a peak: a one-point
+        RANSAC in height). "ransac": Open3D `segment_plane` run iteratively on the
+        candidates (largest plane first, at most `max_planes`; a winner tilted by more
+        than `max_plane_tilt_deg`, typically the slope plane through all nosings, is split
+        back into its heights). Either way each plane is then fitted with its normal fixed
+        to up: its height is the mean of the cluster points within `dist_m`.
       max_normal_tilt_deg: a point is a tread candidate when its normal is within this
         angle of up (estimated normals on a D455 cloud scatter by 10-20 deg at range).
       height_bin_m: histogram bin of the height clustering.
       height_tol_m: candidates within this of a height peak belong to its cluster.
       min_peak_sep_m: two height peaks closer than this are one surface (the weaker peak
         is suppressed); must stay below min_rise_m.
-      dist_m: RANSAC inlier threshold (point-to-plane distance).
-      ransac_iters: RANSAC hypotheses per plane.
+      dist_m: inlier threshold of the plane fits (point-to-plane distance; also Open3D
+        RANSAC's).
+      ransac_iters: RANSAC hypotheses per plane ("ransac" method).
       max_planes: most planes the "ransac" method extracts.
       min_plane_points: a plane with fewer inliers (or a final label with fewer points) is
         dropped.
-      max_plane_tilt_deg: a fitted plane is horizontal (a tread, floor or landing
-        candidate) when its normal is within this angle of up.
+      max_plane_tilt_deg: "ransac" method: a RANSAC plane is horizontal (kept as one
+        level) when its normal is within this angle of up.
 
     Assigning points to a plane (the labels)
       assign_sigma, assign_min_m: a point belongs to a plane when its distance to the plane
@@ -87,14 +91,21 @@ class BaselineConfig:
         being -up projected on the image; camera optical frames only).
       min_elongation: a tread-sized plane votes for the ascent axis (its horizontal minor
         axis) only when its major extent is at least this times its minor extent.
-      axis_agree_deg: minor axes within this angle agree; an elongated plane whose minor
-        axis is further than this from the ascent axis (wall top, rail) is not a step.
+      axis_agree_deg: minor axes within this angle agree; an elongated plane at most
+        max_wall_top_m wide and at least 1.5 max_wall_top_m long whose minor axis is
+        further than this from the ascent axis (a wall top, rail or stringer top running
+        along the stair) is not a step.
+      max_wall_top_m: see axis_agree_deg (side walls are about 0.1 m thick).
       order_tol_m: steps must get further from the camera along the ascent axis as their
         number grows, give or take this much (the heaviest such chain is kept).
       min_rise_m, max_rise_m: plausible step rise; the rise is the median of consecutive
         height gaps inside this range, and a staircase needs one.
       rise_frac_tol: a plane whose height above the reference surface is further than this
         fraction of a rise from a whole number of rises is not a step (tables, boxes).
+      complete_steps: look for missed steps where the staircase found so far predicts them
+        (gaps inside the flight and beyond its last step; `order.complete_steps`): far
+        treads on a noisy cloud often have too few points with a usable normal to form a
+        plane of their own.
     """
 
     voxel_size_m: float = 0.0
@@ -126,10 +137,12 @@ class BaselineConfig:
     border_margin_deg: float = 2.0
     min_elongation: float = 1.5
     axis_agree_deg: float = 30.0
+    max_wall_top_m: float = 0.2
     order_tol_m: float = 0.1
     min_rise_m: float = 0.05
     max_rise_m: float = 0.30
     rise_frac_tol: float = 0.3
+    complete_steps: bool = True
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -152,9 +165,9 @@ def validate_config(cfg: BaselineConfig) -> None:
     if cfg.normal_knn < 3:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
     positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
-                "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m", "component_cell_rad",
-                "component_cell_m",
-                "max_tread_depth_m", "min_rise_m", "max_rise_m")
+                "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m",
+                "component_cell_rad", "component_cell_m", "max_tread_depth_m", "min_rise_m",
+                "max_rise_m", "max_wall_top_m")
     for name in positive:
         value = getattr(cfg, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -179,6 +192,8 @@ def validate_config(cfg: BaselineConfig) -> None:
     if isinstance(cfg.min_elongation, bool) or not isinstance(cfg.min_elongation, (int, float)) \
             or not cfg.min_elongation >= 1:
         raise _bad("min_elongation", cfg.min_elongation, "must be a number >= 1")
+    if not isinstance(cfg.complete_steps, bool):
+        raise _bad("complete_steps", cfg.complete_steps, "must be a bool")
     if cfg.max_rise_m <= cfg.min_rise_m:
         raise _bad("max_rise_m", cfg.max_rise_m, f"must exceed min_rise_m ({cfg.min_rise_m})")
     if cfg.min_peak_sep_m >= cfg.min_rise_m:

@@ -1,8 +1,10 @@
 """Which horizontal surfaces are steps, and their order from the robot.
 
-Input: the points assigned to each horizontal plane (`planes.assign_points`). Each plane is
-split into horizontally connected components ("surfaces": a tread and a box top at the same
-height are two surfaces of one height level). Output: a role and a step number per surface.
+Input: the points assigned to each horizontal plane (`planes.assign_points`), split into
+connected components (`split_components`). `order_surfaces` merges the components of one
+plane that cover the same stretch of the ascent axis into surfaces (a tread cut by rails
+or posts is one surface; a box top at a tread's height elsewhere is another surface of the
+same height level) and gives every surface a role and a step number.
 
 Rules (frames: the camera optical frame, up given; s = horizontal coordinate along the
 ascent axis measured from the camera's foot point, robust 2-98 % quantile extents):
@@ -11,7 +13,9 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
   max_tread_depth_m, major/minor >= min_elongation) votes for its minor axis (a tread is
   wider than deep); the axis with the most votes (ties: most points) wins, refined as the
   minor eigenvector of the agreeing surfaces' pooled scatter and signed away from the
-  camera. Elongated surfaces across it (wall tops, rails) are rejected.
+  camera. Narrow surfaces (at most max_wall_top_m wide, at least 1.5 times that long)
+  elongated across it (wall tops, rails) are rejected; in a camera frame so is any
+  surface above the camera (an underside seen through open risers).
 * A surface deeper than max_tread_depth_m along f is a floor or landing; so is every
   surface of its height level. A surface whose far edge is within under_camera_m of the
   camera's foot is under the robot.
@@ -20,14 +24,15 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
 * Direction: up when the first step (the nearest tread-sized surface ahead) is above the
   stand surface; without a stand surface the nearest one is step 1 and the direction is
   the sign of height against s over the tread-sized surfaces.
-* Rise r: median of the consecutive level gaps (walking away from the reference in the
-  direction) inside [min_rise_m, max_rise_m]; none: no staircase. Each level's step number
-  grows by round(gap / r) from the previous accepted level; levels more than rise_frac_tol
-  of a rise off that grid, or less than a rise above the previous, are not steps. Floor /
-  landing levels use up their number (the truth labels skip mid landings the same way)
-  but are labelled 0.
-* Steps must recede from the camera as their number grows: the heaviest chain (by points)
-  of candidates with increasing number and non-decreasing s (within order_tol_m) is kept,
+* Rise r: the rise in [min_rise_m, max_rise_m] that puts the most height levels (signed
+  along the direction, from the reference) on a grid of whole rises with the fewest empty
+  slots (`_rise`); none: no staircase. A level u above the reference is round(u / r)
+  steps from it; levels more than rise_frac_tol of a rise off the grid, or less than half
+  a rise away, are not steps. Floor / landing levels use up
+  their number (the truth labels skip mid landings the same way) but are labelled 0.
+* Steps must recede from the camera as their number grows, by at most max_tread_depth_m
+  a step (unless a landing lies between): the heaviest chain (by points) of candidates
+  with increasing number and s so ordered (within order_tol_m) is kept,
   plus same-level surfaces overlapping a kept one along s; the rest (boxes, tables) are
   rejected.
 """
@@ -35,14 +40,14 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .config import BaselineConfig
 from .planes import Plane, horizontal_basis
 
-__all__ = ["SurfaceDesc", "split_components", "order_surfaces"]
+__all__ = ["SurfaceDesc", "image_down", "split_components", "order_surfaces", "complete_steps"]
 
 
 @dataclass(eq=False)
@@ -50,8 +55,13 @@ class SurfaceDesc:
     """A connected horizontal surface and what the ordering made of it (mutable, internal).
 
     plane: the height level's plane; level: its index. idx: (M,) point indices. ab: (M, 2)
-    horizontal coordinates (rows of `horizontal_basis(up)`), m. role: "step", "stand",
-    "landing" or "rejected"; step: number (0 none); why: reason for the role.
+    horizontal coordinates (rows of `horizontal_basis(up)`), m. Footprint measures (m):
+    minor_axis (2,) / minor_extent / elongation of the horizontal footprint; s_lo, s_hi,
+    s_mid: robust near / far edge and median along the ascent axis from the camera's foot.
+    Flags: bottom (reaches the bottom image border), across (wall top / rail / underside:
+    out), big (deeper than max_tread_depth_m), level_big (some surface of its level is),
+    under (under the robot). role: "step", "stand", "landing" or "rejected"; step: number
+    (0 none); why: reason for the role.
     """
 
     plane: Plane
@@ -65,13 +75,13 @@ class SurfaceDesc:
     s_hi: float = math.nan
     s_mid: float = math.nan
     bottom: bool = False
+    across: bool = False                  # elongated across the ascent axis: not a tread
     big: bool = False
     level_big: bool = False
     under: bool = False
     role: str = "rejected"
     step: int = 0
     why: str = ""
-    extra: dict = field(default_factory=dict)
 
     @property
     def count(self) -> int:
@@ -108,16 +118,15 @@ def image_down(points: np.ndarray, up: np.ndarray) -> np.ndarray | None:
 
 def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
                      up: np.ndarray, cfg: BaselineConfig) -> list[SurfaceDesc]:
-    """Split each plane's points (owner == j) into connected surfaces.
+    """Split each plane's points (owner == j) into connected components, of any size.
 
     In a camera frame (`image_down`) connectivity is taken in the image (the tangent plane
     x / z, y / z), where a frame's points are evenly dense at any range: cells of
     component_cell_rad. In any other frame, on a horizontal grid of component_cell_m.
-    Points are grouped into 8-connected components of occupied cells. Components of at
-    least min_plane_points points become surfaces; a smaller fragment joins the nearest one
-    when it comes within 3 cells of it, otherwise its points stay unlabelled. A level made
-    of fragments only (a sparse, partly occluded far tread) is one surface. Returns the
-    surfaces, ordered by level, then size.
+    Points are grouped into 8-connected components of occupied cells; levels with fewer
+    than min_plane_points points are left out. `order_surfaces` later merges components
+    of one level that cover the same stretch of the ascent axis (a tread cut into pieces
+    by rails, posts or noise) and drops what stays small.
     """
     from scipy import ndimage
 
@@ -127,7 +136,8 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
     levels, starts, counts = np.unique(owner[order], return_index=True, return_counts=True)
     if image_down(points, up) is not None:
         cell = cfg.component_cell_rad
-        plane_xy = points[:, :2] / np.maximum(points[:, 2:3], 1e-6)
+        # points (nearly) beside or behind the sensor are clipped to the image's rim
+        plane_xy = np.clip(points[:, :2] / np.maximum(points[:, 2:3], 1e-6), -5.0, 5.0)
     else:
         cell = cfg.component_cell_m
         plane_xy = points @ basis.T
@@ -135,44 +145,76 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
         if j < 0 or cnt < cfg.min_plane_points:
             continue
         idx = order[start:start + cnt]
-        ij = np.floor(plane_xy[idx] / cell).astype(np.int64)
+        span = np.ptp(plane_xy[idx], axis=0)
+        c = max(cell, float(np.sqrt(span[0] * span[1] / 4e6)))  # at most ~4M grid cells
+        ij = np.floor(plane_xy[idx] / c).astype(np.int64)
         ij -= ij.min(axis=0)
         grid = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
         grid[ij[:, 0], ij[:, 1]] = True
-        comp, n = ndimage.label(grid, structure=np.ones((3, 3), dtype=bool))
+        comp, _ = ndimage.label(grid, structure=np.ones((3, 3), dtype=bool))
         lab = comp[ij[:, 0], ij[:, 1]]
-        sizes = np.bincount(lab, minlength=n + 1)
-        large = np.array([c for c in np.argsort(-sizes, kind="stable")
-                          if c > 0 and sizes[c] >= cfg.min_plane_points], dtype=np.int64)
-        if large.size == 0:  # only fragments (a sparse, partly occluded far tread): whole
-            out.append(SurfaceDesc(plane=planes[j], level=j, idx=idx,
-                                   ab=points[idx] @ basis.T))
-            continue
-        target = np.full(n + 1, -1, dtype=np.int64)
-        target[large] = large
-        small = np.setdiff1d(np.arange(1, n + 1), large)
-        if small.size:
-            # distance (in cells) from each fragment's cells to the nearest large-component
-            # cell, via a distance transform of the large components' mask
-            mask = np.isin(comp, large)
-            dist, (ii, jj) = ndimage.distance_transform_edt(~mask, return_indices=True)
-            for c in small.tolist():
-                sel = lab == c
-                ci, cj = ij[sel, 0], ij[sel, 1]
-                k = int(np.argmin(dist[ci, cj]))
-                if dist[ci[k], cj[k]] <= 3.0:
-                    target[c] = comp[ii[ci[k], cj[k]], jj[ci[k], cj[k]]]
-        joined = target[lab]
-        for c in large.tolist():
-            sel = np.flatnonzero(joined == c)
-            out.append(SurfaceDesc(plane=planes[j], level=j, idx=idx[sel],
-                                   ab=points[idx[sel]] @ basis.T))
+        srt = np.argsort(lab, kind="stable")
+        _, cstart, ccount = np.unique(lab[srt], return_index=True, return_counts=True)
+        for c0, cn in sorted(zip(cstart.tolist(), ccount.tolist()), key=lambda t: -t[1]):
+            sel = idx[srt[c0:c0 + cn]]
+            out.append(SurfaceDesc(plane=planes[j], level=j, idx=sel, ab=points[sel] @ basis.T))
+    return out
+
+
+def _measure(d: SurfaceDesc, f2: np.ndarray | None, cfg: BaselineConfig) -> None:
+    """Footprint measures of d (minor axis, extents; along f2 when given)."""
+    x = d.ab - d.ab.mean(axis=0)
+    _, vecs = np.linalg.eigh(x.T @ x)
+    lo, hi = _robust_range(x @ vecs[:, 0])
+    lo2, hi2 = _robust_range(x @ vecs[:, 1])
+    d.minor_axis, d.minor_extent = vecs[:, 0], hi - lo
+    d.elongation = (hi2 - lo2) / max(hi - lo, 1e-3)
+    if f2 is not None:
+        s = d.ab @ f2
+        d.s_lo, d.s_hi = _robust_range(s)
+        d.s_mid = float(np.median(s))
+        d.big = d.depth > cfg.max_tread_depth_m
+        d.under = d.s_hi < cfg.under_camera_m
+
+
+def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
+                      cfg: BaselineConfig) -> list[SurfaceDesc]:
+    """Merge the components of each level whose stretches along the ascent axis overlap
+    (within order_tol_m): pieces of one tread, or of one floor, become one surface; a box
+    top at a tread's height elsewhere along the axis stays apart. Surfaces with fewer
+    than min_plane_points points are dropped."""
+    out = []
+    by_level: dict[int, list[SurfaceDesc]] = {}
+    for d in comps:
+        by_level.setdefault(d.level, []).append(d)
+    for level, ds in by_level.items():
+        spans = []
+        for d in ds:
+            s = d.ab @ f2
+            lo, hi = (float(s.min()), float(s.max())) if d.count < 10 else _robust_range(s)
+            spans.append((lo, hi, d))
+        spans.sort(key=lambda t: t[0])
+        groups: list[list] = []
+        for lo, hi, d in spans:
+            if groups and lo <= groups[-1][1] + cfg.order_tol_m:
+                groups[-1][1] = max(groups[-1][1], hi)
+                groups[-1][2].append(d)
+            else:
+                groups.append([lo, hi, [d]])
+        for _, _, members in groups:
+            n = sum(m.count for m in members)
+            if n < cfg.min_plane_points:
+                continue
+            idx = np.concatenate([m.idx for m in members])
+            ab = np.concatenate([m.ab for m in members])
+            out.append(SurfaceDesc(plane=members[0].plane, level=level, idx=idx, ab=ab))
     return out
 
 
 def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | None:
     """(2,) ascent axis in basis coordinates (see the module docstring), or None."""
-    tread_sized = [d for d in descs if d.minor_extent <= cfg.max_tread_depth_m]
+    tread_sized = [d for d in descs if d.minor_extent <= cfg.max_tread_depth_m
+                   and not d.across]
     if not tread_sized:
         return None
     voters = [d for d in tread_sized if d.elongation >= cfg.min_elongation] or tread_sized
@@ -195,44 +237,59 @@ def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | 
     if f2 @ toward < 0:
         f2 = -f2
     for d in tread_sized:
-        if d.elongation >= cfg.min_elongation and abs(float(d.minor_axis @ f2)) < cos_a:
+        if d.elongation >= cfg.min_elongation and abs(float(d.minor_axis @ f2)) < cos_a \
+                and d.minor_extent <= cfg.max_wall_top_m \
+                and d.elongation * d.minor_extent >= 1.5 * cfg.max_wall_top_m:
             d.why = "elongated along the ascent axis (wall top, rail, ...): not a tread"
-            d.minor_extent = math.inf
+            d.across = True
     return f2
 
 
-def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray,
-                   cfg: BaselineConfig) -> SurfaceDesc | None:
-    """The surface the robot stands on, or None when it is not in view.
+def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
+                   ) -> tuple[SurfaceDesc | None, SurfaceDesc | None]:
+    """(the surface the robot stands on, step 1), or (None, None) when it is not in view.
 
     The robot stands at s = 0 on a surface that reaches the first step (the floor reaches
     riser 1, the top landing its nosing, the robot's own tread the next riser or nosing).
-    Candidates: surfaces ahead of the camera's foot (median s >= 0), nearest near edge
+    Candidates: surfaces not behind the camera's foot (far edge s >= 0, median s >=
+    -under_camera_m / 2: the tread behind an on-stair robot is out), nearest near edge
     first. A candidate is the stand surface when
       * it extends towards the robot: a floor/landing level, under the robot, or cut by
         the bottom image border;
-      * the nearest tread-sized surface beyond it (the would-be step 1) is 1-2 rises
-        (min_rise_m .. 2 max_rise_m) above or below it;
+      * a tread-sized surface beyond it lies 1-2 rises (min_rise_m .. 2 max_rise_m) above
+        or below it; the nearest such is the would-be step 1 (a wall top or rail a metre
+        above is not);
       * inside the stair's lateral corridor (the lateral span of the tread-sized surfaces
         ahead) it has points in front of that step (at least min_plane_points / 2): this
         rejects the floor seen beside or below a stair the robot stands on, and the floor
         at the bottom of a descent (hidden under the stair in front of the first step);
       * a tread-sized candidate neither under the robot nor part of a floor/landing level
-        must be deeper (by order_tol_m) than the step beyond it: otherwise it may be a step
-        cut by the image border and is taken for step 1.
+        (so: cut by the image border) may be step 1 with the robot's own tread out of view.
+        It is the stand surface when it is deeper (by order_tol_m) than the step beyond,
+        or when it ends further ahead than a step 1 could: the camera of a robot standing
+        on a tread is above about the tread's middle, so step 1 ends within 1.5 goings
+        (+ order_tol_m) of the camera's foot (going = far edge to far edge of the two).
+        Otherwise, and always when a floor/landing one rise further on the robot's side
+        reaches as near (the robot's level, seen beside the stair), it is step 1.
     A floor/landing candidate that fails is skipped (the floor beside the stair); the first
     other candidate that fails ends the search (it is step 1).
     """
     perp = np.array([-f2[1], f2[0]])
     sized = [d for d in live if not d.big and not d.level_big and not d.under]
-    for c in sorted((d for d in live if d.s_mid >= 0), key=lambda d: d.s_lo):
+    near = [d for d in live if d.s_hi >= 0 and d.s_mid >= -0.5 * cfg.under_camera_m]
+    for c in sorted(near, key=lambda d: d.s_lo):
+        floorish = c.big or c.level_big
         beyond = [d for d in sized if d.level != c.level and d.s_mid > c.s_lo]
         if not beyond:
-            return None
-        nxt = min(beyond, key=lambda d: d.s_mid)
-        floorish = c.big or c.level_big
-        ok = (floorish or c.under or c.bottom) and \
-            cfg.min_rise_m <= abs(nxt.height - c.height) <= 2 * cfg.max_rise_m
+            return None, None
+        step1 = [d for d in beyond
+                 if cfg.min_rise_m <= abs(d.height - c.height) <= 2 * cfg.max_rise_m]
+        if not step1:  # nothing one or two rises away: not the stand surface
+            if floorish:
+                continue
+            return None, None
+        nxt = min(step1, key=lambda d: d.s_mid)
+        ok = floorish or c.under or c.bottom
         if ok:
             cl, cs = c.ab @ perp, c.ab @ f2
             front = np.zeros(cl.size, dtype=bool)
@@ -242,27 +299,48 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray,
                     (cs <= d.s_lo + cfg.order_tol_m)
             ok = int(front.sum()) >= max(3, cfg.min_plane_points // 2)
         if ok and not floorish and not c.under:
-            ok = c.depth > nxt.depth + cfg.order_tol_m
+            going = nxt.s_hi - c.s_hi  # far edge to far edge: one going either way
+            side = np.sign(c.height - nxt.height)  # where the robot's level would be
+            # a floor/landing one rise further on the robot's side whose near edge is where
+            # the same image border would cut it (the border ray reaches a surface deeper
+            # below the camera further out: s scales with the depth below the camera)
+            below = any(d.big and d.level != c.level
+                        and cfg.min_rise_m <= side * (d.height - c.height) <= cfg.max_rise_m
+                        and d.s_lo <= c.s_lo * d.height / min(c.height, -1e-3)
+                        + cfg.order_tol_m for d in live)
+            ok = not below and (c.depth > nxt.depth + cfg.order_tol_m
+                                or c.s_hi > 1.5 * going + cfg.order_tol_m)
         if ok:
-            return c
+            return c, nxt
         if not floorish:
-            return None
-    return None
+            return None, None
+    return None, None
 
 
-def _best_chain(cands: list[SurfaceDesc], tol: float) -> set[int]:
+def _best_chain(cands: list[SurfaceDesc], landings: list[float],
+                cfg: BaselineConfig) -> set[int]:
     """ids of the candidates forming the heaviest chain (by points) with strictly
-    increasing step number and non-decreasing s_mid (within tol)."""
+    increasing step number and s_mid growing by 0 .. max_tread_depth_m per step (within
+    order_tol_m; no upper bound across a landing: `landings` are their heights)."""
     cands = sorted(cands, key=lambda d: (d.step, d.s_mid))
     n = len(cands)
     if n == 0:
         return set()
+    tol = cfg.order_tol_m
+
+    def linked(a: SurfaceDesc, b: SurfaceDesc) -> bool:
+        if a.step >= b.step or a.s_mid > b.s_mid + tol:
+            return False
+        lo, hi = sorted((a.height, b.height))
+        if any(lo < h < hi for h in landings):
+            return True
+        return b.s_mid - a.s_mid <= (b.step - a.step) * cfg.max_tread_depth_m + tol
+
     score = [float(d.count) for d in cands]
     prev = [-1] * n
     for i in range(n):
         for j in range(i):
-            if cands[j].step < cands[i].step and cands[j].s_mid <= cands[i].s_mid + tol \
-                    and score[j] + cands[i].count > score[i]:
+            if score[j] + cands[i].count > score[i] and linked(cands[j], cands[i]):
                 score[i], prev[i] = score[j] + cands[i].count, j
     i = int(np.argmax(score))
     out = set()
@@ -278,51 +356,103 @@ def _reject(descs, why: str) -> None:
             d.why = d.why or why
 
 
-def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
-                   cfg: BaselineConfig) -> tuple[np.ndarray | None, str, float | None]:
-    """Set role / step / why of every surface in `descs` (see the module docstring).
+def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
+    """The rise that puts the most levels on a grid of whole rises from the reference.
+
+    u: (L,) level heights above the reference (signed along the direction, > 0).
+    Candidates are the level gaps u_i - u_j and heights u_i divided by 1-3 and lying in
+    [min_rise_m, max_rise_m]. Each is refitted by least squares over its on-grid levels
+    (within half of rise_frac_tol of a whole number of rises, at most 0.15) and scored by
+    the number of distinct grid slots taken minus half the number of empty slots below the
+    highest one (half the true rise fits every level too, and loses); ties go to the larger
+    rise. A candidate needs two surfaces one rise apart (the reference counts), so a floor
+    and a table are no staircase. A box between the floor and step 1 does not halve the
+    rise the way a median of consecutive gaps would. None when no candidate qualifies.
+    """
+    if u.size == 0:
+        return None
+    tol = min(0.15, 0.5 * cfg.rise_frac_tol)
+    diffs = np.abs(u[:, None] - u[None, :])[np.triu_indices(u.size, 1)]
+    base = np.concatenate([u, diffs])
+    cands = np.concatenate([base / n for n in (1, 2, 3)])
+    cands = np.unique(np.round(cands[(cands >= cfg.min_rise_m) & (cands <= cfg.max_rise_m)],
+                               4))
+    best, best_key = None, None
+    for r in cands.tolist():
+        for _ in range(2):
+            n = np.round(u / r)
+            on = (n >= 1) & (np.abs(u / r - n) <= tol)
+            if not on.any():
+                break
+            r = float(u[on] @ n[on] / (n[on] @ n[on]))
+        n = np.round(u / r)
+        on = (n >= 1) & (np.abs(u / r - n) <= tol)
+        if not on.any() or not cfg.min_rise_m <= r <= cfg.max_rise_m:
+            continue
+        slots = set(n[on].astype(int).tolist())
+        if not any(k - 1 in slots or k == 1 for k in slots):
+            continue  # no two surfaces one rise apart (e.g. floor and a table): no stairs
+        key = (len(slots) - 0.5 * (max(slots) - len(slots)), r)
+        if best_key is None or key > best_key:
+            best, best_key = r, key
+    return best
+
+
+def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
+                   cfg: BaselineConfig
+                   ) -> tuple[list[SurfaceDesc], np.ndarray | None, str, float | None]:
+    """Merge the components (`split_components`) into surfaces and set the role / step /
+    why of each (see the module docstring).
 
     points: (N, 3); in a camera optical frame (`image_down`) the bottom image border is
-    the cloud's steepest ray, otherwise the border cue is off. Returns (ascent_dir (3,) or None, direction "up" / "down" / "unknown",
-    rise_m or None).
+    the cloud's steepest ray, otherwise the border cue is off. Returns (surfaces,
+    ascent_dir (3,) or None, direction "up" / "down" / "unknown", rise_m or None).
     """
     basis = horizontal_basis(up)
-    down = image_down(points, up)
-    if down is not None:  # the bottom image border: the cloud's steepest ray
-        ray = np.arctan((points[:, :2] / np.maximum(points[:, 2:3], 1e-6)) @ down)
-        bottom_ray = float(ray.max())
-    margin = math.radians(cfg.border_margin_deg)
+    large = [d for d in comps if d.count >= cfg.min_plane_points]
+    for d in large:
+        _measure(d, None, cfg)
+    f2 = _ascent_axis(large, cfg) if large else None
+    if f2 is None:
+        _reject(large, "no tread-sized surface in the cloud")
+        return large, None, "unknown", None
+    descs = _merge_along_axis(comps, f2, cfg)
     for d in descs:
-        x = d.ab - d.ab.mean(axis=0)
-        _, vecs = np.linalg.eigh(x.T @ x)
-        lo, hi = _robust_range(x @ vecs[:, 0])
-        lo2, hi2 = _robust_range(x @ vecs[:, 1])
-        d.minor_axis, d.minor_extent = vecs[:, 0], hi - lo
-        d.elongation = (hi2 - lo2) / max(hi - lo, 1e-3)
-        d.bottom = down is not None and bool(ray[d.idx].max() >= bottom_ray - margin)
-    f2 = _ascent_axis(descs, cfg) if descs else None
+        _measure(d, f2, cfg)
+    f2 = _ascent_axis(descs, cfg)  # again on whole surfaces; marks wall tops
     if f2 is None:
         _reject(descs, "no tread-sized surface in the cloud")
-        return None, "unknown", None
+        return descs, None, "unknown", None
     f3 = f2 @ basis
+    down = image_down(points, up)
+    margin = math.radians(cfg.border_margin_deg)
+    if down is not None:
+        # the bottom image border: the image edge (+-x or +-y of the image plane) nearest
+        # to "down" (with roll, the y edge of a level camera), at the cloud's extreme ray
+        axis = int(np.argmax(np.abs(down)))
+        sgn = 1.0 if down[axis] > 0 else -1.0
+        ray = np.arctan(sgn * points[:, axis] / np.maximum(points[:, 2], 1e-6))
+        bottom_ray = float(ray.max())
     for d in descs:
-        s = d.ab @ f2
-        d.s_lo, d.s_hi = _robust_range(s)
-        d.s_mid = float(np.median(s))
-        d.big = d.depth > cfg.max_tread_depth_m
-        d.under = d.s_hi < cfg.under_camera_m
+        _measure(d, f2, cfg)
+        d.bottom = down is not None and bool(ray[d.idx].max() >= bottom_ray - margin)
     big_levels = {d.level for d in descs if d.big}
     for d in descs:
         d.level_big = d.level in big_levels
-    live = [d for d in descs if math.isfinite(d.minor_extent)]
+    if down is not None:  # camera frame: the camera is at height 0
+        for d in descs:
+            if d.height >= 0:
+                d.across = True  # not a candidate for anything
+                d.why = "above the camera: the underside of a surface (open risers)"
+    live = [d for d in descs if not d.across]
 
-    stand = _stand_surface(live, f2, cfg)
+    stand, step1 = _stand_surface(live, f2, cfg)
     ahead = [d for d in live if not d.big and not d.level_big and not d.under
              and d.s_mid >= 0 and (stand is None or d.level != stand.level)]
     if not ahead:
         _reject(descs, "no tread-sized surface ahead of the robot")
-        return f3, "unknown", None
-    first = min(ahead, key=lambda d: d.s_mid)
+        return descs, f3, "unknown", None
+    first = step1 if step1 is not None else min(ahead, key=lambda d: d.s_mid)
     if stand is not None:
         sign = 1.0 if first.height > stand.height else -1.0
         ref_level, k_ref, h_ref = stand.level, 0, stand.height
@@ -336,31 +466,21 @@ def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
         ref_level, k_ref, h_ref = first.level, 1, first.height
     else:
         _reject(descs, "a lone tread-sized level: no second surface to measure a rise from")
-        return f3, "unknown", None
+        return descs, f3, "unknown", None
 
     # height levels away from the reference, in the walking direction
     lv_height = {d.level: sign * (d.height - h_ref) for d in live}
     others = sorted((lv for lv, u in lv_height.items() if lv != ref_level and u > 0),
                     key=lambda lv: lv_height[lv])
     us = [lv_height[lv] for lv in others]
-    gaps = np.diff(np.r_[0.0, us])
-    ok = gaps[(gaps >= cfg.min_rise_m) & (gaps <= cfg.max_rise_m)]
-    if ok.size == 0:
+    rise = _rise(np.array(us), cfg)
+    if rise is None:
         for d in live:
             d.role = "rejected" if d.role != "stand" else d.role
         _reject(descs, f"no height gap within [{cfg.min_rise_m}, {cfg.max_rise_m}] m: "
                        "not a staircase")
-        return f3, "unknown", None
-    rise = float(np.median(ok))
-    # whole rises from the reference: k = k_ref + round(u / rise), the rise refitted by
-    # least squares over the accepted levels (so it fits the whole flight, not one gap)
+        return descs, f3, "unknown", None
     u_arr = np.array(us)
-    for _ in range(2):
-        n_r = np.round(u_arr / rise)
-        on = (n_r >= 1) & (np.abs(u_arr / rise - n_r) <= cfg.rise_frac_tol)
-        if not on.any():
-            break
-        rise = float(u_arr[on] @ n_r[on] / (n_r[on] @ n_r[on]))
     n_r = np.round(u_arr / rise)
     step_of = {ref_level: k_ref}
     why_level: dict[int, str] = {}
@@ -387,7 +507,7 @@ def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
             d.step, d.why = 0, "under the robot"
         else:
             cands.append(d)
-    chain = _best_chain(cands, cfg.order_tol_m)
+    chain = _best_chain(cands, [d.height for d in live if d.level_big], cfg)
     kept = [d for d in cands if id(d) in chain]
     for d in cands:
         sibling = any(e.level == d.level and e.s_lo - cfg.order_tol_m <= d.s_mid
@@ -397,4 +517,92 @@ def order_surfaces(points: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
         else:
             d.step, d.why = 0, "out of order along the ascent axis (box, table, ...)"
     _reject(descs, "not a step")
-    return f3, ("up" if sign > 0 else "down"), rise
+    return descs, f3, ("up" if sign > 0 else "down"), rise
+
+
+def complete_steps(points: np.ndarray, normals: np.ndarray, owner: np.ndarray,
+                   labels: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
+                   ascent_dir: np.ndarray, rise: float, direction: str,
+                   cfg: BaselineConfig) -> np.ndarray:
+    """Sequence completion: look for the steps the plane extraction missed (far treads
+    whose estimated normals are too poor to make candidates) where the staircase found so
+    far predicts them, and label them.
+
+    Needs at least two labelled steps (for the going g: median distance along the ascent
+    axis per step). For each missing number k - inside the flight (gaps) and beyond its
+    last step (one missing step may be skipped) - the step is predicted at height
+    h_last + k' * rise (signed by the direction) and centre s_last + k' * g; it is accepted
+    when at least min_plane_points points that belong to no plane lie there: within the
+    last step's assignment band of that height, within 0.6 g of that centre along the
+    axis, inside the steps' lateral span (+ order_tol_m), normal not near-vertical
+    (assign_max_tilt_deg). Its height is then refined as their mean, and the search goes
+    on from it. labels: (N,) int16, updated copy returned.
+    """
+    by_k: dict[int, SurfaceDesc] = {}
+    for d in descs:  # one surface per step number: the largest
+        if d.role == "step" and (d.step not in by_k or d.count > by_k[d.step].count):
+            by_k[d.step] = d
+    steps = [by_k[k] for k in sorted(by_k)]
+    if len(steps) < 2 or direction not in ("up", "down"):
+        return labels
+    sign = 1.0 if direction == "up" else -1.0
+    basis = horizontal_basis(up)
+    f2 = basis @ ascent_dir
+    f2 /= np.linalg.norm(f2)
+    perp = np.array([-f2[1], f2[0]])
+    ks = np.array([d.step for d in steps], dtype=np.float64)
+    sm = np.array([d.s_mid for d in steps])
+    per = np.diff(sm) / np.diff(ks)
+    g = float(np.median(per))
+    if not g > 0.05:
+        return labels
+    free = np.flatnonzero(owner < 0)
+    if free.size < cfg.min_plane_points:
+        return labels
+    ab = points[free] @ basis.T
+    s_f, l_f, h_f = ab @ f2, ab @ perp, points[free] @ up
+    with np.errstate(invalid="ignore"):
+        flat = ~(np.abs(normals[free] @ up) < math.cos(math.radians(cfg.assign_max_tilt_deg)))
+    lat_lo = min(float(np.quantile(d.ab @ perp, 0.02)) for d in steps) - cfg.order_tol_m
+    lat_hi = max(float(np.quantile(d.ab @ perp, 0.98)) for d in steps) + cfg.order_tol_m
+    ok_f = flat & (l_f >= lat_lo) & (l_f <= lat_hi)
+    taken = np.zeros(free.size, dtype=bool)
+    out = labels.copy()
+
+    def search(k_from: int, h_from: float, s_from: float, band: float, k: int):
+        """Points of step k predicted from a step (k_from, h_from, s_from): (sel, h)."""
+        n = k - k_from
+        h0, s0 = h_from + sign * rise * n, s_from + g * n
+        sel = ok_f & ~taken & (np.abs(s_f - s0) <= 0.6 * g)
+        for _ in range(2):
+            cand = sel & (np.abs(h_f - h0) < band)
+            if np.count_nonzero(cand) < cfg.min_plane_points:
+                return None, h0
+            h0 = float(h_f[cand].mean())
+        return cand, h0
+
+    def band_of(d: SurfaceDesc) -> float:
+        return min(max(cfg.assign_min_m, cfg.assign_sigma * d.plane.spread_m),
+                   0.4 * rise)
+
+    # gaps inside the flight, then beyond its last step
+    anchors = [(d.step, d.height, d.s_mid, band_of(d)) for d in steps]
+    for (k0, h0, s0, b0), (k1, _, _, _) in zip(anchors[:-1], anchors[1:]):
+        for k in range(k0 + 1, k1):
+            sel, _ = search(k0, h0, s0, b0, k)
+            if sel is not None:
+                taken |= sel
+                out[free[sel]] = k
+    k0, h0, s0, b0 = anchors[-1]
+    k, misses = k0 + 1, 0
+    while misses <= 1 and k <= k0 + 30:
+        sel, h_new = search(k0, h0, s0, b0, k)
+        if sel is None:
+            misses += 1
+        else:
+            taken |= sel
+            out[free[sel]] = k
+            k0, h0, s0 = k, h_new, float(np.median(s_f[sel]))
+            misses = 0
+        k += 1
+    return out

@@ -1,11 +1,11 @@
 """Geometry of the learning-free segmenter: normals, the up axis, horizontal planes, and the
 assignment of points to planes.
 
-All functions work on (N, 3) float64 points in metres in the camera optical frame (x right,
-y down, z forward; the sensor at the origin), or in any frame when `up` is given and only
-the origin-dependent parts (normal orientation for the up estimate, "nearest to the camera")
-are read relative to the origin. Open3D is optional and imported inside the functions that
-use it.
+All functions work on (N, 3) float64 points in metres, in the camera optical frame (x right,
+y down, z forward; the sensor at the origin) or, where `up` is given, in any frame (the
+up estimate alone needs the optical frame: it orients normals towards the origin and
+searches around -y). Open3D is optional and imported inside the functions that use it
+(normals, the "ransac" plane method); scipy stands in for the normals without it.
 """
 
 from __future__ import annotations
@@ -27,12 +27,14 @@ CAM_UP = np.array([0.0, -1.0, 0.0])  # up of a level camera in the optical frame
 
 @dataclass(frozen=True, eq=False)
 class Plane:
-    """A horizontal plane hypothesis: n . p + offset = 0 with n oriented along up.
+    """A horizontal plane (a height level): n . p + offset = 0 with n = up.
 
-    normal: (3,) unit. offset: m. center: (3,) mean of the inliers, m. height_m: center . up
-    (m; negative below the camera). inliers: (M,) int64 indices into the points the plane
-    was extracted from. spread_m: robust (MAD) spread of its candidates' distances to the
-    plane. scatter: (3, 3) inlier scatter matrix about center (m^2), for pooling normals.
+    normal: (3,) unit, the up axis it was fitted with. offset: m (= -height_m).
+    center: (3,) mean of the inliers, m. height_m: its height along up (m; negative below
+    the camera). inliers: (M,) int64 indices into the points the plane was extracted from.
+    spread_m: robust (MAD) spread of its cluster's heights about it. scatter: (3, 3) inlier
+    scatter matrix about center (m^2): pooled over planes it gives their common normal
+    (`pooled_up`).
     """
 
     normal: np.ndarray
@@ -251,11 +253,21 @@ def _planes_height(points, normals, up, cfg, rng) -> list[Plane]:
 
 
 def _planes_ransac(points, normals, up, cfg, rng) -> list[Plane]:
+    """Iterative Open3D `segment_plane` on the tread candidates, largest plane first.
+
+    Plain RANSAC on a staircase prefers the slope plane through all nosings (with a
+    1.5 cm threshold it collects a strip of every tread: more points than any single
+    tread). So a plane tilted beyond max_plane_tilt_deg is not kept as is: its inliers are
+    split by height (`_height_peaks`), and each height seeds a horizontal plane over the
+    remaining candidates. The points of every plane found, and the RANSAC inliers, are
+    removed before the next round.
+    """
     import open3d as o3d  # heavy optional import at the edge
 
     remaining = _candidates(normals, up, cfg.max_normal_tilt_deg)
     planes: list[Plane] = []
     o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
+    cos_t = math.cos(math.radians(cfg.max_plane_tilt_deg))
     for _ in range(cfg.max_planes):
         if remaining.size < cfg.min_plane_points:
             break
@@ -266,15 +278,23 @@ def _planes_ransac(points, normals, up, cfg, rng) -> list[Plane]:
         inl = np.asarray(inl, dtype=np.int64)
         if inl.size < cfg.min_plane_points:
             break
-        fit = refit_plane(points[remaining], inl, cfg.dist_m, refine_iters=1)
-        if fit is not None and abs(float(fit.normal @ up)) >= \
-                math.cos(math.radians(cfg.max_plane_tilt_deg)):
-            p = _level_plane(points, remaining, fit.inliers, up, cfg)
+        fit = refit_plane(sub, inl, cfg.dist_m, refine_iters=1)
+        h = sub @ up
+        if fit is not None and abs(float(fit.normal @ up)) >= cos_t:
+            seeds = [float(np.median(h[fit.inliers]))]
+        else:  # a tilted plane: one seed per height cluster of its inliers
+            seeds = _height_peaks(h[inl], cfg).tolist()
+        drop = np.zeros(remaining.size, dtype=bool)
+        drop[inl] = True
+        for h0 in seeds:
+            near = np.flatnonzero(np.abs(h - h0) <= cfg.height_tol_m)
+            if near.size < cfg.min_plane_points:
+                continue
+            p = _level_plane(points, remaining[near], np.arange(near.size), up, cfg)
             if p is not None:
                 planes.append(p)
-        keep = np.ones(remaining.size, dtype=bool)
-        keep[inl] = False
-        remaining = remaining[keep]
+                drop |= np.abs(h - p.height_m) < cfg.dist_m
+        remaining = remaining[~drop]
     return planes
 
 
@@ -296,8 +316,9 @@ def _merge_same_height(planes: list[Plane], points, up, cfg) -> list[Plane]:
 
 def extract_planes(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
                    cfg: BaselineConfig, rng: np.random.Generator) -> list[Plane]:
-    """Horizontal planes (within max_plane_tilt_deg of `up`) among the tread candidates,
-    by `cfg.plane_method`, ordered by increasing height. points, normals: (N, 3)."""
+    """Horizontal planes (normal = `up`) through the tread candidates, by
+    `cfg.plane_method`; levels closer than min_peak_sep_m merged; ordered by increasing
+    height. points, normals: (N, 3). rng seeds Open3D's RANSAC ("ransac" method)."""
     if cfg.plane_method == "height":
         planes = _planes_height(points, normals, up, cfg, rng)
     else:
@@ -310,6 +331,8 @@ def _in_footprint(ab_ref: np.ndarray, ab: np.ndarray, cell: float) -> np.ndarray
     occupied by `ab_ref`, dilated by one cell (8-neighbourhood)."""
     from scipy import ndimage
 
+    span = np.ptp(ab_ref, axis=0)
+    cell = max(cell, float(np.sqrt(span[0] * span[1] / 4e6)))  # at most ~4M grid cells
     ij_ref = np.floor(ab_ref / cell).astype(np.int64)
     lo = ij_ref.min(axis=0) - 1
     ij_ref -= lo

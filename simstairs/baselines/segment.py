@@ -3,32 +3,42 @@
 A classical plane-segmentation baseline in the spirit of the paper's benchmark
 (Westfechtel et al.: normals -> planes -> horizontal planes -> height order):
 
-1. Normals: PCA of the k nearest neighbours (Open3D), oriented towards the camera.
-2. Up axis: the caller's (an IMU's gravity-up, `up`), or estimated as the most populated
-   camera-facing normal direction within 75 deg of the camera's -y (`estimate_up`), then
-   refined to the least-squares normal shared by all horizontal planes found.
-3. Horizontal planes: points whose normal is near up are clustered by height (1-D
-   histogram peaks; or iterative Open3D RANSAC), one RANSAC + least-squares plane each.
-4. Every point joins the plane it lies on (distance band scaled by the plane's noise,
-   normal not vertical, inside the plane's horizontal footprint).
-5. Each plane's points are split into horizontally connected surfaces, and
-   `order.order_surfaces` decides which are steps and numbers them: ascent axis from the
-   treads' shape; floors/landings by depth along it; the stand surface (floor, top landing
-   or the robot's own tread) as the nearest surface reaching the first step from the
-   robot's side; direction from the stand surface to the first step; the rise as the median
-   level gap; step numbers by whole rises from the stand surface (mid landings use up a
-   number with label 0, like the ground truth); steps must recede from the camera.
+1. Normals: PCA of the k nearest neighbours (Open3D `estimate_normals`; scipy fallback).
+2. Up axis: the caller's (an IMU's gravity-up, `up`), or estimated (`planes.estimate_up`)
+   as the most populated camera-facing normal direction within `up_prior_deg` (75 deg) of
+   the camera's -y (a robot camera pitches at most ~60 deg down), then refined to the
+   least-squares normal shared by all the horizontal planes found, and the planes are
+   extracted again with it.
+3. Horizontal planes: points whose normal is within `max_normal_tilt_deg` of up are
+   clustered by height (`plane_method="height"`: peaks of a smoothed 1-D histogram, i.e. a
+   one-point RANSAC in height; or `"ransac"`: Open3D `segment_plane` run iteratively, tilted
+   winners - the slope plane through the nosings - split back into heights). Each plane is
+   fitted with its normal fixed to up (height only): robust on narrow, noisy far treads.
+4. Every point joins the plane it lies on: within a noise-scaled band (2.5 sigma, at
+   least 6 mm), normal not near-vertical, inside the plane's horizontal footprint.
+5. Surfaces: each plane's points split into parts connected in the image; parts of one
+   plane covering the same stretch of the ascent axis merged back (a tread cut by rails).
+6. `order.order_surfaces` decides which surfaces are steps and numbers them: the ascent
+   axis from the treads' shape (wider than deep); floors/landings by depth along it (more
+   than `max_tread_depth_m`); the stand surface (floor, top landing or the robot's own
+   tread) as the nearest surface that reaches the first step from the robot's side; the
+   direction (up/down) from the stand surface to the first step; the rise as the median
+   level gap refitted over the flight; step numbers by whole rises from the stand surface
+   (mid landings use up a number with label 0, like the ground truth); steps must recede
+   from the camera (boxes and tables off that order or off the rise grid are dropped).
 
 Limits: a floor/landing visible only as a strip no deeper than the step beyond it (cut by
-the image border) is taken for step 1, and a real step 1 cut by the border yet deeper than
-step 2 is taken for the stand surface; with neither the stand surface nor step 1 in view
-the nearest visible tread is called step 1 (the truth may call it 2); a lone horizontal
-level with no second level one rise away is not a staircase (a one-step view without
-the floor is missed); a top landing cut to a tread-sized strip by the image border or the
-depth range is taken for a step; the ascent axis needs the visible treads wider than deep;
-turning flights are numbered by height (correct while heights keep increasing), and
-open-riser stairs show the floor through the gaps (the corridor test may then reject the
-stand surface). Points must be in the camera optical frame (bottom border, camera foot).
+the image border) is taken for step 1, and a real step 1 cut by the border yet deeper
+than step 2 for the stand surface; with neither the stand surface nor step 1 in view the
+nearest visible tread is called step 1 (the truth may call it 2; also when the nearest
+visible surface is a mid landing); a lone tread-sized level with no stand surface in view
+is not called a staircase (no rise to check it against); a top landing cut to a
+tread-sized strip by the image border or the depth range is taken for a step; far treads
+whose estimated normals are poor (D455 noise beyond ~3 m) are often missed; the ascent
+axis needs the visible treads wider than deep; turning flights are numbered by height.
+Without `up` the points must be in the camera optical frame; with `up` any frame whose
+origin is the sensor works (the image-based cues - bottom border, image connectivity -
+are used only when the cloud looks like an optical frame: z forward).
 """
 
 from __future__ import annotations
@@ -40,22 +50,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import BaselineConfig, as_config
-from .order import order_surfaces, split_components
+from .order import complete_steps, order_surfaces, split_components
 from .planes import (assign_points, estimate_normals, estimate_up, extract_planes, pooled_up,
                      voxel_downsample)
 
 __all__ = ["Surface", "BaselineResult", "segment_baseline", "segment_baseline_result"]
 
-ROLES = ("step", "stand", "landing", "rejected")
-
-
 @dataclass(frozen=True, eq=False)
 class Surface:
     """One connected horizontal surface found in the cloud and what the segmenter made of it.
 
-    level: index of its height level (surfaces of one level share one plane). role: "step" (label = step >= 1), "stand" (the surface the robot stands on), "landing"
-      (a floor or landing that is not the stand surface; it may use up a step number,
-      step >= 1, with label 0), or "rejected" (why in `why`).
+    level: index of its height level (surfaces of one level share one plane).
+    role: "step" (label = step >= 1), "stand" (the surface the robot stands on),
+      "landing" (a floor or landing that is not the stand surface; it may use up a step
+      number, step >= 1, with label 0), or "rejected" (why in `why`).
     step: assigned step number (0 when none). height_m: plane centre along up, m (negative
     below the camera). normal: (3,) unit, up. center: (3,) m. num_points: points assigned.
     s_lo_m, s_hi_m: robust near/far extent along the ascent axis from the camera's foot
@@ -84,8 +92,8 @@ class BaselineResult:
     ascent_dir: (3,) unit horizontal direction from the camera towards the steps (step 1
       towards step 2), or None when no step-sized plane was found.
     direction: "up" (ascending), "down" (descending) or "unknown".
-    rise_m: the rise used for numbering, or None. surfaces: every horizontal plane found,
-    by increasing height. timing_s: wall time per stage and "total".
+    rise_m: the rise used for numbering, or None. surfaces: every horizontal surface
+    found, by increasing height. timing_s: wall time (s) per stage and "total".
     """
 
     labels: np.ndarray
@@ -177,12 +185,15 @@ def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = Non
     timing["assign"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    descs = split_components(work, owner, planes, u, cfg)
-    f3, direction, rise = order_surfaces(work, descs, u, cfg)
+    comps = split_components(work, owner, planes, u, cfg)
+    descs, f3, direction, rise = order_surfaces(work, comps, u, cfg)
     labels = np.zeros(work.shape[0], dtype=np.int16)
     for d in descs:
         if d.role == "step":
             labels[d.idx] = d.step
+    if cfg.complete_steps and rise is not None and f3 is not None:
+        labels = complete_steps(work, normals, owner, labels, descs, u, f3, rise, direction,
+                                cfg)
     if inverse is not None:
         labels = labels[inverse]
     # a label with too few points in the full cloud is no step (cannot be modelled)
@@ -210,13 +221,13 @@ def segment_baseline(points, *, up=None, cfg: BaselineConfig | None = None,
     """Label stair treads in a point cloud without learning.
 
     points: (N, 3) float, metres, camera optical frame by default (x right, y down,
-      z forward; the sensor at the origin). With `up` given any frame works whose origin is
-      the sensor (the origin defines "nearest" and the camera's foot point).
+      z forward; the sensor at the origin). With `up` given any frame whose origin is the
+      sensor works (the origin defines "nearest" and the camera's foot point).
     up: optional (3,) gravity-up vector in the points' frame (e.g. an IMU's; samples store
       `up_cam`). None: estimated from the cloud (the dominant camera-facing normal within
       `cfg.up_prior_deg` of -y, refined by the horizontal planes).
     cfg: BaselineConfig (None: defaults) or a mapping of its fields.
-    rng: Generator for the random choices (RANSAC samples, up candidates); None uses
+    rng: Generator for the random choices (up candidates, Open3D's RANSAC seed); None uses
       np.random.default_rng(0), so results are reproducible without touching global state.
 
     Returns (N,) int16 labels: 0 = non-step (floor, landings, risers, walls, clutter),

@@ -56,14 +56,15 @@ def curvature_suppression(probs: torch.Tensor, labels: torch.Tensor, normals: to
 
 
 def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor, epoch: int,
-              switch_epoch: int, lambda_cs: float = 1.0, ignore_index: int = -1
-              ) -> tuple[torch.Tensor, dict[str, float]]:
+              switch_epoch: int, lambda_cs: float = 1.0, ignore_index: int = -1,
+              class_weight: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
     """The CSCE loss of the module docstring.
 
     logits (B, N, C = K+1); labels (B, N) long in 0..K (ignore_index = unlabelled/padding);
     normals (B, N, 3) per-point normals (exact or estimated; NaN rows are skipped);
     epoch: current epoch (0-based); switch_epoch: n (k = 1 from epoch n on);
-    lambda_cs: weight of L_cs. Returns (loss, parts) with parts = {"ce", "cs", "k", "loss"}
+    lambda_cs: weight of L_cs. class_weight: optional (C,) per-class CE weights (L_ce is then
+    the weighted mean, as torch's cross_entropy defines it). Returns (loss, parts) with parts = {"ce", "cs", "k", "loss"}
     as python floats (cs is computed, without gradient, before the switch too, for logging).
     Before epoch n the loss is exactly L_ce.
     """
@@ -73,7 +74,8 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     c = logits.shape[-1]
     labels = labels.long()
     valid = labels != ignore_index
-    ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), ignore_index=ignore_index)
+    ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
+                         ignore_index=ignore_index)
     k = 1 if epoch >= switch_epoch else 0
     if k:
         cs = curvature_suppression(logits.float().softmax(dim=-1), labels, normals, valid)

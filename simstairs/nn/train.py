@@ -63,6 +63,11 @@ class OptimConfig:
     threads: int = 2
     #: validate with the full modeling metrics every this many epochs (0: only at the end)
     val_every: int = 1
+    #: CE class weights from the training labels: "sqrt_inverse" (w_c = sqrt(f_max / f_c)
+    #: clipped to [1, 10], so the most frequent class, non-step, has weight 1) or "none".
+    #: Step points are a few percent of a robot's view (the floor dominates): unweighted CE
+    #: first collapses to class 0 and needs many more steps to leave it.
+    class_weighting: str = "sqrt_inverse"
 
 
 @dataclass
@@ -165,6 +170,22 @@ def make_batch(samples: list[PointSample], mcfg: PointNet2Config, device):
     return t(xyz), t(lab), t(nrm), (t(nrm) if mcfg.use_normals else None), idx
 
 
+def class_weights(train_sets: list[list[Cloud]], num_steps: int, mode: str) -> np.ndarray | None:
+    """(K+1,) CE weights from the label histogram of the training clouds (see OptimConfig)."""
+    if mode == "none":
+        return None
+    if mode != "sqrt_inverse":
+        raise ValueError(f"train.class_weighting must be 'sqrt_inverse' or 'none', got {mode!r}")
+    hist = np.zeros(num_steps + 1)
+    for src in train_sets:
+        for c in src:
+            hist += np.bincount(np.minimum(c.labels, num_steps), minlength=num_steps + 1)
+    w = np.ones(num_steps + 1)
+    present = hist > 0
+    w[present] = np.sqrt(hist.max() / hist[present])
+    return np.clip(w, 1.0, 10.0)
+
+
 def _lr_at(step: float, total: float, warm: float, base: float) -> float:
     if step < warm:
         return base * (step + 1) / max(1.0, warm)
@@ -262,6 +283,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if weights.sum() <= 0:
         raise ValueError("data.sources: every source with training clouds has weight 0")
     weights = weights / weights.sum()
+    cw = class_weights(train_sets, cfg.model.num_steps, cfg.train.class_weighting)
+    cw_t = None if cw is None else torch.as_tensor(cw, dtype=torch.float32, device=device)
     torch.manual_seed(cfg.seed)
     model = PointNet2Seg(cfg.model).to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.train.lr, weight_decay=cfg.train.weight_decay)
@@ -306,7 +329,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 g["lr"] = _lr_at(epoch * steps_per_epoch + step, total, warm, cfg.train.lr)
             logits = model(xyz, idx, feats)
             switch = cfg.train.csce_switch_epoch if cfg.train.loss == "csce" else 10**9
-            loss, parts = csce_loss(logits, lab, nrm, epoch, switch, cfg.train.csce_lambda)
+            loss, parts = csce_loss(logits, lab, nrm, epoch, switch, cfg.train.csce_lambda,
+                                    class_weight=cw_t)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
