@@ -1,4 +1,8 @@
 # simstairs eval: segmenter + modeling over labeled datasets (schema: simstairs.eval.evaluate.EvalConfig)
+defaults:
+  - baseline: default
+  - _self_
+
 dataset: [dataset]
 segmenter: oracle
 use_sample_up: false

@@ -1,4 +1,8 @@
 # simstairs predict: segment + model one cloud (schema: simstairs.apps.predict.PredictConfig)
+defaults:
+  - baseline: default
+  - _self_
+
 input: ""
 index: 0
 segmenter: baseline

@@ -309,7 +309,7 @@ def test_mapping_cfg_accepted():
 def test_preset_mirrors_dataclass_defaults():
     from omegaconf import OmegaConf
 
-    path = Path(__file__).resolve().parent.parent / "conf" / "segmenter" / "baseline.yaml"
+    path = Path(__file__).resolve().parent.parent / "conf" / "baseline" / "default.yaml"
     preset = OmegaConf.to_container(OmegaConf.load(path))
     assert preset == asdict(BaselineConfig())
     merged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BaselineConfig), preset))

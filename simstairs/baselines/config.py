@@ -1,7 +1,7 @@
 """Structured config of the learning-free tread segmenter (schema and single source of defaults).
 
 `BaselineConfig` is a plain dataclass of primitives, usable as a Hydra/OmegaConf structured
-config (`OmegaConf.structured(BaselineConfig)`); `conf/segmenter/baseline.yaml` mirrors these
+config (`OmegaConf.structured(BaselineConfig)`); `conf/baseline/default.yaml` mirrors these
 defaults as a named preset.
 """
 
