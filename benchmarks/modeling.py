@@ -102,16 +102,53 @@ def bench_frame(repeats: int) -> list[str]:
     return rows
 
 
+def bench_pipeline(frames: int) -> list[str]:
+    """Baseline segmentation + modeling on generated d455 frames (10k points), with the
+    sample's gravity-up (IMU) and with up estimated from the cloud."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from simstairs.baselines import segment_baseline
+    from simstairs.dataset.generate import GenerateConfig, SampleMaker
+    from simstairs.sensor.config import sensor_preset
+
+    maker = SampleMaker(GenerateConfig(seed=4242, sensor=sensor_preset("d455"), keep_depth=False))
+    clouds = [maker.make(i).cloud for i in range(frames + 3)]
+    rows = ["| variant | frames | segment median ms | modeling median ms | total median ms "
+            "| total p95 ms |", "|---|---:|---:|---:|---:|---:|"]
+    for name, use_up in (("baseline, IMU up", True), ("baseline, up estimated", False)):
+        seg, mod, tot = [], [], []
+        for i, c in enumerate(clouds):
+            pts = c.points.astype(np.float64)
+            up = c.up_cam if use_up else None
+            t0 = time.perf_counter()
+            lab = segment_baseline(pts, up=up, rng=np.random.default_rng(i))
+            t1 = time.perf_counter()
+            model_stairs(pts, lab, up=up)
+            t2 = time.perf_counter()
+            if i >= 3:
+                seg.append(t1 - t0)
+                mod.append(t2 - t1)
+                tot.append(t2 - t0)
+        rows.append(f"| {name} | {len(tot)} | {np.median(seg) * 1e3:.1f} | "
+                    f"{np.median(mod) * 1e3:.1f} | {np.median(tot) * 1e3:.1f} | "
+                    f"{np.percentile(tot, 95) * 1e3:.1f} |")
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200, help="model_stairs runs per method")
     ap.add_argument("--trials", type=int, default=100, help="plane fits per size and method")
+    ap.add_argument("--frames", type=int, default=30, help="generated frames for the pipeline")
     args = ap.parse_args()
     print(f"Machine: {_machine()}\n")
     print("Plane fit, 20 % outliers, 3 mm noise, dist 0.01 m, <= 100 hypotheses:\n")
     print("\n".join(bench_plane_fit(args.trials)))
     print("\nmodel_stairs on one analytic frame (defaults otherwise):\n")
     print("\n".join(bench_frame(args.repeats)))
+    print(f"\nBaseline segmentation + modeling, generated d455 frames of 10k points:\n")
+    print("\n".join(bench_pipeline(args.frames)))
 
 
 if __name__ == "__main__":

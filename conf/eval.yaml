@@ -5,7 +5,7 @@ defaults:
 
 dataset: [dataset]
 segmenter: oracle
-use_sample_up: false
+use_sample_up: true
 max_samples: 0
 min_visible_points: 30
 group_by: [approach]

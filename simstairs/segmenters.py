@@ -72,13 +72,17 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     if name == "pointnet2":
         import torch
 
-        from simstairs.nn.pointnet2 import predict_labels
+        from simstairs.nn.pointnet2 import predict_labels, up_alignment
 
         model, mcfg, _ = _load(str(_resolve_checkpoint(checkpoint)), device)
 
         def _net(points, *, up=None, labels=None, rng=None, normals=None):
+            # without an up vector the cloud is taken as camera-frame, level-ish: no rotation
+            R = up_alignment(up) if mcfg.align_up else np.eye(3)
+            pts = np.asarray(points, dtype=np.float64) @ R.T
+            nrm = None if normals is None else np.asarray(normals) @ R.T
             with torch.inference_mode():
-                return predict_labels(model, points, mcfg, device, rng, normals=normals)
+                return predict_labels(model, pts, mcfg, device, rng, normals=nrm)
 
         return _net
     raise SegmenterError(f"segmenter must be one of {SEGMENTERS}, got {name!r}")

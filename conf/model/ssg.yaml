@@ -7,3 +7,4 @@ nsample: 32
 use_normals: false
 dropout: 0.0
 input_points: 4096
+align_up: true

@@ -1,8 +1,8 @@
 """`simstairs demo out=demo`: the main job on a small default, end to end, in about a minute.
 
 A sampled scene (MJCF, mesh, truth, render) -> a small labeled D455 dataset -> a picture of
-one sample -> stair modeling of that sample with the learning-free baseline segmenter and
-with the oracle labels, compared with the exact truth.
+one sample -> stair modeling of that sample with the learning-free baseline segmenter, the
+shipped PointNet++ checkpoint and the oracle labels, compared with the exact truth.
 """
 
 from __future__ import annotations
@@ -29,6 +29,15 @@ class DemoConfig:
     progress: bool = True
 
 
+def _resolve_shipped():
+    from simstairs.segmenters import SegmenterError, _resolve_checkpoint
+
+    try:
+        return _resolve_checkpoint("")
+    except SegmenterError:
+        return None
+
+
 def run(cfg: DemoConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     paths = scene.run(SceneConfig(seed=cfg.seed, out=str(out / "scene")))
@@ -37,7 +46,10 @@ def run(cfg: DemoConfig) -> dict[str, Any]:
                             progress=cfg.progress))
     v = view.run(view.ViewConfig(path=str(out / "dataset"), index=0, out=str(out / "view-0.png")))
     res = {"scene_png": paths["png"], "view_png": v["png"]}
-    for seg in dict.fromkeys([cfg.segmenter, "oracle"]):
+    segs = [cfg.segmenter, "oracle"]
+    if _resolve_shipped() is not None:
+        segs.insert(1, "pointnet2")  # the shipped checkpoint: a prediction without training
+    for seg in dict.fromkeys(segs):
         p = predict.run(predict.PredictConfig(input=str(out / "dataset"), index=0, segmenter=seg,
                                               out=str(out / f"model-{seg}.json"),
                                               png=str(out / f"model-{seg}.png")))

@@ -29,8 +29,8 @@ class EvalConfig:
     #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
     checkpoint: str = ""
     device: str = "cpu"
-    #: give the pipeline the sample's gravity-up (IMU); false: camera frame only, as the paper
-    use_sample_up: bool = False
+    #: give the pipeline the sample's gravity-up (a robot's IMU); false: camera frame only
+    use_sample_up: bool = True
     #: 0 = every sample
     max_samples: int = 0
     #: a tread needs this many points to count as visible (FP/FN, h/d truth)
@@ -89,7 +89,7 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
         groups.setdefault(f"{f['dataset']}", []).append(f)
         for key in cfg.group_by:
             groups.setdefault(f"{f['dataset']} / {key}={f[key]}", []).append(f)
-        groups.setdefault("overall", []).append(f)
+    groups["overall"] = frames
     table = {g: aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs])
              for g, fs in groups.items()}
     return {"segmenter": cfg.segmenter, "groups": table, "frames": frames}

@@ -74,6 +74,10 @@ class PointNet2Config:
     #: points the net sees per cloud (training resamples to it; inference voxel-downsamples
     #: and pads/crops to it)
     input_points: int = 4096
+    #: rotate each cloud so its gravity-up is the optical frame's up (0, -1, 0) before the
+    #: net sees it (train: the sample's up; inference: the caller's up, e.g. an IMU). Step
+    #: order is "higher/lower than the robot": with gravity aligned the net need not infer it.
+    align_up: bool = True
 
 
 def validate_config(cfg: PointNet2Config) -> None:
@@ -245,6 +249,22 @@ class PointNet2Seg(nn.Module):
 
 
 # --------------------------------------------------------------------------- inference
+
+
+def up_alignment(up) -> np.ndarray:
+    """(3, 3) rotation R with R @ up = (0, -1, 0) (the smallest such rotation); identity for
+    up None."""
+    target = np.array([0.0, -1.0, 0.0])
+    if up is None:
+        return np.eye(3)
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    v = np.cross(u, target)
+    c = float(u @ target)
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
 def prepare_inference(points: np.ndarray, cfg: PointNet2Config,

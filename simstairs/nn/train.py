@@ -26,7 +26,7 @@ from simstairs.augment import PointSample, build_augmentations
 from simstairs.nn.loss import csce_loss
 from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
-                                    resolve_device, save_checkpoint)
+                                    resolve_device, save_checkpoint, up_alignment)
 
 
 @dataclass
@@ -160,11 +160,12 @@ def _resample(s: PointSample, n: int, rng: np.random.Generator) -> PointSample:
 
 def make_batch(samples: list[PointSample], mcfg: PointNet2Config, device):
     """Tensors for a batch: xyz (B,N,3), labels (B,N) long (clipped to K), normals (B,N,3),
-    feats or None, BatchIndices."""
-    xyz = np.stack([s.points for s in samples]).astype(np.float32)
+    feats or None, BatchIndices. With mcfg.align_up each cloud is rotated to gravity-up."""
+    rots = [up_alignment(s.up) if mcfg.align_up else np.eye(3) for s in samples]
+    xyz = np.stack([s.points @ R.T for s, R in zip(samples, rots)]).astype(np.float32)
     lab = np.stack([np.minimum(s.labels, mcfg.num_steps) for s in samples]).astype(np.int64)
-    nrm = np.stack([s.normals if s.normals is not None else estimate_normals(s.points)
-                    for s in samples]).astype(np.float32)
+    nrm = np.stack([(s.normals if s.normals is not None else estimate_normals(s.points)) @ R.T
+                    for s, R in zip(samples, rots)]).astype(np.float32)
     idx = collate_indices([compute_indices(x, mcfg) for x in xyz]).to(device)
     t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(device)  # noqa: E731
     return t(xyz), t(lab), t(nrm), (t(nrm) if mcfg.use_normals else None), idx
@@ -207,8 +208,10 @@ def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, d
     correct = total = 0
     he, de, cnt_ok = [], [], 0
     for i, c in enumerate(val):
-        pred = predict_labels(model, c.points, mcfg, device, np.random.default_rng([seed, i]),
-                              normals=c.normals)
+        R = up_alignment(c.up) if mcfg.align_up else np.eye(3)
+        pred = predict_labels(model, c.points @ R.T, mcfg, device,
+                              np.random.default_rng([seed, i]), normals=c.normals @ R.T
+                              if c.normals is not None else None)
         true = np.minimum(c.labels, mcfg.num_steps)
         correct += int((pred == true).sum())
         total += len(true)
