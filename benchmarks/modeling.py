@@ -147,7 +147,7 @@ def main() -> None:
     print("\n".join(bench_plane_fit(args.trials)))
     print("\nmodel_stairs on one analytic frame (defaults otherwise):\n")
     print("\n".join(bench_frame(args.repeats)))
-    print(f"\nBaseline segmentation + modeling, generated d455 frames of 10k points:\n")
+    print("\nBaseline segmentation + modeling, generated d455 frames of 10k points:\n")
     print("\n".join(bench_pipeline(args.frames)))
 
 

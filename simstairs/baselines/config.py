@@ -8,7 +8,9 @@ defaults as a named preset.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from simstairs.validation import coerce_config
 
 __all__ = ["BaselineConfig", "PLANE_METHODS", "NORMAL_BACKENDS", "as_config", "validate_config"]
 
@@ -203,18 +205,4 @@ def validate_config(cfg: BaselineConfig) -> None:
 
 def as_config(cfg: object) -> BaselineConfig:
     """Accept a BaselineConfig, None (defaults) or any mapping (e.g. an OmegaConf DictConfig)."""
-    if cfg is None:
-        return BaselineConfig()
-    if isinstance(cfg, BaselineConfig):
-        validate_config(cfg)  # plain dataclass: fields may have been mutated after creation
-        return cfg
-    try:
-        items = dict(cfg)  # type: ignore[call-overload]
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"cfg must be a BaselineConfig or a mapping; got {type(cfg).__name__}") from None
-    known = {f.name for f in fields(BaselineConfig)}
-    unknown = sorted(set(items) - known)
-    if unknown:
-        raise ValueError(f"cfg has unknown BaselineConfig fields: {unknown}")
-    return BaselineConfig(**items)
+    return coerce_config(BaselineConfig, cfg, validate_config)

@@ -43,11 +43,12 @@ are used only when the cloud looks like an optical frame: z forward).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from simstairs.validation import unit_vector
 
 from .config import BaselineConfig, as_config
 from .order import complete_steps, order_surfaces, split_components
@@ -124,18 +125,7 @@ def _validate(points, up, rng) -> tuple[np.ndarray, np.ndarray | None, np.random
         rows = np.flatnonzero(bad)
         raise ValueError(f"points must be finite; got {rows.size} rows with NaN/inf "
                          f"(first at row {int(rows[0])}: {pts[rows[0]].tolist()})")
-    u = None
-    if up is not None:
-        try:
-            u = np.asarray(up, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"up must be a (3,) vector or None; got {up!r}") from None
-        if u.shape != (3,):
-            raise ValueError(f"up must have shape (3,); got shape {u.shape}")
-        norm = float(np.linalg.norm(u))
-        if not math.isfinite(norm) or norm < 1e-9:
-            raise ValueError(f"up must be a finite non-zero 3-vector; got {u.tolist()}")
-        u = u / norm
+    u = unit_vector(up, "up")
     if rng is None:
         rng = np.random.default_rng(0)
     elif not isinstance(rng, np.random.Generator):

@@ -7,7 +7,9 @@ structured-config schema (`OmegaConf.structured(ModelingConfig)`); YAML presets 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from simstairs.validation import coerce_config
 
 PLANE_METHODS = ("numpy", "open3d")
 CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
@@ -155,18 +157,4 @@ def validate_config(cfg: ModelingConfig) -> None:
 
 def as_config(cfg: object) -> ModelingConfig:
     """Accept a ModelingConfig, None (defaults) or any mapping (e.g. an OmegaConf DictConfig)."""
-    if cfg is None:
-        return ModelingConfig()
-    if isinstance(cfg, ModelingConfig):
-        validate_config(cfg)  # plain dataclass: fields may have been mutated after creation
-        return cfg
-    try:
-        items = dict(cfg)  # type: ignore[call-overload]
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"cfg must be a ModelingConfig or a mapping; got {type(cfg).__name__}") from None
-    known = {f.name for f in fields(ModelingConfig)}
-    unknown = sorted(set(items) - known)
-    if unknown:
-        raise ValueError(f"cfg has unknown ModelingConfig fields: {unknown}")
-    return ModelingConfig(**items)
+    return coerce_config(ModelingConfig, cfg, validate_config)

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from simstairs.validation import unit_vector
+
 from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
                          minimal_rotation, stair_up, tread_forward)
@@ -181,15 +183,7 @@ def _validate(points, labels, up):
         raise ValueError(f"labels must be >= 0; got {lab[i].item()!r} at index {i}")
     lab = lab.astype(np.int64)
 
-    u = None
-    if up is not None:
-        u = np.asarray(up, dtype=np.float64)
-        if u.shape != (3,):
-            raise ValueError(f"up must have shape (3,); got shape {u.shape}")
-        norm = float(np.linalg.norm(u))
-        if not math.isfinite(norm) or norm < 1e-9:
-            raise ValueError(f"up must be a finite non-zero 3-vector; got {u.tolist()}")
-        u = u / norm
+    u = unit_vector(up, "up")
     return pts, lab, u
 
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
-from numbers import Integral, Real
+from numbers import Real
 from typing import Mapping, Sequence
 
 import numpy as np
