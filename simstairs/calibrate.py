@@ -47,12 +47,14 @@ FIT_PARAMS: dict[str, tuple[tuple[float, float], float]] = {
     "sigma_d": ((0.005, 3.0), 0.0),
     "undulation_px": ((0.0, 3.0), 0.005),
     "dropout_fraction": ((0.0, 0.5), 0.002),
+    "dropout_blob_scale_px": ((1.0, 60.0), 0.0),
     "flying_pixels_prob": ((0.0, 1.0), 0.01),
 }
 _GRIDS = {
     "sigma_d": [0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5, 2.5],
     "undulation_px": [0.0, 0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5],
     "dropout_fraction": [0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.18, 0.25, 0.35],
+    "dropout_blob_scale_px": [1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 18.0, 27.0, 40.0],
     "flying_pixels_prob": [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0],
 }
 
@@ -63,15 +65,15 @@ class CalibrateConfig(CaptureConfig):
 
     Capture fields (real, fx .. height, camera, depth_scale_m, up, attitude): CaptureConfig.
     out: output folder; name: preset name (out/<name>.yaml, camera.name).
-    base_sensor: preset (conf/sensor/<name>.yaml) whose noise is the "before" of the report
-        and the source of every noise field that is not fitted.
+    base_sensor: preset (conf/sensor/<name>.yaml, or a path to a preset .yaml) whose noise
+        is the "before" of the report and the source of every noise field that is not fitted.
     baseline_m: nominal baseline of the output camera; with the capture's fx it sets the
         f*B of the disparity model (sigma_d is relative to it).
     min_range_m, max_range_m: sensor range; None: from the capture's valid depths.
     tof: time-of-flight camera (no stereo shadow, left band, disparity limit or subpixel
         quantisation; no per-material dropout).
     fit: parameters to fit, any of sigma_d (a fixed value: sigma_d_px_range lo == hi),
-        undulation_px, dropout_fraction, flying_pixels_prob.
+        undulation_px, dropout_fraction, dropout_blob_scale_px, flying_pixels_prob.
     scene: "match" (viewpoint and stair from the capture) or "random" (generator defaults,
         the capture's pitch); n_views: simulated frames; seed: all randomness.
     max_evals: objective evaluations of the Nelder-Mead polish (after the coarse grids).
@@ -86,7 +88,7 @@ class CalibrateConfig(CaptureConfig):
     max_range_m: Optional[float] = None
     tof: bool = True
     fit: list[str] = field(default_factory=lambda: ["sigma_d", "undulation_px",
-                                                    "dropout_fraction", "flying_pixels_prob"])
+                                                    "dropout_fraction", "dropout_blob_scale_px"])
     scene: str = "match"
     n_views: int = 4
     seed: int = 0
@@ -268,25 +270,51 @@ def render_frames(gcfg) -> list[Any]:
 # ---------------------------------------------------------------------------------------------
 # Objective
 
+def _weighted_log_rms(real_curve, sim_curve, weights, eps: float = 0.0) -> float | None:
+    """Weighted mean of squared log(sim / real) over the bins both have (None: no bin)."""
+    if real_curve is None or sim_curve is None:
+        return None
+    num = den = 0.0
+    for a, b, w in zip(real_curve, sim_curve, weights):
+        if a is None or b is None or a + eps <= 0 or b + eps <= 0 or w <= 0:
+            continue
+        num += w * math.log((b + eps) / (a + eps)) ** 2
+        den += w
+    return num / den if den > 0 else None
+
+
 def loss(real: dict[str, Any], sim: dict[str, Any], fit: list[str]) -> float:
-    """Squared log-ratio mismatch of the statistics the fitted parameters control: local
-    noise (sigma_d), plane noise (sigma_d and undulation), hole fraction (dropout), flying
-    pixels per edge pixel (flying pixels); curves average over the range bins both have."""
-    d = compare(real, sim)
+    """Squared log-ratio mismatch of the statistics the fitted parameters control.
+
+    Local noise (sigma_d) and plane noise (sigma_d and undulation) per range bin, the invalid
+    fraction per range bin (dropout_fraction; invalid pixels binned by the depth of their
+    nearest valid pixel), the mean size of the holes (dropout_blob_scale_px),
+    flying pixels per edge pixel (flying_pixels_prob). Curves average over the bins both
+    have, the noise curves weighted by the square root of the real sample count of the bin,
+    the invalid curve by the real pixel count (the model's dropout does not depend on range:
+    it is matched where the capture has its pixels, not in the sky or beyond the range); a
+    curve with no common bin costs 4."""
+    ro, so = real.get("organized"), sim.get("organized")
+    if ro is None or so is None:
+        raise ValueError("loss needs image statistics (organized depth) of both")
     tot = 0.0
 
-    def curve(k: str) -> float:
-        c = d[k]
-        return 4.0 if c["log_ratio_rms"] is None else float(c["log_ratio_rms"]) ** 2
+    def add(v, w=1.0):
+        nonlocal tot
+        tot += w * (4.0 if v is None else v)
 
     if "sigma_d" in fit or "undulation_px" in fit:
-        tot += curve("local_noise_m") + curve("plane_noise_m")
-    if "dropout_fraction" in fit and d["hole_fraction"] is not None:
-        ro, so = real["organized"], sim["organized"]
-        tot += math.log((so["hole_fraction"] + 0.002) / (ro["hole_fraction"] + 0.002)) ** 2
-    if "flying_pixels_prob" in fit and d["flying_per_edge"] is not None:
-        ro, so = real["organized"], sim["organized"]
-        tot += 0.5 * math.log((so["flying_per_edge"] + 0.01) / (ro["flying_per_edge"] + 0.01)) ** 2
+        add(_weighted_log_rms(ro["local_noise_m"], so["local_noise_m"],
+                              np.sqrt(ro["local_count"])))
+        add(_weighted_log_rms(real["plane_noise_m"], sim["plane_noise_m"],
+                              np.sqrt(real["plane_count"])))
+    if "dropout_fraction" in fit:
+        add(_weighted_log_rms(ro["invalid_fraction_by_range"], so["invalid_fraction_by_range"],
+                              np.asarray(ro["px_count"], float), eps=0.002))
+    if "dropout_blob_scale_px" in fit:
+        add(math.log((so["mean_hole_px"] + 1.0) / (ro["mean_hole_px"] + 1.0)) ** 2, 0.5)
+    if "flying_pixels_prob" in fit:
+        add(math.log((so["flying_per_edge"] + 0.01) / (ro["flying_per_edge"] + 0.01)) ** 2, 0.5)
     return float(tot)
 
 
@@ -313,12 +341,13 @@ class _Sim:
             members = [pix[sub[m]] for m in planes.members]
             self.frames.append((depth, c.intr, planes.up, members))
 
-    def stats(self, noise) -> dict[str, Any]:
+    def stats(self, noise, baseline_m: float | None = None) -> dict[str, Any]:
         from simstairs.sensor.noise import apply_noise
 
         out = []
+        b = self.baseline_m if baseline_m is None else baseline_m
         for k, (depth, intr, up, members) in enumerate(self.frames):
-            nd = apply_noise(depth, intr, self.baseline_m, noise,
+            nd = apply_noise(depth, intr, b, noise,
                              np.random.default_rng([self.seed, 12, k]))
             if not nd.valid.any():
                 continue
@@ -358,8 +387,8 @@ def _search(sim: _Sim, real: dict[str, Any], template, start: dict[str, float],
 
     cur = {k: float(start[k]) for k in fit}
     # sweep order: the noise first (local noise depends on sigma_d only), then the rest
-    order = [k for k in ("sigma_d", "undulation_px", "dropout_fraction", "flying_pixels_prob")
-             if k in fit]
+    order = [k for k in ("sigma_d", "undulation_px", "dropout_fraction", "dropout_blob_scale_px",
+                         "flying_pixels_prob") if k in fit]
     for _ in range(2):
         for k in order:
             best = min(_GRIDS[k], key=lambda v: f({**cur, k: v}))
@@ -428,7 +457,6 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
               log=None) -> CalibrationResult:
     """Fit `cfg.fit` of the noise model to `capture` (see the module docstring)."""
     from simstairs.sensor.config import SensorConfig
-    from simstairs.sensor.noise import noise_preset  # noqa: F401  (documented alternative)
 
     validate(cfg)
     say = log or (lambda msg: None)
@@ -451,7 +479,7 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
     max_r = cfg.max_range_m if cfg.max_range_m is not None else math.ceil(z.max() * 100) / 100
     if not min_r < max_r:
         raise ValueError(f"min_range_m={min_r} must be < max_range_m={max_r}")
-    base = sensor_from_preset(cfg.base_sensor)
+    base = sensor_from_preset(cfg.base_sensor, "base_sensor")
     cam = camera_for(capture.intr, cfg.name, cfg.baseline_m, min_r, max_r)
     template = replace(base.noise, min_range_m=float(min_r), max_range_m=float(max_r))
     if cfg.tof:
@@ -461,6 +489,7 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
     start = {"sigma_d": 0.5 * sum(base.noise.sigma_d_px_range),
              "undulation_px": base.noise.undulation_px,
              "dropout_fraction": base.noise.dropout_fraction,
+             "dropout_blob_scale_px": base.noise.dropout_blob_scale_px,
              "flying_pixels_prob": base.noise.flying_pixels_prob}
     clean = noise_preset_clean()
     frames = render_frames(scene_config(est, cam, clean, cfg))
@@ -468,9 +497,7 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
     say(f"{len(frames)} clean frames rendered; searching {', '.join(cfg.fit)}")
     # the base preset's noise on the same frames (its own baseline): the "before" loss
     before_noise = base.noise
-    sim_before = _Sim.__new__(_Sim)
-    sim_before.__dict__.update(sim.__dict__, baseline_m=base.camera.baseline_m)
-    loss_before = loss(real_stats, sim_before.stats(before_noise), cfg.fit)
+    loss_before = loss(real_stats, sim.stats(before_noise, base.camera.baseline_m), cfg.fit)
     params, loss_after, history = _search(sim, real_stats, template, start, list(cfg.fit),
                                           cfg.max_evals)
     noise = _with(template, params)

@@ -28,7 +28,10 @@ ray length from the sensor at the origin; bins `StatsConfig.range_bins_m`):
 - organized only: `invalid_fraction` (pixels without depth), `hole_fraction` (invalid pixels
   inside the valid region: holes closed by a `hole_close_px` disk, over the closed region's
   area; large no-return areas like the sky or beyond the range are not holes),
-  `mean_hole_px`, `edge_fraction` (pixels at depth discontinuities, per valid pixel) and
+  `hole_fraction_by_range[b]` (holes and closed area binned by the depth of the nearest valid
+  pixel), `invalid_fraction_by_range[b]` (every invalid pixel, binned the same way: with
+  most pixels near, large dropout blobs that are no "holes" show here), `mean_hole_px`,
+  `edge_fraction` (pixels at depth discontinuities, per valid pixel) and
   `flying_fraction` (pixels at a discontinuity whose depth lies between the two sides and
   continues neither: mixed pixels, per valid pixel), `flying_per_edge`.
 
@@ -245,17 +248,25 @@ def capture_intrinsics(cfg: CaptureConfig, path: Path | None = None):
     return intrinsics(sensor_from_preset(cfg.camera).camera)
 
 
-def sensor_from_preset(name: str):
-    """SensorConfig of conf/sensor/<name>.yaml (validated), or ValueError naming `name`."""
+def sensor_from_preset(name: str, field_name: str = "camera"):
+    """SensorConfig of conf/sensor/<name>.yaml, or of a YAML file path (validated);
+    ValueError naming `field_name` when there is none."""
     from simstairs.config import conf_dir
     from simstairs.sensor.config import sensor_config
 
-    p = conf_dir() / "sensor" / f"{name}.yaml"
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{field_name} must name a sensor preset, got {name!r}")
+    p = Path(name)
+    if p.suffix.lower() not in (".yaml", ".yml"):
+        p = conf_dir() / "sensor" / f"{name}.yaml"
     if not p.is_file():
         known = sorted(q.stem for q in (conf_dir() / "sensor").glob("*.yaml"))
-        raise ValueError(f"camera={name!r}: no sensor preset conf/sensor/{name}.yaml; known: "
-                         f"{', '.join(known)}")
-    return sensor_config(p)
+        raise ValueError(f"{field_name}={name!r}: no sensor preset {p}; known: "
+                         f"{', '.join(known)} (or a path to a preset .yaml)")
+    try:
+        return sensor_config(p)
+    except Exception as e:  # omegaconf errors name the key
+        raise ValueError(f"{field_name}={name!r}: invalid sensor preset {p}: {e}") from e
 
 
 def load_capture(cfg: CaptureConfig) -> Capture:
@@ -589,16 +600,32 @@ def _organized(depth: np.ndarray, cfg: StatsConfig) -> dict[str, Any]:
     edges = np.asarray(cfg.range_bins_m, dtype=np.float64)
     nb = len(edges) - 1
     out: dict[str, Any] = {"shape": [H, W], "total_px": int(z.size), "valid_px": int(valid.sum())}
-    # holes: invalid pixels inside the valid mask closed by a disk (two distance transforms)
+    # holes: invalid pixels inside the valid mask closed by a disk (two distance transforms);
+    # binned by the depth of the nearest valid pixel
     r = float(cfg.hole_close_px)
-    dilated = ndimage.distance_transform_edt(~valid) <= r if valid.any() else valid.copy()
-    closed = ndimage.distance_transform_edt(dilated) > r if dilated.any() else dilated
-    closed |= valid
+    if valid.any():
+        dist, (iy, ix) = ndimage.distance_transform_edt(~valid, return_indices=True)
+        dilated = dist <= r
+        closed = (ndimage.distance_transform_edt(dilated) > r) | valid
+        z_near = z[iy, ix]
+    else:
+        closed = valid.copy()
+        z_near = z
     holes = closed & ~valid
     _, nh = ndimage.label(holes)
     out["closed_px"] = int(closed.sum())
     out["hole_px"] = int(holes.sum())
     out["num_holes"] = int(nh)
+    zb_near = _bin_index(z_near[closed], edges)
+    hb = holes[closed]
+    out["closed_count"] = np.bincount(zb_near[zb_near >= 0], minlength=nb).astype(int).tolist()
+    out["hole_count"] = np.bincount(zb_near[(zb_near >= 0) & hb], minlength=nb).astype(int).tolist()
+    # every invalid pixel, binned by the depth of the nearest valid pixel
+    zb_all = _bin_index(z_near.ravel(), edges)
+    inv = ~valid.ravel()
+    out["px_count"] = np.bincount(zb_all[zb_all >= 0], minlength=nb).astype(int).tolist()
+    out["invalid_count"] = np.bincount(zb_all[(zb_all >= 0) & inv],
+                                       minlength=nb).astype(int).tolist()
     # local noise: second differences of 1/z along rows and columns
     w = np.zeros_like(z)
     np.divide(1.0, z, out=w, where=valid)
@@ -813,6 +840,10 @@ def _finalize(s: dict[str, Any]) -> dict[str, Any]:
     if o is not None:
         o["local_noise_m"] = [sqrt(ss / c) if c >= m else None
                               for ss, c in zip(o["local_ss"], o["local_count"])]
+        o["hole_fraction_by_range"] = [h / c if c >= 10 * m else None
+                                       for h, c in zip(o["hole_count"], o["closed_count"])]
+        o["invalid_fraction_by_range"] = [h / c if c >= 10 * m else None
+                                          for h, c in zip(o["invalid_count"], o["px_count"])]
         o["invalid_fraction"] = 1.0 - o["valid_px"] / max(1, o["total_px"])
         o["hole_fraction"] = o["hole_px"] / max(1, o["closed_px"])
         o["mean_hole_px"] = o["hole_px"] / o["num_holes"] if o["num_holes"] else 0.0
@@ -863,7 +894,8 @@ def merge_stats(stats: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         for k in ("total_px", "valid_px", "closed_px", "hole_px", "num_holes", "edge_px",
                   "flying_px"):
             o[k] = int(sum(x[k] for x in orgs))
-        o["local_count"] = [int(sum(x["local_count"][b] for x in orgs)) for b in range(nb)]
+        for k in ("local_count", "closed_count", "hole_count", "px_count", "invalid_count"):
+            o[k] = [int(sum(x[k][b] for x in orgs)) for b in range(nb)]
         o["local_ss"] = [float(sum(x["local_ss"][b] for x in orgs)) for b in range(nb)]
         out["organized"] = o
     else:
@@ -875,23 +907,25 @@ def merge_stats(stats: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 # Distances
 
 CURVES = ("plane_noise_m", "plane_residual_m", "local_noise_m", "normal_err_deg",
-          "density_pts_m2")
+          "density_pts_m2", "hole_fraction_by_range", "invalid_fraction_by_range")
+# floor added to both values of a curve before the log ratio (fractions can be 0)
+CURVE_EPS = {"hole_fraction_by_range": 0.002, "invalid_fraction_by_range": 0.002}
 SCALARS = ("invalid_fraction", "hole_fraction", "edge_fraction", "flying_fraction",
            "flying_per_edge", "mean_hole_px")
 
 
 def _curve(s: Mapping[str, Any], key: str):
-    if key == "local_noise_m":
+    if key in ("local_noise_m", "hole_fraction_by_range", "invalid_fraction_by_range"):
         o = s.get("organized")
-        return None if o is None else o["local_noise_m"]
+        return None if o is None else o[key]
     return s.get(key)
 
 
-def _curve_dist(a, b) -> dict[str, Any]:
+def _curve_dist(a, b, eps: float = 0.0) -> dict[str, Any]:
     if a is None or b is None:
         return {"bins": 0, "log_ratio_mean": None, "log_ratio_rms": None}
-    lr = [math.log(y / x) for x, y in zip(a, b)
-          if x is not None and y is not None and x > 0 and y > 0]
+    lr = [math.log((y + eps) / (x + eps)) for x, y in zip(a, b)
+          if x is not None and y is not None and x + eps > 0 and y + eps > 0]
     if not lr:
         return {"bins": 0, "log_ratio_mean": None, "log_ratio_rms": None}
     return {"bins": len(lr), "log_ratio_mean": float(np.mean(lr)),
@@ -923,7 +957,7 @@ def compare(real_stats: Mapping[str, Any], sim_stats: Mapping[str, Any]) -> dict
         raise ValueError("compare: real and sim statistics use different range_bins_m")
     out: dict[str, Any] = {}
     for k in CURVES:
-        out[k] = _curve_dist(_curve(real_stats, k), _curve(sim_stats, k))
+        out[k] = _curve_dist(_curve(real_stats, k), _curve(sim_stats, k), CURVE_EPS.get(k, 0.0))
     out["normal_angle_hist"] = _hist_dist(real_stats.get("normal_angle_counts"),
                                           sim_stats.get("normal_angle_counts"),
                                           real_stats["normal_angle_edges_deg"])
@@ -994,7 +1028,7 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
     """One multi-panel PNG of several statistics dicts side by side (label -> stats)."""
     if not series:
         raise ValueError("plot_stats: no series")
-    fig, ax = _fig(2, 4)
+    fig, ax = _fig(2, 5, 3.8, 3.2)
     first = next(iter(series.values()))
     edges = np.asarray(first["range_bins_m"], float)
     mid = 0.5 * (edges[:-1] + edges[1:])
@@ -1002,7 +1036,9 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
               ("local_noise_m", "local (pixel) depth noise (mm)", 1000.0, True),
               ("plane_residual_m", "plane residual RMS (mm)", 1000.0, True),
               ("normal_err_deg", "normal error on planes (deg)", 1.0, False),
-              ("density_pts_m2", "density on planes (pts/m^2)", 1.0, True)]
+              ("density_pts_m2", "density on planes (pts/m^2)", 1.0, True),
+              ("hole_fraction_by_range", "hole fraction (by nearest depth)", 1.0, False),
+              ("invalid_fraction_by_range", "invalid fraction (by nearest depth)", 1.0, False)]
     markers = "osd^v<>"
     for i, (key, lab, sc, logy) in enumerate(panels):
         a = ax[i]
@@ -1020,7 +1056,7 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
     a = ax[0]
     a.legend(fontsize=7)
     # normal-angle histogram
-    a = ax[5]
+    a = ax[7]
     for j, (name, s) in enumerate(series.items()):
         c = s.get("normal_angle_counts")
         if c is None or sum(c) == 0:
@@ -1031,7 +1067,7 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
     a.set_xlabel("deg")
     a.grid(alpha=0.3)
     # range histogram
-    a = ax[6]
+    a = ax[8]
     for j, (name, s) in enumerate(series.items()):
         c = np.asarray(s["range_counts"], float)
         if c.sum() > 0:
@@ -1040,7 +1076,7 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
     a.set_xlabel("range (m)")
     a.grid(alpha=0.3)
     # scalars
-    a = ax[7]
+    a = ax[9]
     keys = ["invalid_fraction", "hole_fraction", "edge_fraction", "flying_fraction",
             "flying_per_edge"]
     n = len(series)
@@ -1063,25 +1099,55 @@ def plot_depths(path, images: Mapping[str, np.ndarray], vmax: float | None = Non
     """PNG of depth images side by side (metres; invalid pixels black)."""
     if not images:
         raise ValueError("plot_depths: no images")
-    fig, ax = _fig(1, len(images), 4.5, 3.8)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(images)
+    fig, ax = plt.subplots(1, n, figsize=(3.6 * n + 0.8, 3.4), dpi=90, squeeze=False,
+                           layout="constrained")
+    ax = ax.ravel()
     vals = [np.asarray(d)[np.asarray(d) > 0] for d in images.values()]
     if vmax is None:
         vmax = max((float(np.percentile(v, 98)) for v in vals if v.size), default=1.0)
-    import matplotlib
-
     cmap = matplotlib.colormaps["turbo"].copy()
     cmap.set_bad("black")
+    im = None
     for a, (name, d) in zip(ax, images.items()):
         d = np.asarray(d, float)
         im = a.imshow(np.where(d > 0, d, np.nan), cmap=cmap, vmin=0.0, vmax=vmax)
         a.set_title(name, fontsize=9)
         a.axis("off")
     fig.colorbar(im, ax=list(ax), shrink=0.8, label="depth (m)")
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
     fig.savefig(tmp)
     plt.close(fig)
     os.replace(tmp, path)
     return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Reports
+
+
+def write_report(out, real_stats: Mapping[str, Any], sim_stats: Mapping[str, Any],
+                 meta: Mapping[str, Any] | None = None, *, real_depth=None, sim_depth=None,
+                 plots: bool = True, sim_label: str = "sim", title: str = "") -> dict[str, Path]:
+    """Write `out`/realism.json ({"real", "sim", "distances", **meta}) and, with `plots`,
+    realism.png (every statistic, real vs sim) and depth.png (one real and one simulated
+    depth image, when given). Returns the paths written."""
+    from simstairs.io_utils import ensure_out_dir, write_json
+
+    out = ensure_out_dir(out)
+    dist = compare(real_stats, sim_stats)
+    doc = {**(meta or {}), "real": dict(real_stats), "sim": dict(sim_stats), "distances": dist}
+    paths = {"json": write_json(out / "realism.json", doc)}
+    if plots:
+        paths["png"] = plot_stats(out / "realism.png", {"real": real_stats, sim_label: sim_stats},
+                                  title=title or f"real vs {sim_label}: score {dist['score']:.3f}")
+        imgs = {k: v for k, v in (("real", real_depth), (sim_label, sim_depth)) if v is not None}
+        if imgs:
+            paths["depth_png"] = plot_depths(out / "depth.png", imgs)
+    return paths

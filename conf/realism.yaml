@@ -1,0 +1,28 @@
+# simstairs realism: sim-to-real statistics of a real capture vs a simulated dataset
+# (schema: simstairs.apps.realism.RealismConfig; statistics: simstairs.realism).
+#
+# The defaults are the Kinect v2 sample of ../shared/realdata/shiaoming-stair-perception/
+# (run from the repository root): 0001_depth.png, 512x424 16-bit millimetres, intrinsics
+# fitted from the published cloud (fx = fy = 365.3, cx = 254.7, cy = 208.6 px), IMU attitude
+# from 0001_imu.txt (pitch 26.96 deg down, roll 0.12 deg; `attitude` is [roll, pitch]).
+#   simstairs realism sim=DATASET out=realism-kinect
+# Another depth image: real=FILE fx=.. fy=.. cx=.. cy=.. (width/height default to the
+# image's) or camera=<conf/sensor preset>, and attitude=null / up=[x,y,z] / attitude=[r,p].
+# A cloud (.pcd/.ply/.txt): real=FILE up=[x,y,z] attitude=null (intrinsics are ignored).
+real: ../shared/realdata/shiaoming-stair-perception/0001_depth.png
+real_index: 0
+fx: 365.3
+fy: 365.3
+cx: 254.7
+cy: 208.6
+width: 512
+height: 424
+camera: ""
+depth_scale_m: 0.001
+up: null
+attitude: [0.12, 26.96]
+sim: dataset
+sim_samples: 8
+out: realism
+seed: 0
+plots: true

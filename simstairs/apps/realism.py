@@ -1,0 +1,86 @@
+"""`simstairs realism real=FILE sim=DATASET out=DIR`: sim-to-real statistics, real vs sim.
+
+Writes out/realism.json (both statistics dicts and their distances, `simstairs.realism`),
+out/realism.png (every statistic, real vs sim) and out/depth.png (the real depth image next
+to a simulated one). conf/realism.yaml holds the Kinect v2 sample's intrinsics and IMU
+attitude as defaults.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from simstairs.realism import (CaptureConfig, StatsConfig, cloud_stats, load_capture,
+                               merge_stats, write_report)
+
+
+@dataclass
+class RealismConfig(CaptureConfig):
+    """Capture fields: simstairs.realism.CaptureConfig (real, fx, fy, cx, cy, width, height,
+    camera, depth_scale_m, up, attitude).
+
+    sim: a dataset folder or shard (`simstairs generate`); samples with a stored depth image
+        (keep_depth, the default) are compared at full resolution (image statistics too),
+        others through their stored clouds.
+    sim_samples: how many samples of `sim` (the first ones; 0: all).
+    out: output folder. seed: subsampling. plots: write the PNGs. stats: StatsConfig.
+    """
+
+    sim: str = ""
+    sim_samples: int = 8
+    out: str = "realism"
+    seed: int = 0
+    plots: bool = True
+    stats: StatsConfig = field(default_factory=StatsConfig)
+
+
+def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int) -> tuple[dict[str, Any], Any]:
+    """Merged statistics of the first `k` samples (0: all) of a dataset and the first
+    sample's depth image (or None)."""
+    from simstairs.dataset.format import ShardError
+    from simstairs.dataset.store import SimDataset
+
+    if not path:
+        raise ValueError("sim: no simulated dataset given (set sim=DATASET)")
+    if not isinstance(k, int) or isinstance(k, bool) or k < 0:
+        raise ValueError(f"sim_samples must be an integer >= 0, got {k!r}")
+    try:
+        ds = SimDataset(path)
+        n = len(ds)
+    except ShardError as e:
+        raise ValueError(f"sim={path!r}: {e}") from e
+    if n == 0:
+        raise ValueError(f"sim={path!r}: empty dataset (no samples)")
+    out, first = [], None
+    for i in range(n if k == 0 else min(k, n)):
+        c = ds[i].cloud
+        rng = np.random.default_rng([seed, 2, i])
+        if c.depth_mm is not None:
+            depth = c.depth_mm.astype(np.float64) / 1000.0
+            if first is None:
+                first = depth
+            out.append(cloud_stats(None, up=c.up_cam, organized=depth, intr=c.intr, rng=rng,
+                                   cfg=cfg))
+        else:
+            out.append(cloud_stats(c.points, up=c.up_cam, rng=rng, cfg=cfg))
+    return merge_stats(out), first
+
+
+def run(cfg: RealismConfig) -> dict[str, Any]:
+    cap = load_capture(cfg)
+    real = cloud_stats(cap.points, up=cap.up, organized=cap.depth_m, intr=cap.intr,
+                       rng=np.random.default_rng([cfg.seed, 1]), cfg=cfg.stats,
+                       optical=cap.optical)
+    sim, sim_depth = sim_stats(cfg.sim, cfg.sim_samples, cfg.stats, cfg.seed)
+    meta = {"real_source": cap.source, "sim_source": str(cfg.sim),
+            "sim_frames": int(sim.get("frames", 1))}
+    paths = write_report(Path(cfg.out), real, sim, meta, real_depth=cap.depth_m,
+                         sim_depth=sim_depth, plots=cfg.plots)
+    import json
+
+    dist = json.loads(paths["json"].read_text())["distances"]
+    return {**paths, "score": round(dist["score"], 4)}
