@@ -260,8 +260,10 @@ def _plot_curves(log_path: Path, png: Path) -> None:
     a1.plot(ep, g("val_miou"), label="val mIoU")
     a1.set_title("labels")
     a1.legend()
-    a2.plot(ep, [1000 * v for v in g("val_HE_m")], label="HE mm")
-    a2.plot(ep, [1000 * v for v in g("val_DE_m")], label="DE mm")
+    for key, name in (("val_HE_m", "HE mm"), ("val_DE_m", "DE mm")):
+        pts = [(e, 1000 * v) for e, v in zip(ep, g(key)) if np.isfinite(v)]  # every val_every
+        if pts:
+            a2.plot(*zip(*pts), "o-", label=name)
     a2.set_title("val modeling error vs oracle")
     a2.legend()
     for a in (a0, a1, a2):
