@@ -26,3 +26,24 @@ sim_samples: 8
 out: realism
 seed: 0
 plots: true
+stats:                     # simstairs.realism.StatsConfig (docstring: each field)
+  range_bins_m: [0.4, 0.6, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0]
+  max_points: 40000
+  normal_knn: 20
+  normal_radius_m: 0.1
+  plane_tilt_deg: 20.0
+  assign_tilt_deg: 60.0
+  refine_up: true
+  height_bin_m: 0.005
+  height_tol_m: 0.03
+  min_peak_sep_m: 0.04
+  min_plane_points: 200
+  clip_sigma: 3.5
+  min_incidence: 0.08
+  min_bin_count: 50
+  angle_bin_deg: 3.0
+  density_cell_m: 0.1
+  hole_close_px: 10
+  edge_jump_m: 0.05
+  edge_jump_rel: 0.03
+  edge_noise_k: 6.0

@@ -77,7 +77,8 @@ class CalibrateConfig(CaptureConfig):
     scene: "match" (viewpoint and stair from the capture) or "random" (generator defaults,
         the capture's pitch); n_views: simulated frames; seed: all randomness.
     max_evals: objective evaluations of the Nelder-Mead polish (after the coarse grids).
-    stats: the StatsConfig of every statistic.
+    backend: renderer of the simulated frames; plots: write the PNGs; notes: text for the
+    preset file's header comments. stats: the StatsConfig of every statistic.
     """
 
     out: str = "calibration"
@@ -95,6 +96,8 @@ class CalibrateConfig(CaptureConfig):
     max_evals: int = 80
     backend: str = "mujoco"
     plots: bool = True
+    #: free text added to the preset file's header comments (what the capture was)
+    notes: str = ""
     stats: StatsConfig = field(default_factory=StatsConfig)
 
 
@@ -457,9 +460,11 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
               log=None) -> CalibrationResult:
     """Fit `cfg.fit` of the noise model to `capture` (see the module docstring)."""
     from simstairs.sensor.config import SensorConfig
+    from simstairs.sensor.noise import noise_preset
 
     validate(cfg)
     say = log or (lambda msg: None)
+    base = sensor_from_preset(cfg.base_sensor, "base_sensor")
     if capture.depth_m is None or capture.intr is None:
         raise ValueError(f"real={capture.source!r}: calibration needs a depth image (.png / .npy "
                          f"with intrinsics) or one of our samples with a depth image")
@@ -478,8 +483,8 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
     min_r = cfg.min_range_m if cfg.min_range_m is not None else math.floor(z.min() * 100) / 100
     max_r = cfg.max_range_m if cfg.max_range_m is not None else math.ceil(z.max() * 100) / 100
     if not min_r < max_r:
-        raise ValueError(f"min_range_m={min_r} must be < max_range_m={max_r}")
-    base = sensor_from_preset(cfg.base_sensor, "base_sensor")
+        raise ValueError(f"min_range_m={min_r} must be < max_range_m={max_r} (None: the "
+                         f"capture's depth range; set both)")
     cam = camera_for(capture.intr, cfg.name, cfg.baseline_m, min_r, max_r)
     template = replace(base.noise, min_range_m=float(min_r), max_range_m=float(max_r))
     if cfg.tof:
@@ -491,8 +496,7 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
              "dropout_fraction": base.noise.dropout_fraction,
              "dropout_blob_scale_px": base.noise.dropout_blob_scale_px,
              "flying_pixels_prob": base.noise.flying_pixels_prob}
-    clean = noise_preset_clean()
-    frames = render_frames(scene_config(est, cam, clean, cfg))
+    frames = render_frames(scene_config(est, cam, noise_preset("clean"), cfg))
     sim = _Sim(frames, cam.baseline_m, scfg, cfg.seed)
     say(f"{len(frames)} clean frames rendered; searching {', '.join(cfg.fit)}")
     # the base preset's noise on the same frames (its own baseline): the "before" loss
@@ -516,12 +520,6 @@ def calibrate(capture: Capture, cfg: CalibrateConfig, real_stats: dict | None = 
         scene=est, history=history,
         before_depth=fb[0].depth_mm.astype(np.float64) / 1000.0,
         after_depth=fa[0].depth_mm.astype(np.float64) / 1000.0)
-
-
-def noise_preset_clean():
-    from simstairs.sensor.noise import noise_preset
-
-    return noise_preset("clean")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -29,6 +29,10 @@ COMMANDS = {
               "train the PointNet++ tread segmenter (weighted sim/real sources)"),
     "ablate": ("simstairs.apps.ablate", "simstairs.nn.ablate:AblateConfig",
                "the paper's Table I ablation on synthetic val + generalization sets"),
+    "realism": ("simstairs.apps.realism", "simstairs.apps.realism:RealismConfig",
+                "sim-to-real statistics of a real capture vs a simulated dataset -> JSON + PNGs"),
+    "calibrate": ("simstairs.apps.calibrate", "simstairs.calibrate:CalibrateConfig",
+                  "fit the depth-noise model to a real depth capture -> sensor preset + report"),
     "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
                 "known-geometry regression suite; exit 1 when outside tolerance"),
 }

@@ -51,8 +51,11 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 __all__ = [
+    "Capture",
     "CaptureConfig",
+    "PlaneSet",
     "StatsConfig",
+    "capture_intrinsics",
     "cloud_stats",
     "compare",
     "depth_stats",
@@ -62,7 +65,8 @@ __all__ = [
     "plot_depths",
     "plot_stats",
     "score",
-    "Capture",
+    "sensor_from_preset",
+    "write_report",
 ]
 
 _SQRT6 = math.sqrt(6.0)
@@ -342,13 +346,17 @@ def _clipped_sigma(x: np.ndarray, clip: float, iters: int = 4,
         return 0.0, keep
     corr = _clip_corr(clip)
     for _ in range(iters):
-        keep = dev < clip * s
-        if keep.sum() < 3:
+        k = dev <= clip * s
+        if k.sum() < 3:
             break
+        keep = k
         if center:
             m = float(np.mean(x[keep]))
             dev = np.abs(x - m)
-            keep = dev < clip * s
+            k = dev <= clip * s
+            if k.sum() < 3:
+                break
+            keep = k
         s_new = float(np.sqrt(np.mean(dev[keep] ** 2))) / corr
         if abs(s_new - s) <= 1e-4 * s:
             s = s_new
@@ -478,7 +486,7 @@ def find_planes(points: np.ndarray, normals: np.ndarray, up: np.ndarray, cfg: St
             e_m = r_m * rng_[idx] / abs(d)
             b_m = bins[idx]
             s_all, _ = _clipped_sigma(e_m, cfg.clip_sigma)
-            floor = max(5e-4, 0.0)
+            floor = 5e-4  # m: clean (quantised) data still gets a band
             for b in np.unique(bins[pool]):
                 sel_m = b_m == b
                 s = _clipped_sigma(e_m[sel_m], cfg.clip_sigma)[0] if sel_m.sum() >= 20 else s_all
@@ -1111,8 +1119,7 @@ def plot_depths(path, images: Mapping[str, np.ndarray], vmax: float | None = Non
     vals = [np.asarray(d)[np.asarray(d) > 0] for d in images.values()]
     if vmax is None:
         vmax = max((float(np.percentile(v, 98)) for v in vals if v.size), default=1.0)
-    cmap = matplotlib.colormaps["turbo"].copy()
-    cmap.set_bad("black")
+    cmap = matplotlib.colormaps["turbo"].with_extremes(bad="black")
     im = None
     for a, (name, d) in zip(ax, images.items()):
         d = np.asarray(d, float)

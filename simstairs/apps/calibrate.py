@@ -34,12 +34,34 @@ def run(cfg: CalibrateConfig) -> dict[str, Any]:
     d0, d1 = res.dist_before, res.dist_after
 
     def fmt(d):
-        return ", ".join(f"{k} {d[k]['log_ratio_rms']:.3f}" for k in
-                         ("plane_noise_m", "local_noise_m") if d[k]["log_ratio_rms"] is not None)
+        return ", ".join(f"{k} {d[k]['log_ratio_rms']:.2f}" for k in
+                         ("plane_noise_m", "local_noise_m", "invalid_fraction_by_range")
+                         if d[k]["log_ratio_rms"] is not None)
 
-    summary = (f"fit loss {res.loss_before:.4f} (base preset {cfg.base_sensor}) -> "
-               f"{res.loss_after:.4f}; log-ratio RMS vs the capture before: {fmt(d0)}; "
-               f"after: {fmt(d1)}")
+    def curve(s, key, at):
+        o = s["organized"] if key == "local_noise_m" else s
+        e = s["range_bins_m"]
+        out = []
+        for r in at:
+            b = next((i for i in range(len(e) - 1) if e[i] <= r < e[i + 1]), None)
+            v = None if b is None else o[key][b]
+            out.append("-" if v is None else f"{v * 1000:.1f}")
+        return "/".join(out)
+
+    at = (0.9, 1.4, 2.2)
+    lines = [f"fit loss {res.loss_before:.3f} (base preset {cfg.base_sensor} noise) -> "
+             f"{res.loss_after:.3f} on {cfg.n_views} simulated views of a matched scene;",
+             f"log-ratio RMS sim vs real, before: {fmt(d0)}; after: {fmt(d1)};"]
+    for key, lab in (("local_noise_m", "pixel noise"), ("plane_noise_m", "plane noise")):
+        lines.append(f"{lab} (mm) at {'/'.join(str(a) for a in at)} m: real "
+                     f"{curve(res.real, key, at)}, {cfg.base_sensor} {curve(res.before, key, at)},"
+                     f" calibrated {curve(res.after, key, at)};")
+    lines.append(f"invalid pixels: real {res.real['organized']['invalid_fraction']:.3f}, "
+                 f"{cfg.base_sensor} {res.before['organized']['invalid_fraction']:.3f}, "
+                 f"calibrated {res.after['organized']['invalid_fraction']:.3f}.")
+    if cfg.notes:
+        lines += [x.rstrip() for x in cfg.notes.strip().splitlines()]
+    summary = "\n".join(lines)
     preset = write_preset(out / f"{cfg.name}.yaml", res.sensor, source=Path(cfg.real).name,
                           params=res.params, tof=cfg.tof, summary=summary)
     meta = {"real_source": cap.source}
