@@ -155,10 +155,7 @@ def test_calibration_recovers_known_noise(tmp_path):
 def _register(monkeypatch):
     from simstairs import cli
 
-    monkeypatch.setitem(cli.COMMANDS, "realism", (
-        "simstairs.apps.realism", "simstairs.apps.realism:RealismConfig", "sim-to-real stats"))
-    monkeypatch.setitem(cli.COMMANDS, "calibrate", (
-        "simstairs.apps.calibrate", "simstairs.calibrate:CalibrateConfig", "fit sensor noise"))
+    assert {"realism", "calibrate"} <= set(cli.COMMANDS)
     return cli
 
 
