@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates checkpoints/pointnet2_small.pt (about 30 min on 2 CPU cores):
+# Regenerates checkpoints/pointnet2_small.pt (about 25-30 min on 2 CPU cores):
 # 2000 default-stairs d455 clouds, then 20 epochs x 480 clouds of the lite PointNet++ with
 # the paper's augmentations and CSCE, then the last checkpoint without its optimizer state.
 set -euo pipefail

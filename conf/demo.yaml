@@ -4,5 +4,5 @@ seed: 0
 n: 8
 workers: 1
 segmenter: baseline
-sensor: d455
+sensor_preset: d455
 progress: true

@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             print(OmegaConf.to_yaml(OmegaConf.structured(cfg)))
             return 0
         result = import_module(COMMANDS[command][0]).run(cfg)
-    except (ConfigError, ValueError, FileNotFoundError) as e:
+    except (ConfigError, ValueError, LookupError, OSError, RuntimeError) as e:
         print(f"simstairs {command}: error: {e}", file=sys.stderr)
         return 2
     if isinstance(result, dict):

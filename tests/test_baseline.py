@@ -122,8 +122,9 @@ def test_ransac_plane_method(clean_frames):
     """Iterative Open3D segment_plane (tilted winners split back into heights) does as well
     on the first frames."""
     cfg = BaselineConfig(plane_method="ransac")
-    for c in clean_frames[:6]:
-        _check_frame(c, segment_baseline(c.points, up=c.up_cam, cfg=cfg))
+    checked = [_check_frame(c, segment_baseline(c.points, up=c.up_cam, cfg=cfg))
+               for c in clean_frames[:6]]
+    assert any(checked), "no frame had its depth checked"
 
 
 def test_d455_aggregate():

@@ -8,3 +8,4 @@ use_normals: false
 dropout: 0.0
 input_points: 4096
 align_up: true
+sampling: random

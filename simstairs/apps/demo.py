@@ -25,7 +25,8 @@ class DemoConfig:
     n: int = 8
     workers: int = 1
     segmenter: str = "baseline"
-    sensor: str = "d455"
+    #: a sensor preset name (conf/sensor/*.yaml)
+    sensor_preset: str = "d455"
     progress: bool = True
 
 
@@ -42,7 +43,7 @@ def run(cfg: DemoConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     paths = scene.run(SceneConfig(seed=cfg.seed, out=str(out / "scene")))
     generate(GenerateConfig(n=cfg.n, out=str(out / "dataset"), seed=cfg.seed, workers=cfg.workers,
-                            shard_size=max(1, cfg.n // 2), sensor=sensor_preset(cfg.sensor),
+                            shard_size=max(1, cfg.n // 2), sensor=sensor_preset(cfg.sensor_preset),
                             progress=cfg.progress))
     v = view.run(view.ViewConfig(path=str(out / "dataset"), index=0, out=str(out / "view-0.png")))
     res = {"scene_png": paths["png"], "view_png": v["png"]}

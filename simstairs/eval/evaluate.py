@@ -44,6 +44,7 @@ class EvalConfig:
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
 
 
+GROUP_KEYS = ("approach", "kind", "open_risers")
 COLUMNS = [("DE_m", "DE (m)", 4), ("HE_m", "HE (m)", 4), ("FP_pct", "FP (%)", 1),
            ("FN_pct", "FN (%)", 1), ("CPE_visible_m", "CPE vis (m)", 3),
            ("CPE_full_m", "CPE full (m)", 3), ("NE", "NE", 4), ("precision", "P", 3),
@@ -61,8 +62,14 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     """Per-frame results and aggregates per group; see `format_table`."""
     from tqdm import tqdm
 
-    from simstairs.apps.predict import predict_cloud
+    bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
+    if bad:
+        raise ValueError(f"group_by: unknown key(s) {bad}; known: {list(GROUP_KEYS)}")
+    from simstairs.modeling import model_stairs
+    from simstairs.segmenters import get_segmenter
 
+    # built once: loading a checkpoint is not part of a frame's time
+    segment = get_segmenter(cfg.segmenter, cfg.baseline, cfg.checkpoint, cfg.device)
     frames: list[dict[str, Any]] = []
     for path in cfg.dataset:
         ds = SimDataset(path)
@@ -75,9 +82,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
             up = c.up_cam if cfg.use_sample_up else None
             pts = c.points.astype(np.float64)
             t0 = time.perf_counter()
-            pred, model, _ = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=c.label,
-                                           modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
-                                           checkpoint=cfg.checkpoint, device=cfg.device)
+            pred = segment(pts, up=up, labels=c.label, rng=rng)
+            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng)
             tc = time.perf_counter() - t0
             fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
             spec = s.meta.get("spec", {})

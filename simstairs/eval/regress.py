@@ -86,6 +86,16 @@ class RegressConfig:
     out: str = "regress"
 
 
+def _finite(v) -> float | None:
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+def _first_range(centres: np.ndarray) -> float | None:
+    """Distance to the first visible tread's centre (None when no tread is visible)."""
+    ok = np.flatnonzero(np.isfinite(centres).all(axis=1))
+    return float(np.linalg.norm(centres[ok[0]])) if len(ok) else None
+
+
 def case_viewpoint(spec, view: RegressView) -> Viewpoint:
     """The optical-frame pose of `view` on a straight stair `spec` (stair frame = world)."""
     pitch, yaw, roll = (math.radians(v) for v in (view.pitch_deg, view.yaw_deg, view.roll_deg))
@@ -135,13 +145,12 @@ def run_suite(cfg: RegressConfig, progress: bool = True) -> dict[str, Any]:
         fe = frame_errors(model, truth)
         row = {"case": i, "sensor": sensor, "risers": "open" if open_r else "closed",
                "rise_m": rise, "going_m": going, "view": view.name,
-               "true_h_m": truth.step_height_m, "true_d_m": truth.step_depth_m,
+               "true_h_m": _finite(truth.step_height_m), "true_d_m": _finite(truth.step_depth_m),
                "h_m": model.step_height_m, "d_m": model.step_depth_m,
                "HE_m": fe["height_error_m"], "DE_m": fe["depth_error_m"], "NE": fe["ne"],
                "num_pred": fe["num_pred"], "num_visible": fe["num_true"],
                "correction": model.correction_method, "reason": model.reason, "TC_s": tc,
-               "first_range_m": float(np.linalg.norm(truth.visible_centers[0]))
-               if np.isfinite(truth.visible_centers[0]).all() else None,
+               "first_range_m": _first_range(truth.visible_centers),
                "frame": fe}
         if view.name in cfg.ablation_views:
             m0 = model_stairs(cloud.points, cloud.label, cfg=nocor)
@@ -201,9 +210,10 @@ def format_report(res: dict[str, Any]) -> str:
            "|---|---|---|---|---|---|---|---|---|"]
     for s, v in res["summary"].items():
         checks = ", ".join(f"{k} {'ok' if ok else 'FAIL'}" for k, ok in v["checks"].items())
+        f = lambda x, nd: "-" if x is None else f"{x:.{nd}f}"  # noqa: E731
         out.append(f"| {s} | {v['cases']} ({v['cases_within_range']}) | {_mm(v['HE_m'])} | "
-                   f"{_mm(v['DE_m'])} | {v['NE']:.6f} | {v['FP_pct']:.1f} | {v['FN_pct']:.1f} | "
-                   f"{_mm(v['CPE_visible_m'])} | {checks} |")
+                   f"{_mm(v['DE_m'])} | {f(v['NE'], 6)} | {f(v['FP_pct'], 1)} | "
+                   f"{f(v['FN_pct'], 1)} | {_mm(v['CPE_visible_m'])} | {checks} |")
     out += ["", "| sensor | view | mean HE mm | mean DE mm | max HE mm | max DE mm |",
             "|---|---|---|---|---|---|"]
     rows = res["cases"]

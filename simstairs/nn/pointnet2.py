@@ -78,10 +78,16 @@ class PointNet2Config:
     #: net sees it (train: the sample's up; inference: the caller's up, e.g. an IMU). Step
     #: order is "higher/lower than the robot": with gravity aligned the net need not infer it.
     align_up: bool = True
+    #: how a cloud is reduced to input_points, the same in training and inference so the
+    #: net sees the neighbourhood densities it was trained on: "random" (uniform over the
+    #: sensor's points, ~0.1 ms) or "voxel" (spatially even, ~1 ms)
+    sampling: str = "random"
 
 
 def validate_config(cfg: PointNet2Config) -> None:
     """Raise ValueError naming the first inconsistent field of `cfg`."""
+    if cfg.sampling not in ("random", "voxel"):
+        raise ValueError(f"model.sampling must be 'random' or 'voxel', got {cfg.sampling!r}")
     if cfg.num_steps < 1:
         raise ValueError(f"model.num_steps must be >= 1, got {cfg.num_steps}")
     if cfg.width not in ("ssg", "lite"):
@@ -280,7 +286,10 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
     if n == 0:
         raise ValueError("prepare_inference: empty cloud")
     target = cfg.input_points
-    sel = voxel_select(pts, target, rng)
+    if cfg.sampling == "voxel":
+        sel = voxel_select(pts, target, rng)
+    else:
+        sel = np.sort(rng.choice(n, target, replace=False)) if n > target else np.arange(n)
     if sel.shape[0] < target:
         sel = np.concatenate([sel, rng.choice(sel, target - sel.shape[0], replace=True)])
     return sel, compute_indices(pts[sel], cfg)

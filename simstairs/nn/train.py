@@ -24,7 +24,7 @@ import torch
 
 from simstairs.augment import PointSample, build_augmentations
 from simstairs.nn.loss import csce_loss
-from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
+from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, voxel_select
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
                                     resolve_device, save_checkpoint, up_alignment)
 
@@ -150,9 +150,14 @@ def _as_sample(c: Cloud) -> PointSample:
     return PointSample(points=c.points, labels=c.labels, cls=c.cls, normals=c.normals, up=c.up)
 
 
-def _resample(s: PointSample, n: int, rng: np.random.Generator) -> PointSample:
+def _resample(s: PointSample, n: int, rng: np.random.Generator, sampling: str = "random"
+              ) -> PointSample:
+    """`n` points of a sample, chosen as inference chooses them (see PointNet2Config.sampling)."""
     m = len(s.points)
-    sel = rng.choice(m, n, replace=m < n)
+    if sampling == "voxel" and m > n:
+        sel = voxel_select(s.points, n, rng)
+    else:
+        sel = rng.choice(m, n, replace=m < n)
     return PointSample(points=s.points[sel], labels=s.labels[sel],
                        cls=None if s.cls is None else s.cls[sel],
                        normals=None if s.normals is None else s.normals[sel], up=s.up)
@@ -328,7 +333,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 s = augment(_as_sample(c), rng)
                 if len(s.points) < 16:  # an augmentation removed nearly everything
                     s = _as_sample(c)
-                batch.append(_resample(s, cfg.model.input_points, rng))
+                batch.append(_resample(s, cfg.model.input_points, rng, cfg.model.sampling))
             xyz, lab, nrm, feats, idx = make_batch(batch, cfg.model, device)
             for g in opt.param_groups:
                 g["lr"] = _lr_at(epoch * steps_per_epoch + step, total, warm, cfg.train.lr)

@@ -29,10 +29,15 @@ SENSOR_PRESETS: tuple[str, ...] = NOISE_PRESETS
 
 
 def sensor_preset(name: str) -> SensorConfig:
-    """SensorConfig for "clean", "d455" or "d455_harsh" (conf/sensor/<name>.yaml)."""
-    if name not in SENSOR_PRESETS:
-        raise ValueError(f"unknown sensor preset name={name!r}; known: {', '.join(SENSOR_PRESETS)}")
-    return SensorConfig(camera=camera_preset("d455"), noise=noise_preset(name))
+    """SensorConfig for "clean", "d455" or "d455_harsh" (conf/sensor/<name>.yaml mirrors
+    them), or any other preset file conf/sensor/<name>.yaml (e.g. a calibrated kinect_v2)."""
+    if name in SENSOR_PRESETS:
+        return SensorConfig(camera=camera_preset("d455"), noise=noise_preset(name))
+    path = Path(__file__).resolve().parents[2] / "conf" / "sensor" / f"{name}.yaml"
+    if path.is_file():
+        return sensor_config(path)
+    raise ValueError(f"unknown sensor preset name={name!r}; known: {', '.join(SENSOR_PRESETS)} "
+                     f"and the files in conf/sensor/")
 
 
 def sensor_config(cfg: Any) -> SensorConfig:

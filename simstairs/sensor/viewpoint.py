@@ -135,8 +135,10 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
         depth = float(truth.going_m[S - 1])
         dist = min(_u(rng, "distance_m", cfg.distance_m), max(0.2, depth - 0.1))
     else:
-        row = int(rng.choice(treads))
         direction = 1.0 if rng.random() < 0.5 else -1.0
+        # stand on a tread with at least one tread ahead in the looking direction
+        rows = treads[:-1] if direction > 0 else treads[1:]
+        row = int(rng.choice(rows))
         stand_k, on_stair, dist = row + 1, True, 0.0
     u = truth.ascent_dir[row]
     v = np.cross(up, u)
