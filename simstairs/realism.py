@@ -50,6 +50,8 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
+from simstairs.viz import save_figure
+
 __all__ = [
     "Capture",
     "CaptureConfig",
@@ -1020,18 +1022,6 @@ def _fig(nrows: int, ncols: int, w: float = 4.2, h: float = 3.3):
     return fig, axes.ravel()
 
 
-def _save_fig(fig, path) -> Path:
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
-    fig.tight_layout()
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
-
-
 def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -> Path:
     """One multi-panel PNG of several statistics dicts side by side (label -> stats)."""
     if not series:
@@ -1100,7 +1090,7 @@ def plot_stats(path, series: Mapping[str, Mapping[str, Any]], title: str = "") -
     a.grid(alpha=0.3, axis="y")
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save_fig(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_depths(path, images: Mapping[str, np.ndarray], vmax: float | None = None) -> Path:

@@ -35,7 +35,8 @@ def _figure(ncols: int, width: float = 6.0, height: float = 4.2, three_d: tuple[
     return fig, axes
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path) -> Path:
+    """Write a matplotlib figure as PNG atomically (temporary name, then rename) and close it."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
@@ -102,7 +103,7 @@ def view_cloud(path, cloud, title: str = "") -> Path:
     a2.set_title("coloured by step (grey = 0)")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str = "") -> Path:
@@ -138,4 +139,4 @@ def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str =
     a1.set_title(f"side profile after correction ({model.correction_method}): {hd}")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

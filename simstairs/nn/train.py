@@ -246,7 +246,7 @@ LOG_FIELDS = ("epoch", "lr", "train_loss", "train_ce", "train_cs", "train_acc", 
 
 
 def _plot_curves(log_path: Path, png: Path) -> None:
-    from simstairs.viz import _figure, _save
+    from simstairs.viz import _figure, save_figure
 
     with open(log_path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -273,7 +273,7 @@ def _plot_curves(log_path: Path, png: Path) -> None:
     a2.legend()
     for a in (a0, a1, a2):
         a.set_xlabel("epoch")
-    _save(fig, png)
+    save_figure(fig, png)
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
