@@ -33,6 +33,8 @@ COMMANDS = {
                 "sim-to-real statistics of a real capture vs a simulated dataset -> JSON + PNGs"),
     "calibrate": ("simstairs.apps.calibrate", "simstairs.calibrate:CalibrateConfig",
                   "fit the depth-noise model to a real depth capture -> sensor preset + report"),
+    "label": ("simstairs.apps.label", "simstairs.apps.label:LabelConfig",
+              "label a real capture for review (TXT/PLY + PNG + per-tread confidence)"),
     "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
                 "known-geometry regression suite; exit 1 when outside tolerance"),
 }
