@@ -8,6 +8,8 @@ n: 64
 out: dataset
 seed: 0
 workers: 1
+executor: local
+ray_address: ""
 shard_size: 16
 n_points: 10000
 backend: mujoco

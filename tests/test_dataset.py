@@ -131,3 +131,14 @@ def test_cli_generate_and_view(tmp_path):
     assert img.shape[0] > 300 and img.std() > 10
     s = SimDataset(out)[1]
     assert s.meta["spec"]["open_risers"] is True
+
+
+def test_ray_executor_matches_local_pool(reference, tmp_path):
+    pytest.importorskip("ray", reason="Ray is the optional extra simstairs[ray]")
+    out = tmp_path / "ray"
+    res = run(_cfg(out, executor="ray", workers=2))
+    assert res["samples"] == 6
+    assert _digest(out) == _digest(reference)
+    assert (out / "manifest.csv").read_bytes() == (reference / "manifest.csv").read_bytes()
+    with pytest.raises(ValueError, match="executor must be one of"):
+        run(_cfg(tmp_path / "x", executor="dask"))

@@ -58,7 +58,13 @@ def _cloud_meta(c: LabeledCloud, meta: dict[str, Any]) -> str:
 
 def write_shard(path: str | os.PathLike, samples: list[Sample]) -> Path:
     """Write samples (equal point counts) to `path` atomically (temporary name, then rename)."""
-    path = Path(path)
+    from simstairs.io_utils import atomic_write_bytes
+
+    return atomic_write_bytes(path, shard_bytes(samples, Path(path)))
+
+
+def shard_bytes(samples: list[Sample], path: str | os.PathLike = "shard") -> bytes:
+    """The bytes of a shard of `samples` (what `write_shard` writes; `path` names it in errors)."""
     if not samples:
         raise ShardError(f"{path}: no samples to write")
     n = {s.cloud.num_points for s in samples}
@@ -76,17 +82,21 @@ def write_shard(path: str | os.PathLike, samples: list[Sample]) -> Path:
     }
     if all(c.depth_mm is not None for c in cs):
         arrays["depth_mm"] = np.stack([c.depth_mm for c in cs])
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+    return _zip_arrays(arrays)
+
+
+def _zip_arrays(arrays: dict[str, np.ndarray]) -> bytes:
+    """A .npz (zip of .npy) with fixed member timestamps, so equal arrays give equal bytes."""
+    buf_zip = io.BytesIO()
+    with zipfile.ZipFile(buf_zip, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
         for name, arr in arrays.items():
             info = zipfile.ZipInfo(name + ".npy", date_time=_ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
             buf = io.BytesIO()
             np.lib.format.write_array(buf, np.ascontiguousarray(arr) if arr.ndim else arr,
-                                    allow_pickle=False)
+                                      allow_pickle=False)
             zf.writestr(info, buf.getvalue(), compresslevel=1)
-    os.replace(tmp, path)
-    return path
+    return buf_zip.getvalue()
 
 
 def read_shard(path: str | os.PathLike) -> list[Sample]:

@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 from procgen.geometry import build_geometry
 from procgen.spec import StairRanges, sample_spec
 from procgen.truth import stair_truth
-from simstairs.dataset.format import Sample, ShardError, read_shard, write_shard
+from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir
 from simstairs.sensor.camera import Intrinsics, intrinsics
 from simstairs.sensor.cloud import ahead_tread_pixels, make_cloud
@@ -41,6 +41,11 @@ class GenerateConfig:
     out: str = "dataset"
     seed: int = 0
     workers: int = 1
+    #: "local" (a process pool on this machine) or "ray" (Ray tasks: a local Ray instance, or
+    #: a cluster at `ray_address`; same shards, byte for byte)
+    executor: str = "local"
+    #: Ray cluster address ("auto", "ray://head:10001"); empty: start a local Ray instance
+    ray_address: str = ""
     shard_size: int = 16
     n_points: int = 10000
     backend: str = "mujoco"
@@ -57,6 +62,7 @@ class GenerateConfig:
 
 
 _PROBE_STRIDE = 8
+EXECUTORS = ("local", "ray")
 
 
 class GenerationError(RuntimeError):
@@ -68,6 +74,8 @@ def validate(cfg: GenerateConfig) -> None:
         v = getattr(cfg, name)
         if not isinstance(v, int) or v < 1:
             raise ValueError(f"GenerateConfig.{name} must be an integer >= 1, got {v!r}")
+    if cfg.executor not in EXECUTORS:
+        raise ValueError(f"GenerateConfig.executor must be one of {EXECUTORS}, got {cfg.executor!r}")
     if cfg.backend not in BACKENDS:
         raise ValueError(f"GenerateConfig.backend must be one of {BACKENDS}, got {cfg.backend!r}")
 
@@ -212,6 +220,45 @@ def _manifest_row(shard: int, s: Sample) -> dict[str, Any]:
             if treads.any() and np.isfinite(t.going_m[treads]).any() else ""}
 
 
+def _run_ray(cfg: GenerateConfig, cfg_yaml: str, tasks, out: Path, bar) -> None:
+    """Shards as Ray tasks on `cfg.workers` actors (one renderer each). Actors return the shard
+    bytes and this process writes them (write, then rename), so a cluster needs no shared
+    file system and the output equals the local pool's byte for byte."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("executor=ray needs Ray: pip install 'simstairs[ray]'") from None
+
+    started = not ray.is_initialized()
+    if started:
+        kw = {"address": cfg.ray_address} if cfg.ray_address else {"num_cpus": cfg.workers}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    try:
+        @ray.remote(num_cpus=1)
+        class ShardActor:
+            def __init__(self, yaml: str):
+                os.environ.setdefault("MUJOCO_GL", "egl")
+                os.environ["LP_NUM_THREADS"] = "1"
+                c = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
+                                                        OmegaConf.create(yaml)))
+                self.maker = SampleMaker(c)  # type: ignore[arg-type]
+
+            def make(self, start: int, stop: int) -> bytes:
+                return shard_bytes([self.maker.make(i) for i in range(start, stop)])
+
+        actors = [ShardActor.remote(cfg_yaml) for _ in range(min(cfg.workers, len(tasks)))]
+        pending = {actors[j % len(actors)].make.remote(start, stop): (shard, stop - start)
+                   for j, (shard, start, stop, _) in enumerate(tasks)}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            shard, count = pending.pop(done[0])
+            atomic_write_bytes(shard_path(out, shard), ray.get(done[0]))
+            bar.update(count)
+    finally:
+        if started:
+            ray.shutdown()
+
+
 def run(cfg: GenerateConfig) -> dict[str, Any]:
     """Generate (or resume) the dataset; returns counts and paths."""
     from tqdm import tqdm
@@ -224,7 +271,7 @@ def run(cfg: GenerateConfig) -> dict[str, Any]:
     prev = out / "dataset.yaml"
     if prev.is_file():
         old = OmegaConf.to_container(OmegaConf.load(prev))
-        keep = ("workers", "progress", "out")
+        keep = ("workers", "progress", "out", "executor", "ray_address")
         a = {k: v for k, v in old.get("config", {}).items() if k not in keep}
         b = {k: v for k, v in info["config"].items() if k not in keep}
         if a != b:
@@ -237,7 +284,9 @@ def run(cfg: GenerateConfig) -> dict[str, Any]:
     tasks = [(i, r.start, r.stop, str(out)) for i, r in todo]
     bar = tqdm(total=sum(len(r) for _, r in todo), desc="generate", unit="cloud",
                disable=not cfg.progress)
-    if cfg.workers == 1 or len(tasks) <= 1:
+    if cfg.executor == "ray" and tasks:
+        _run_ray(cfg, cfg_yaml, tasks, out, bar)
+    elif cfg.workers == 1 or len(tasks) <= 1:
         _init_worker(cfg_yaml)
         try:
             for t in tasks:
