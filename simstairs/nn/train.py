@@ -270,7 +270,8 @@ def _plot_curves(log_path: Path, png: Path) -> None:
         if pts:
             a2.plot(*zip(*pts), "o-", label=name)
     a2.set_title("val modeling error vs oracle")
-    a2.legend()
+    if a2.lines:
+        a2.legend()
     for a in (a0, a1, a2):
         a.set_xlabel("epoch")
     save_figure(fig, png)
