@@ -59,3 +59,7 @@ def test_ablate_preset_and_bad_rows(tmp_path):
 @pytest.mark.slow
 def test_ablate_all_rows(tmp_path):
     _check_run(tmp_path, list(ROWS))
+
+
+def test_cli_ablate_config_equals_the_schema_defaults():
+    assert compose("ablate", []) == AblateConfig()

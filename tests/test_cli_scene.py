@@ -70,3 +70,13 @@ def test_cli_main_exit_codes(tmp_path, capsys):
     assert main(["scene", f"out={f}/sub", "render=false"]) == 2
     assert "out=" in capsys.readouterr().err
     assert main([]) == 0
+
+
+@pytest.mark.parametrize("command", ["demo", "scene", "generate", "view", "predict", "eval",
+                                     "train", "ablate", "label", "regress"])
+def test_command_yaml_equals_schema_defaults(command):
+    """conf/<command>.yaml restates the dataclass defaults (realism/calibrate YAMLs are
+    presets for the Kinect v2 sample instead)."""
+    from simstairs.cli import COMMANDS, _schema
+
+    assert compose(command, []) == _schema(COMMANDS[command][1])()

@@ -108,3 +108,9 @@ def test_bad_training_config(sources, tmp_path):
     cfg.augment = [{"name": "flip"}]
     with pytest.raises(ValueError, match="unknown augmentation 'flip'"):
         train(cfg)
+
+
+def test_cli_train_config_equals_the_schema_defaults():
+    from simstairs.cli import compose
+
+    assert compose("train", []) == TrainConfig()

@@ -6,5 +6,5 @@ augment:
   - {name: rrns, prob: 0.3, riser_prob: 0.5}
   - {name: rbs, prob: 0.5, radius_m: 0.15}
   - {name: rrpg, prob: 0.5, coef: 0.6, sigma_rel: 0.5}
-  - {name: rgp, prob: 1.0, sigma_m: 0.003}
+  - {name: rgp, prob: 1.0, sigma_m: 0.003, clip_m: 0.01}
   - {name: rotate_up, prob: 1.0, max_angle_deg: 30.0}

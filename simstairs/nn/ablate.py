@@ -49,7 +49,8 @@ class AblateConfig:
     val_set: AblateSet = field(default_factory=lambda: AblateSet("residential", "d455", 100, 1))
     gen_set: AblateSet = field(default_factory=lambda: AblateSet("industrial_open", "d455_harsh", 100, 2))
     model: PointNet2Config = field(default_factory=lambda: PointNet2Config(width="lite"))
-    train: OptimConfig = field(default_factory=lambda: OptimConfig(epochs=8, val_every=0))
+    train: OptimConfig = field(default_factory=lambda: OptimConfig(
+        epochs=8, warmup_epochs=0.5, loss="ce", csce_switch_epoch=3, val_every=0))
     samples_per_epoch: int = 400
     #: rows to run (a subset of ROWS); NoCor reuses the Baseline net
     rows: list[str] = field(default_factory=lambda: list(ROWS))

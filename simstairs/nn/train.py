@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from simstairs.augment import PointSample, build_augmentations
+from simstairs.augment import PointSample, build_augmentations, paper_augmentations
 from simstairs.nn.loss import csce_loss
 from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, voxel_select
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
@@ -74,10 +74,12 @@ class OptimConfig:
 class TrainConfig:
     """`simstairs train` (structured-config schema; groups model/train/augment/data)."""
 
-    model: PointNet2Config = field(default_factory=PointNet2Config)
+    model: PointNet2Config = field(default_factory=lambda: PointNet2Config(width="lite"))
     train: OptimConfig = field(default_factory=OptimConfig)
-    #: augmentations in order, e.g. [{name: rrs, prob: 0.5}, {name: rgp, sigma_m: 0.003}]
-    augment: list[dict[str, Any]] = field(default_factory=list)
+    #: augmentations in order, e.g. [{name: rrs, prob: 0.5}, {name: rgp, sigma_m: 0.003}];
+    #: default: the paper's five + a yaw about up (= conf/augment/paper.yaml)
+    augment: list[dict[str, Any]] = field(default_factory=lambda: [
+        a for a in paper_augmentations() if a["name"] != "resample"])
     data: DataConfig = field(default_factory=DataConfig)
     out: str = "runs/train"
     seed: int = 0
