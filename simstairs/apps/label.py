@@ -16,9 +16,9 @@ import numpy as np
 
 from simstairs.baselines import BaselineConfig
 from simstairs.dataset.format import write_ply_arrays, write_txt_arrays
-from simstairs.dataset.readers import read_cloud
 from simstairs.io_utils import ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
+from simstairs.apps.predict import read_input
 from simstairs.segmenters import get_segmenter
 
 
@@ -57,11 +57,7 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
     from simstairs.nn.ops import estimate_normals
     from simstairs.viz import plot_model
 
-    if not cfg.input:
-        raise ValueError("input= is required (a .pcd, .ply, .txt, .npz shard or dataset folder)")
-    if cfg.up and len(cfg.up) != 3:
-        raise ValueError(f"up must be [x, y, z], got {list(cfg.up)!r}")
-    cloud = read_cloud(cfg.input, index=cfg.index, up=np.asarray(cfg.up, float) if cfg.up else None)
+    cloud = read_input(cfg.input, cfg.index, cfg.up)
     out = ensure_out_dir(cfg.out)
     name = cfg.name or Path(cloud.source).stem
     pts = cloud.points

@@ -55,12 +55,17 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
     return pred, model, t_seg
 
 
-def run(cfg: PredictConfig) -> dict[str, Any]:
-    if not cfg.input:
+def read_input(path: str, index: int, up: list[float]):
+    """The InputCloud of a command's `input=`/`index=`/`up=` (clear errors for empty/bad ones)."""
+    if not path:
         raise ValueError("input= is required (a .ply, .pcd, .txt, .npz shard or dataset folder)")
-    if cfg.up and len(cfg.up) != 3:
-        raise ValueError(f"up must be [x, y, z], got {list(cfg.up)!r}")
-    cloud = read_cloud(cfg.input, index=cfg.index, up=np.asarray(cfg.up, float) if cfg.up else None)
+    if up and len(up) != 3:
+        raise ValueError(f"up must be [x, y, z], got {list(up)!r}")
+    return read_cloud(path, index=index, up=np.asarray(up, float) if up else None)
+
+
+def run(cfg: PredictConfig) -> dict[str, Any]:
+    cloud = read_input(cfg.input, cfg.index, cfg.up)
     up = cloud.up if (cfg.up or cfg.use_sample_up) else None
     rng = np.random.default_rng(cfg.seed)
     pts, labels = cloud.points, cloud.labels
