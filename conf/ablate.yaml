@@ -3,7 +3,7 @@
 # seen by the d455 model (different seeds); the generalization set is open-riser industrial
 # stairs (steeper, metal sheets) with the harsher d455 noise: never used in training.
 defaults:
-  - model: lite
+  - model: tread
   - _self_
 
 out: runs/ablate

@@ -1,6 +1,6 @@
 # simstairs train: PointNet++ tread segmentation (schema: simstairs.nn.train.TrainConfig)
 defaults:
-  - model: lite
+  - model: tread
   - train: default
   - augment: paper
   - _self_

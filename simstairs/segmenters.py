@@ -81,8 +81,10 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
             R = up_alignment(up) if mcfg.align_up else np.eye(3)
             pts = np.asarray(points, dtype=np.float64) @ R.T
             nrm = None if normals is None else np.asarray(normals) @ R.T
+            # gravity up in the net's frame (aligned: the optical frame's up)
+            up_net = None if up is None or mcfg.align_up else np.asarray(up, np.float64)
             with torch.inference_mode():
-                return predict_labels(model, pts, mcfg, device, rng, normals=nrm)
+                return predict_labels(model, pts, mcfg, device, rng, normals=nrm, up=up_net)
 
         return _net
     raise SegmenterError(f"segmenter must be one of {SEGMENTERS}, got {name!r}")

@@ -10,7 +10,7 @@ import pytest
 from simstairs.cli import compose, main
 from simstairs.config import ConfigError
 from simstairs.dataset.format import ShardError, read_shard, write_paper_txt, write_ply
-from simstairs.dataset.generate import GenerateConfig, run
+from simstairs.dataset.generate import GenerateConfig, GenerationError, run
 from simstairs.dataset.store import SimDataset
 from simstairs.sensor.config import sensor_preset
 
@@ -111,7 +111,7 @@ def test_bad_inputs(tmp_path, capsys):
     f.write_text("")
     with pytest.raises(ValueError, match="out=.*not a writable folder"):
         run(_cfg(f / "sub"))
-    with pytest.raises(ValueError, match="n_points=500000 is larger than the"):
+    with pytest.raises(GenerationError, match="kept n_points=500000 valid pixels"):
         run(_cfg(tmp_path / "big", n=1, n_points=500000))
     with pytest.raises(ValueError, match="backend must be one of"):
         run(_cfg(tmp_path / "b", backend="vulkan"))
@@ -142,3 +142,30 @@ def test_ray_executor_matches_local_pool(reference, tmp_path):
     assert (out / "manifest.csv").read_bytes() == (reference / "manifest.csv").read_bytes()
     with pytest.raises(ValueError, match="executor must be one of"):
         run(_cfg(tmp_path / "x", executor="dask"))
+
+
+def test_views_only_count_treads_inside_the_sensor_range():
+    """Seed 101 sample 378 once failed a 2000-cloud run ('larger than the 0 valid pixels'):
+    its view stood 0.1-0.3 m from a riser, whose tread pixels the D455 cannot measure (min
+    range 0.4 m). The view check now counts tread pixels inside the sensor's range only."""
+    from simstairs.dataset.generate import SampleMaker
+    from simstairs.sensor.cloud import ahead_tread_pixels
+    from simstairs.sensor.viewpoint import Viewpoint
+
+    cfg = GenerateConfig(seed=101, out="unused", progress=False)
+    maker = SampleMaker(cfg)
+    s = maker.make(378)
+    assert len(s.cloud.points) == cfg.n_points
+    _, sm, _ = maker._cur
+    d = s.meta["viewpoint"]
+    vp = Viewpoint(np.array(d["T_world_cam"]), d["approach"], d["stand_k"], d["on_stair"],
+                   d["height_m"], 0.0, 0.0, 0.0, d["distance_m"])
+    out = maker._renderer.render(vp.T_world_cam)
+    noise = cfg.sensor.noise
+    inside = ahead_tread_pixels(out, sm, vp, (noise.min_range_m, noise.max_range_m))
+    assert inside >= cfg.viewpoint.min_tread_pixels
+    total = ahead_tread_pixels(out, sm, vp)
+    near = ahead_tread_pixels(out, sm, vp, (0.0, np.nextafter(noise.min_range_m, 0)))
+    far = ahead_tread_pixels(out, sm, vp, (np.nextafter(noise.max_range_m, 99), np.inf))
+    assert near + inside + far == total
+    maker.close()

@@ -189,7 +189,8 @@ def test_parameter_counts_match_perf_notes():
 def test_config_validation():
     validate_config(PointNet2Config())
     for bad in (dict(width="big"), dict(num_steps=0), dict(npoints=[256, 512], radii=[0.1, 0.2]),
-                dict(radii=[0.1, 0.2]), dict(input_points=512), dict(dropout=1.0)):
+                dict(radii=[0.1, 0.2]), dict(input_points=512), dict(dropout=1.0),
+                dict(order="depth")):
         with pytest.raises(ValueError):
             validate_config(PointNet2Config(**bad))
 
@@ -238,6 +239,24 @@ def test_prepare_inference_and_predict_labels():
     ncfg = tiny_cfg(use_normals=True)
     assert predict_labels(PointNet2Seg(ncfg), pts, ncfg).shape == (2000,)
     assert predict_labels(model, np.zeros((0, 3)), cfg).shape == (0,)
+
+
+def test_predict_labels_height_order_renumbers_the_nets_treads():
+    from dataclasses import replace
+
+    from simstairs.modeling.ordering import order_by_height
+
+    rng = np.random.default_rng(8)
+    cfg = tiny_cfg()
+    model = PointNet2Seg(cfg)
+    with torch.no_grad():  # a net that calls most points tread: a non-trivial mask
+        model.head[-1].bias[1:] += 5.0
+    pts = synthetic_stairs(rng, 2000)[0]
+    net = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(0))
+    hcfg = replace(cfg, order="height")
+    got = predict_labels(model, pts, hcfg, "cpu", np.random.default_rng(0))
+    assert (net > 0).mean() > 0.5
+    assert np.array_equal(got, order_by_height(pts, net > 0))
 
 
 def test_resolve_device():

@@ -9,3 +9,4 @@ dropout: 0.0
 input_points: 4096
 align_up: true
 sampling: random
+order: net

@@ -26,7 +26,7 @@ from procgen.truth import stair_truth
 from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir
 from simstairs.sensor.camera import Intrinsics, intrinsics
-from simstairs.sensor.cloud import ahead_tread_pixels, make_cloud
+from simstairs.sensor.cloud import CloudError, ahead_tread_pixels, make_cloud
 from simstairs.sensor.config import SensorConfig
 from simstairs.sensor.render import BACKENDS, MultiRayRenderer, make_renderer, scene_model
 from simstairs.sensor.viewpoint import ViewpointConfig, sample_viewpoint
@@ -114,13 +114,15 @@ class SampleMaker:
     def _view(self, sm, truth, rng):
         """A viewpoint that sees enough treads ahead and its render, or None."""
         need = self.cfg.viewpoint.min_tread_pixels
+        noise = self.cfg.sensor.noise
+        span = (noise.min_range_m, noise.max_range_m)  # treads outside it give no points
         for tries in range(1, self.cfg.viewpoint.max_tries + 1):
             vp = sample_viewpoint(truth, self.cfg.viewpoint, rng)
             probe = self._probe.render(vp.T_world_cam)
-            if ahead_tread_pixels(probe, sm, vp) * _PROBE_STRIDE**2 < 0.5 * need:
+            if ahead_tread_pixels(probe, sm, vp, span) * _PROBE_STRIDE**2 < 0.5 * need:
                 continue
             out = self._renderer.render(vp.T_world_cam)
-            if ahead_tread_pixels(out, sm, vp) >= need:
+            if ahead_tread_pixels(out, sm, vp, span) >= need:
                 return vp, out, tries
         return None
 
@@ -131,16 +133,22 @@ class SampleMaker:
         for attempt in range(cfg.max_scene_tries):
             spec, sm, truth = self._scene(index // cfg.views_per_scene, attempt)
             found = self._view(sm, truth, rng)
-            if found is not None:
+            if found is None:
+                continue
+            vp, out, tries = found
+            try:
+                cloud = make_cloud(out, sm, truth, vp, cfg.sensor.noise,
+                                   cfg.sensor.camera.baseline_m, cfg.n_points, rng,
+                                   keep_depth=cfg.keep_depth)
                 break
+            except CloudError:  # the noise left fewer valid pixels than n_points
+                continue
         else:
             raise GenerationError(
                 f"sample {index}: no view out of viewpoint.max_tries={cfg.viewpoint.max_tries} "
                 f"on {cfg.max_scene_tries} staircases saw >= viewpoint.min_tread_pixels="
-                f"{cfg.viewpoint.min_tread_pixels} tread pixels; widen the viewpoint ranges")
-        vp, out, tries = found
-        cloud = make_cloud(out, sm, truth, vp, cfg.sensor.noise, cfg.sensor.camera.baseline_m,
-                           cfg.n_points, rng, keep_depth=cfg.keep_depth)
+                f"{cfg.viewpoint.min_tread_pixels} tread pixels and kept n_points={cfg.n_points} "
+                f"valid pixels after the noise; widen the viewpoint ranges or lower n_points")
         meta = {"index": index, "seed": cfg.seed, "scene_index": index // cfg.views_per_scene,
                 "spec": spec.to_dict(), "viewpoint": vp.to_dict(), "view_tries": tries,
                 "scene_attempt": attempt,

@@ -11,7 +11,8 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "PointNet2Config": "pointnet2", "PointNet2Seg": "pointnet2", "CheckpointError": "pointnet2",
+    "PointNet2Config": "pointnet2", "PointNet2Seg": "pointnet2", "tread_model": "pointnet2",
+    "CheckpointError": "pointnet2",
     "validate_config": "pointnet2", "prepare_inference": "pointnet2",
     "predict_labels": "pointnet2", "save_checkpoint": "pointnet2",
     "load_checkpoint": "pointnet2", "resolve_device": "pointnet2",

@@ -16,7 +16,7 @@ from typing import Any
 
 from simstairs.config import conf_dir, load_preset
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
-from simstairs.nn.pointnet2 import PointNet2Config
+from simstairs.nn.pointnet2 import PointNet2Config, tread_model
 from simstairs.nn.train import DataConfig, OptimConfig, SourceConfig, TrainConfig, train
 
 ROWS = ("Baseline", "NoCor", "CSCE", "RRS", "RRNS", "RBS", "RGP", "RRPG", "All")
@@ -48,7 +48,9 @@ class AblateConfig:
     train_set: AblateSet = field(default_factory=lambda: AblateSet("residential", "d455", 600, 0))
     val_set: AblateSet = field(default_factory=lambda: AblateSet("residential", "d455", 100, 1))
     gen_set: AblateSet = field(default_factory=lambda: AblateSet("industrial_open", "d455_harsh", 100, 2))
-    model: PointNet2Config = field(default_factory=lambda: PointNet2Config(width="lite"))
+    #: default = conf/model/tread.yaml: tread vs non-step from xyz + estimated normals,
+    #: order from heights (the paper's 17-way order labels: model=lite)
+    model: PointNet2Config = field(default_factory=tread_model)
     train: OptimConfig = field(default_factory=lambda: OptimConfig(
         epochs=8, warmup_epochs=0.5, loss="ce", csce_switch_epoch=3, val_every=0))
     samples_per_epoch: int = 400

@@ -38,8 +38,8 @@ from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, comput
     estimate_normals, voxel_select
 
 __all__ = [
-    "PointNet2Config", "PointNet2Seg", "CheckpointError", "validate_config", "prepare_inference",
-    "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
+    "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
+    "prepare_inference", "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
 ]
 
 _SA_SSG = ((32, 32, 64), (64, 64, 128), (128, 128, 256), (256, 256, 512))
@@ -82,12 +82,25 @@ class PointNet2Config:
     #: net sees the neighbourhood densities it was trained on: "random" (uniform over the
     #: sensor's points, ~0.1 ms) or "voxel" (spatially even, ~1 ms)
     sampling: str = "random"
+    #: where the step order comes from: "net" (the argmax label is the order, the paper's
+    #: labelling) or "height" (any label >= 1 means tread; `order_by_height` numbers the
+    #: treads from their heights and the view direction). With "height", num_steps = 1
+    #: (tread vs non-step) is a natural choice: the net learns a local property only.
+    order: str = "net"
+
+
+def tread_model() -> PointNet2Config:
+    """The shipped recipe (conf/model/tread.yaml): lite, num_steps 1 (tread vs non-step),
+    estimated normals as features, step order from heights (`order="height"`)."""
+    return PointNet2Config(num_steps=1, width="lite", use_normals=True, order="height")
 
 
 def validate_config(cfg: PointNet2Config) -> None:
     """Raise ValueError naming the first inconsistent field of `cfg`."""
     if cfg.sampling not in ("random", "voxel"):
         raise ValueError(f"model.sampling must be 'random' or 'voxel', got {cfg.sampling!r}")
+    if cfg.order not in ("net", "height"):
+        raise ValueError(f"model.order must be 'net' or 'height', got {cfg.order!r}")
     if cfg.num_steps < 1:
         raise ValueError(f"model.num_steps must be >= 1, got {cfg.num_steps}")
     if cfg.width not in ("ssg", "lite"):
@@ -297,11 +310,15 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
 
 def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
                    device: str | torch.device = "cpu", rng: np.random.Generator | None = None,
-                   normals: np.ndarray | None = None) -> np.ndarray:
+                   normals: np.ndarray | None = None, up: np.ndarray | None = None
+                   ) -> np.ndarray:
     """(N,) int16 predicted labels (0 non-step, k step order) of every point of a raw cloud
     (N, 3) camera-frame metres: the net runs on `prepare_inference`'s points, the argmax
     labels go back to all N points by their nearest selected point (scipy cKDTree).
     With cfg.use_normals, `normals` (N, 3) are used, or estimated (kNN PCA) when None.
+    With cfg.order = "height" the tread points are numbered by
+    `simstairs.modeling.ordering.order_by_height` with `up` (gravity up in the points'
+    frame; default (0, -1, 0), which is exact for align_up nets fed aligned points).
     cfg defaults to the model's; rng to default_rng(0) (a deterministic subset)."""
     from scipy.spatial import cKDTree
 
@@ -331,9 +348,14 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     if pts.shape[0] <= cfg.input_points:  # every point was selected (plus repeats)
         out = np.empty(pts.shape[0], dtype=np.int16)
         out[sel] = lab_sel
-        return out
-    _, nn_idx = cKDTree(xyz).query(pts, k=1)
-    return lab_sel[nn_idx].astype(np.int16)
+    else:
+        _, nn_idx = cKDTree(xyz).query(pts, k=1)
+        out = lab_sel[nn_idx].astype(np.int16)
+    if cfg.order == "height":
+        from simstairs.modeling.ordering import order_by_height
+
+        out = order_by_height(pts, out > 0, up)
+    return out
 
 
 # --------------------------------------------------------------------------- checkpoints

@@ -26,7 +26,7 @@ from simstairs.augment import PointSample, build_augmentations, paper_augmentati
 from simstairs.nn.loss import csce_loss
 from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, voxel_select
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
-                                    resolve_device, save_checkpoint, up_alignment)
+                                    resolve_device, save_checkpoint, tread_model, up_alignment)
 
 
 @dataclass
@@ -74,7 +74,9 @@ class OptimConfig:
 class TrainConfig:
     """`simstairs train` (structured-config schema; groups model/train/augment/data)."""
 
-    model: PointNet2Config = field(default_factory=lambda: PointNet2Config(width="lite"))
+    #: default = conf/model/tread.yaml: tread vs non-step from xyz + estimated normals,
+    #: order from heights (the paper's 17-way order labels: model=lite)
+    model: PointNet2Config = field(default_factory=tread_model)
     train: OptimConfig = field(default_factory=OptimConfig)
     #: augmentations in order, e.g. [{name: rrs, prob: 0.5}, {name: rgp, sigma_m: 0.003}];
     #: default: the paper's five + a yaw about up (= conf/augment/paper.yaml)
@@ -175,7 +177,12 @@ def make_batch(samples: list[PointSample], mcfg: PointNet2Config, device):
                     for s, R in zip(samples, rots)]).astype(np.float32)
     idx = collate_indices([compute_indices(x, mcfg) for x in xyz]).to(device)
     t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(device)  # noqa: E731
-    return t(xyz), t(lab), t(nrm), (t(nrm) if mcfg.use_normals else None), idx
+    feats = None
+    if mcfg.use_normals:
+        # the net's normal features are estimated from the (noisy, resampled) points, as at
+        # inference (predict_labels); the exact normals only drive the CSCE loss
+        feats = t(np.stack([estimate_normals(x) for x in xyz]))
+    return t(xyz), t(lab), t(nrm), feats, idx
 
 
 def class_weights(train_sets: list[list[Cloud]], num_steps: int, mode: str) -> np.ndarray | None:
@@ -212,14 +219,15 @@ def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, d
         return {}
     inter = np.zeros(mcfg.num_steps + 1)
     union = np.zeros(mcfg.num_steps + 1)
-    correct = total = 0
+    correct = total = tread_inter = tread_union = 0
     he, de, cnt_ok = [], [], 0
     for i, c in enumerate(val):
         R = up_alignment(c.up) if mcfg.align_up else np.eye(3)
         pred = predict_labels(model, c.points @ R.T, mcfg, device,
-                              np.random.default_rng([seed, i]), normals=c.normals @ R.T
-                              if c.normals is not None else None)
+                              np.random.default_rng([seed, i]))
         true = np.minimum(c.labels, mcfg.num_steps)
+        tread_inter += int(((pred > 0) & (true > 0)).sum())
+        tread_union += int(((pred > 0) | (true > 0)).sum())
         correct += int((pred == true).sum())
         total += len(true)
         for k in range(mcfg.num_steps + 1):
@@ -235,7 +243,9 @@ def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, d
                 de.append(abs(mp.step_depth_m - mt.step_depth_m))
     present = union > 0
     out = {"val_acc": correct / max(1, total),
-           "val_miou": float((inter[present] / union[present]).mean())}
+           "val_miou": float((inter[present] / union[present]).mean()),
+           # tread vs not, whatever the order: what grouping and plane fitting need first
+           "val_tread_iou": tread_inter / max(1, tread_union)}
     if full:
         out.update({"val_count_ok": cnt_ok / len(val),
                     "val_HE_m": float(np.mean(he)) if he else None,
@@ -244,7 +254,8 @@ def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, d
 
 
 LOG_FIELDS = ("epoch", "lr", "train_loss", "train_ce", "train_cs", "train_acc", "val_acc",
-              "val_miou", "val_count_ok", "val_HE_m", "val_DE_m", "samples_per_s", "epoch_s")
+              "val_miou", "val_tread_iou", "val_count_ok", "val_HE_m", "val_DE_m",
+              "samples_per_s", "epoch_s")
 
 
 def _plot_curves(log_path: Path, png: Path) -> None:
@@ -265,6 +276,7 @@ def _plot_curves(log_path: Path, png: Path) -> None:
     a1.plot(ep, g("train_acc"), label="train acc")
     a1.plot(ep, g("val_acc"), label="val acc")
     a1.plot(ep, g("val_miou"), label="val mIoU")
+    a1.plot(ep, g("val_tread_iou"), label="val tread IoU")
     a1.set_title("labels")
     a1.legend()
     for key, name in (("val_HE_m", "HE mm"), ("val_DE_m", "DE mm")):

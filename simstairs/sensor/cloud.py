@@ -64,12 +64,17 @@ class LabeledCloud:
         return int(((self.visible_count > 0) & ~self.truth.is_landing).sum())
 
 
-def ahead_tread_pixels(render: RenderOut, sm: SceneModel, vp: Viewpoint) -> int:
-    """Pixels showing a tread slab of a step ahead of the robot (the 'sees a tread' check)."""
+def ahead_tread_pixels(render: RenderOut, sm: SceneModel, vp: Viewpoint,
+                       depth_range_m: tuple[float, float] = (0.0, float("inf"))) -> int:
+    """Pixels showing a tread slab of a step ahead of the robot (the 'sees a tread' check),
+    counting only clean depths inside `depth_range_m` (the sensor's working range: a tread
+    closer than its minimum range gives no points)."""
     tread_map, _ = approach_step_maps(sm.geometry.spec.num_steps, vp.approach, vp.stand_k)
     ok = (sm.labels.cls_top == TREAD) & (tread_map[sm.labels.step] > 0)
     g = render.geom_id
-    return int(ok[g[g >= 0]].sum())
+    hit = g >= 0
+    z = render.depth_m[hit]
+    return int((ok[g[hit]] & (z >= depth_range_m[0]) & (z <= depth_range_m[1])).sum())
 
 
 def make_cloud(render: RenderOut, sm: SceneModel, truth_world: StairTruth, vp: Viewpoint,

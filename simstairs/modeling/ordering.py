@@ -1,0 +1,166 @@
+"""Step order from geometry, for segmenters that only say which points are tread.
+
+A PointNet++ trained with `model.order=height` predicts tread (any k >= 1) vs non-step; the
+order of the treads, a global property of the view, is then read off the heights here
+instead of being learnt. numpy only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["height_levels", "order_by_height", "stand_height"]
+
+#: the camera optical frame's up (y down)
+_CAM_UP = np.array([0.0, -1.0, 0.0])
+
+
+def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
+                  min_sep_m: float = 0.06, min_points: int = 30,
+                  tol_m: float = 0.05) -> list[np.ndarray]:
+    """Split heights into levels at the modes of their smoothed histogram.
+
+    h: (M,) metres. The histogram (bins `bin_m`) is smoothed by a Gaussian of `sigma_m`;
+    its local maxima, strongest first, no two closer than `min_sep_m`, holding at least
+    `min_points` points within min_sep_m / 2, are the levels; a point goes to the nearest
+    level (cut half-way between neighbours) when it is within `tol_m` of it, so sparse
+    far treads below min_points are left out rather than merged into the last level.
+    Unlike a gap rule this separates far treads whose noisy height spreads (2-3 cm at 3 m
+    with the D455) touch. Returns index arrays in increasing height (empty list: no
+    level)."""
+    m = h.size
+    if m == 0:
+        return []
+    lo = float(h.min()) - 4 * sigma_m
+    nb = int(np.ceil((float(h.max()) + 4 * sigma_m - lo) / bin_m)) + 1
+    counts = np.bincount(((h - lo) / bin_m).astype(np.int64), minlength=nb).astype(np.float64)
+    r = int(np.ceil(3 * sigma_m / bin_m))
+    x = np.arange(-r, r + 1) * bin_m
+    kern = np.exp(-0.5 * (x / sigma_m) ** 2)
+    sm = np.convolve(counts, kern / kern.sum(), mode="same")
+    left, right = np.r_[-np.inf, sm[:-1]], np.r_[sm[1:], -np.inf]
+    peaks = np.flatnonzero((sm >= left) & (sm > right) & (sm > 0))
+    centres = lo + (peaks[np.argsort(-sm[peaks], kind="stable")] + 0.5) * bin_m
+    hs = np.sort(h)
+    kept: list[float] = []
+    for c in centres.tolist():
+        support = np.searchsorted(hs, c + min_sep_m / 2) - np.searchsorted(hs, c - min_sep_m / 2)
+        if support >= min_points and all(abs(c - k) >= min_sep_m for k in kept):
+            kept.append(c)
+    if not kept:
+        return []
+    lev = np.sort(np.array(kept))
+    cuts = 0.5 * (lev[1:] + lev[:-1])
+    piece = np.searchsorted(cuts, h)
+    near = np.abs(h - lev[piece]) <= tol_m
+    return [np.flatnonzero((piece == j) & near) for j in range(lev.size)]
+
+
+def _minor_extent(p: np.ndarray, u: np.ndarray) -> float:
+    """Robust (5-95 %) extent, m, of points (M, 3) along the minor axis of their horizontal
+    footprint (up `u`): a tread's depth however the stair is yawed."""
+    flat = p - np.outer(p @ u, u)
+    flat = flat - flat.mean(axis=0)
+    _, vecs = np.linalg.eigh(flat.T @ flat)
+    # eigenvalues ascending: column 0 is along u (zero spread), column 1 the minor axis
+    t = flat @ vecs[:, 1]
+    lo, hi = np.percentile(t, [5.0, 95.0])
+    return float(hi - lo)
+
+
+def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int = 10,
+                 max_tilt_deg: float = 20.0, min_points: int = 30) -> float | None:
+    """Height (m, along unit `up`) of the surface the robot stands on, or None: among the
+    `frac` of the points nearest the camera's foot (horizontally), the median height of
+    those whose local plane (PCA of `k` neighbours) is within `max_tilt_deg` of level;
+    None with fewer than `min_points` such points (no level ground near the robot: risers
+    and nosings only). The floor of an ascent, the landing of a descent, the robot's own
+    tread on a stair."""
+    from scipy.spatial import cKDTree
+
+    if len(points) < max(k, min_points):
+        return None
+    h = points @ up
+    d = np.linalg.norm(points - np.outer(h, up), axis=1)
+    m = max(min_points, int(frac * len(points)))
+    near = np.argpartition(d, min(m, len(points)) - 1)[:m]
+    _, nb = cKDTree(points).query(points[near], k=k)
+    x = points[nb] - points[nb].mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))
+    level = np.abs(vecs[:, :, 0] @ up) >= np.cos(np.radians(max_tilt_deg))
+    if level.sum() < min_points:
+        return None
+    return float(np.median(h[near][level]))
+
+
+def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
+                    *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
+                    min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
+                    max_tread_depth_m: float = 0.6) -> np.ndarray:
+    """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
+
+    points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
+    (the camera optical frame, or that frame rotated about its origin to gravity-up);
+    tread_mask: (N,) bool, the points a segmenter called tread; up: (3,) gravity up in that
+    frame (default (0, -1, 0), the optical frame's up).
+
+    1. Height levels: `height_levels` of h = p . up over the tread points (histogram modes
+       `min_sep_m` apart, smoothing `sigma_m`); a level is one tread, except
+       - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`, over all
+         points): the surface the robot stands on, step 0 (0 turns this off);
+       - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
+         landing (0 turns this off).
+       These are what a segmenter most often calls tread wrongly (flat, level ground).
+    2. Direction: ascending when the levels rise as they recede from the camera (sign of
+       the point-weighted covariance of level height and distance along the camera's
+       horizontal forward), descending otherwise.
+    3. Step 1 is the lowest level when ascending, the highest when descending; each next
+       level is max(1, round(|dh| / r)) numbers on, r = the median height gap between
+       consecutive levels, so a missed tread or a mid landing uses up a number, as the
+       truth labels do.
+    Fewer than `min_points` tread points: all 0.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    mask = np.asarray(tread_mask, dtype=bool)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    if mask.shape != (pts.shape[0],):
+        raise ValueError(f"tread_mask must have shape ({pts.shape[0]},), got {mask.shape}")
+    u = _CAM_UP if up is None else np.asarray(up, dtype=np.float64).reshape(-1)
+    norm = float(np.linalg.norm(u)) if u.shape == (3,) else float("nan")
+    if not np.isfinite(norm) or norm < 1e-9:
+        raise ValueError(f"up must be a finite non-zero 3-vector, got {up!r}")
+    u = u / norm
+    labels = np.zeros(pts.shape[0], dtype=np.int16)
+    idx = np.flatnonzero(mask)
+    if idx.size < min_points:
+        return labels
+    sub = pts[idx]
+    h = sub @ u
+    pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
+                                       min_points=min_points) if p.size]
+    if stand_tol_m > 0:
+        # from the points not called tread: the ground under the robot is rarely a level
+        h0 = stand_height(pts[~mask], u, stand_frac)
+        if h0 is not None:
+            pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m]
+    if max_tread_depth_m > 0:
+        pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
+    if len(pieces) <= 1:
+        if pieces:
+            labels[idx[pieces[0]]] = 1
+        return labels
+    fwd = np.array([0.0, 0.0, 1.0]) - u[2] * u  # the optical axis, horizontal
+    fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-9)  # (looking straight down: any axis)
+    level_h = np.array([np.median(h[p]) for p in pieces])  # increasing (split order)
+    level_s = np.array([np.median(sub[p] @ fwd) for p in pieces])
+    w = np.array([p.size for p in pieces], dtype=np.float64)
+    dh, ds = level_h - np.average(level_h, weights=w), level_s - np.average(level_s, weights=w)
+    ascending = float(np.sum(w * dh * ds)) >= 0.0
+    order = np.arange(len(pieces)) if ascending else np.arange(len(pieces))[::-1]
+    gaps = np.abs(np.diff(level_h[order]))
+    rise = float(np.median(gaps))
+    numbers = np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
+    for number, j in zip(numbers.astype(np.int64), order):
+        labels[idx[pieces[j]]] = min(int(number), np.iinfo(np.int16).max)
+    return labels

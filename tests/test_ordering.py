@@ -1,0 +1,94 @@
+"""order_by_height: step numbers from heights, on analytic stairs with known labels."""
+
+import numpy as np
+import pytest
+
+from simstairs.modeling.ordering import height_levels, order_by_height, stand_height
+from simstairs.modeling.synthetic import analytic_stair_cloud
+
+
+@pytest.mark.parametrize("approach", ["ascending", "descending"])
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0])
+def test_recovers_truth_order(approach, yaw_deg):
+    c = analytic_stair_cloud(approach=approach, yaw_deg=yaw_deg, noise_m=0.005,
+                             rng=np.random.default_rng(1))
+    mask = c.labels > 0
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[mask], c.labels[mask])
+    assert not got[~mask].any()
+
+
+def test_missing_tread_uses_up_its_number():
+    c = analytic_stair_cloud(num_steps=6, noise_m=0.003, rng=np.random.default_rng(2))
+    keep = c.labels != 3  # tread 3 unseen (occluded): 4..6 keep their numbers
+    got = order_by_height(c.points[keep], c.labels[keep] > 0, c.up)
+    lab = c.labels[keep]
+    assert np.array_equal(got[lab > 0], lab[lab > 0])
+
+
+def test_noisy_far_treads_stay_apart():
+    # 2 cm height noise, 12 cm rise: the height distributions of neighbours touch
+    rng = np.random.default_rng(3)
+    c = analytic_stair_cloud(rise_m=0.12, num_steps=6, noise_m=0.02, cam_distance_m=2.5,
+                             grid=False, rng=rng)
+    mask = c.labels > 0
+    got = order_by_height(c.points, mask, c.up)
+    assert set(np.unique(got[mask])) <= set(range(0, 7))
+    agree = np.mean(got[mask] == c.labels[mask])
+    assert agree > 0.9, agree
+
+
+def test_sparse_points_are_not_merged_into_a_level():
+    h = np.concatenate([np.full(200, 0.0), np.full(200, 0.17), np.full(10, 0.34),
+                        np.full(5, 0.51)])
+    levels = height_levels(h, min_points=30)
+    assert [lv.size for lv in levels] == [200, 200]
+    assert height_levels(np.zeros(0)) == []
+
+
+def test_few_points_and_bad_input():
+    pts = np.random.default_rng(0).normal(size=(50, 3))
+    mask = np.zeros(50, bool)
+    mask[:10] = True
+    assert not order_by_height(pts, mask).any()
+    with pytest.raises(ValueError, match="points must have shape"):
+        order_by_height(pts[:, :2], mask)
+    with pytest.raises(ValueError, match="tread_mask must have shape"):
+        order_by_height(pts, mask[:5])
+    with pytest.raises(ValueError, match="up must be"):
+        order_by_height(pts, mask, up=[0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="up must be"):
+        order_by_height(pts, mask, up=[np.nan, 1.0, 0.0])
+
+
+def _floor_patch(c, x_lo, x_hi):
+    """Mask of the analytic cloud's floor points (label 0, height 0, x < 0) with x in
+    [lo, hi] (world x along the ascent; the stair starts at x = 0, riser 1 stands there)."""
+    T = c.T_world_cam
+    pw = c.points @ T[:3, :3].T + T[:3, 3]
+    return ((c.labels == 0) & (np.abs(pw[:, 2]) < 0.02) & (pw[:, 0] < -0.02)
+            & (pw[:, 0] >= x_lo) & (pw[:, 0] <= x_hi))
+
+
+def test_floor_called_tread_is_not_a_step():
+    c = analytic_stair_cloud(noise_m=0.003, rng=np.random.default_rng(4))
+    treads = c.labels > 0
+    # the whole floor (0.8 m deep) called tread: deeper than a tread, a floor or landing
+    mask = treads | _floor_patch(c, -10, 10)
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
+    assert order_by_height(c.points, mask, c.up, max_tread_depth_m=0)[treads].min() == 2
+    # a tread-sized floor patch at the stand surface's height: step 0, not step 1
+    mask = treads | _floor_patch(c, -0.45, -0.15)
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
+    assert order_by_height(c.points, mask, c.up, stand_tol_m=0)[treads].min() == 2
+
+
+def test_stand_height_needs_level_ground():
+    c = analytic_stair_cloud(noise_m=0.002, rng=np.random.default_rng(5))
+    up = c.up / np.linalg.norm(c.up)
+    floor_h = float(np.median(c.points[_floor_patch(c, -10, 10)] @ up))
+    assert abs(stand_height(c.points, up) - floor_h) < 0.01
+    risers_only = c.points[(c.labels == 0) & ~_floor_patch(c, -10, 10)]
+    assert stand_height(risers_only, up) is None
