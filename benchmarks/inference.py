@@ -2,9 +2,11 @@
 
     python benchmarks/inference.py [--checkpoint checkpoints/pointnet2_small.pt] [--frames 30]
 
-Prints median / p95 ms of (a) predict_labels (voxel -> pad/crop -> indices -> net -> argmax ->
-labels back to all points), (b) model_stairs on those labels, (c) both, on generated d455
-frames, plus the training throughput (samples/s) of a few lite and ssg steps, batch 8 x 4096.
+Prints median / p95 ms of (a) the pointnet2 segmenter as `simstairs eval` runs it (rotation to
+the IMU's up -> point selection -> normals when the net uses them -> indices -> net -> argmax
+-> labels back to all points -> step order from heights for `order=height` nets), (b)
+model_stairs on those labels, (c) both, on generated d455 frames, plus the training
+throughput (samples/s) of a few steps of the `lite`, `tread` and `ssg` nets, batch 8 x 4096.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ def main() -> None:
     from simstairs.dataset.generate import GenerateConfig, SampleMaker
     from simstairs.modeling import model_stairs
     from simstairs.nn.loss import csce_loss
-    from simstairs.nn.pointnet2 import PointNet2Config, PointNet2Seg, load_checkpoint, predict_labels
+    from simstairs.nn.pointnet2 import PointNet2Config, PointNet2Seg, load_checkpoint, tread_model
     from simstairs.nn.train import make_batch
-    from simstairs.segmenters import SHIPPED_CHECKPOINT
+    from simstairs.segmenters import SHIPPED_CHECKPOINT, get_segmenter
     from simstairs.sensor.config import sensor_preset
 
     ap = argparse.ArgumentParser()
@@ -42,21 +44,23 @@ def main() -> None:
           f"torch {torch.__version__}, {a.threads} threads")
     maker = SampleMaker(GenerateConfig(seed=999, sensor=sensor_preset("d455"), keep_depth=False))
     clouds = [maker.make(i).cloud for i in range(a.frames + 3)]
-    model, mcfg, _ = load_checkpoint(a.checkpoint)
+    _, mcfg, _ = load_checkpoint(a.checkpoint)
+    segment = get_segmenter("pointnet2", checkpoint=a.checkpoint)
     seg, mod, tot = [], [], []
     for i, c in enumerate(clouds):
         pts = c.points.astype(np.float64)
         t0 = time.perf_counter()
-        lab = predict_labels(model, pts, mcfg, "cpu", np.random.default_rng(i))
+        lab = segment(pts, up=c.up_cam, rng=np.random.default_rng(i))
         t1 = time.perf_counter()
-        model_stairs(pts, lab)
+        model_stairs(pts, lab, up=c.up_cam)
         t2 = time.perf_counter()
         if i >= 3:  # warm-up: numba compile, first allocations
             seg.append(t1 - t0)
             mod.append(t2 - t1)
             tot.append(t2 - t0)
     q = lambda v, p: 1000 * float(np.percentile(v, p))  # noqa: E731
-    print(f"\ncheckpoint {a.checkpoint} ({mcfg.width}, {mcfg.input_points} input points), "
+    print(f"\ncheckpoint {a.checkpoint} ({mcfg.width}, {mcfg.input_points} input points, "
+          f"normals {mcfg.use_normals}, order {mcfg.order}), "
           f"{len(tot)} frames of 10,000 points\n")
     print("| stage | median ms | p95 ms |\n|---|---|---|")
     for name, v in (("segmentation (pointnet2)", seg), ("modeling", mod), ("total", tot)):
@@ -64,8 +68,8 @@ def main() -> None:
     print("\n| training step, batch 8 x 4096, forward + CSCE + backward + AdamW (incl. indices) "
           "| ms / step | samples/s |\n|---|---|---|")
     rng = np.random.default_rng(0)
-    for width in ("lite", "ssg"):
-        cfg = PointNet2Config(width=width)
+    for name, cfg in (("lite", PointNet2Config(width="lite")), ("tread", tread_model()),
+                      ("ssg", PointNet2Config(width="ssg"))):
         net = PointNet2Seg(cfg)
         opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
         times = []
@@ -85,7 +89,7 @@ def main() -> None:
             if step:
                 times.append(time.perf_counter() - t0)
         ms = 1000 * float(np.median(times))
-        print(f"| {width} | {ms:.0f} | {8000 / ms:.1f} |")
+        print(f"| {name} | {ms:.0f} | {8000 / ms:.1f} |")
 
 
 if __name__ == "__main__":

@@ -92,3 +92,13 @@ def test_stand_height_needs_level_ground():
     assert abs(stand_height(c.points, up) - floor_h) < 0.01
     risers_only = c.points[(c.labels == 0) & ~_floor_patch(c, -10, 10)]
     assert stand_height(risers_only, up) is None
+
+
+def test_two_gaps_one_doubled():
+    # treads 1, 3, 4 seen (2 hidden, or a landing): gaps 2r and r; a median would give
+    # 1.5 r and number them 1, 2, 3
+    c = analytic_stair_cloud(num_steps=4, noise_m=0.003, rng=np.random.default_rng(6))
+    keep = c.labels != 2
+    lab = c.labels[keep]
+    got = order_by_height(c.points[keep], lab > 0, c.up)
+    assert np.array_equal(got[lab > 0], lab[lab > 0])

@@ -93,6 +93,19 @@ def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int 
     return float(np.median(h[near][level]))
 
 
+def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75) -> float:
+    """The rise that explains consecutive level gaps (m) as whole multiples: the largest
+    candidate (each gap and its half) that puts at least `share` of the gaps within `tol`
+    of a multiple >= 1. A missed tread or a landing doubles a gap, which a median of two
+    gaps cannot tell; a stray level splitting a rise leaves a minority of half gaps."""
+    for r in sorted(set(gaps.tolist()) | set((gaps / 2).tolist()), reverse=True):
+        q = gaps / r
+        fits = (np.abs(q - np.rint(q)) <= tol) & (np.rint(q) >= 1)
+        if fits.mean() >= share:
+            return float(r)
+    return float(np.median(gaps))
+
+
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
@@ -115,7 +128,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        the point-weighted covariance of level height and distance along the camera's
        horizontal forward), descending otherwise.
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
-       level is max(1, round(|dh| / r)) numbers on, r = the median height gap between
+       level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
        truth labels do.
     Fewer than `min_points` tread points: all 0.
@@ -159,7 +172,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     ascending = float(np.sum(w * dh * ds)) >= 0.0
     order = np.arange(len(pieces)) if ascending else np.arange(len(pieces))[::-1]
     gaps = np.abs(np.diff(level_h[order]))
-    rise = float(np.median(gaps))
+    rise = _rise(gaps)
     numbers = np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
     for number, j in zip(numbers.astype(np.int64), order):
         labels[idx[pieces[j]]] = min(int(number), np.iinfo(np.int16).max)

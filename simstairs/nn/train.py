@@ -224,7 +224,8 @@ def evaluate_val(model: PointNet2Seg, val: list[Cloud], mcfg: PointNet2Config, d
     for i, c in enumerate(val):
         R = up_alignment(c.up) if mcfg.align_up else np.eye(3)
         pred = predict_labels(model, c.points @ R.T, mcfg, device,
-                              np.random.default_rng([seed, i]))
+                              np.random.default_rng([seed, i]),
+                              up=None if mcfg.align_up else c.up)
         true = np.minimum(c.labels, mcfg.num_steps)
         tread_inter += int(((pred > 0) & (true > 0)).sum())
         tread_union += int(((pred > 0) | (true > 0)).sum())
