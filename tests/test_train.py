@@ -114,3 +114,13 @@ def test_cli_train_config_equals_the_schema_defaults():
     from simstairs.cli import compose
 
     assert compose("train", []) == TrainConfig()
+
+
+def test_model_presets():
+    from simstairs.cli import compose
+    from simstairs.nn.pointnet2 import tread_model
+
+    assert compose("train", ["model=tread"]).model == tread_model()
+    assert compose("train", ["model=lite"]).model == PointNet2Config(width="lite")
+    assert compose("train", ["model=ssg"]).model == PointNet2Config(width="ssg")
+    assert tread_model().order == "height" and PointNet2Config().order == "net"

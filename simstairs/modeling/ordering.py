@@ -119,8 +119,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
 
     1. Height levels: `height_levels` of h = p . up over the tread points (histogram modes
        `min_sep_m` apart, smoothing `sigma_m`); a level is one tread, except
-       - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`, over all
-         points): the surface the robot stands on, step 0 (0 turns this off);
+       - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`) of the points
+         not called tread: the surface the robot stands on, step 0 (0 turns this off);
        - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
          landing (0 turns this off).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
@@ -153,7 +153,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
                                        min_points=min_points) if p.size]
     if stand_tol_m > 0:
-        # from the points not called tread: the ground under the robot is rarely a level
+        # not from all points: close to a stair, the nearest level points are tread 1's
         h0 = stand_height(pts[~mask], u, stand_frac)
         if h0 is not None:
             pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m]
