@@ -150,6 +150,33 @@ def test_ops_import_without_torch():
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parents[1])
 
 
+def test_estimate_normals_matches_eigh_and_faces_the_camera():
+    from scipy.spatial import cKDTree
+
+    from simstairs.nn.ops import estimate_normals
+
+    rng = np.random.default_rng(11)
+    # a noisy tilted plane 2 m ahead, a sphere patch, and axis-aligned degenerate rows
+    plane = np.c_[rng.uniform(-1, 1, (800, 2)), np.full(800, 2.0)]
+    plane[:, 2] += 0.3 * plane[:, 0] + rng.normal(0, 0.003, 800)
+    d = rng.normal(size=(800, 3))
+    sphere = 0.5 * d / np.linalg.norm(d, axis=1, keepdims=True) + [0.0, 0.0, 3.0]
+    pts = np.vstack([plane, sphere])
+    got = estimate_normals(pts)
+    _, idx = cKDTree(pts).query(pts, k=16)
+    nb = pts[idx]
+    x = nb - nb.mean(axis=1, keepdims=True)
+    ref = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))[1][:, :, 0]
+    ref[np.einsum("ij,ij->i", ref, pts) > 0] *= -1
+    assert got.dtype == np.float32 and got.shape == pts.shape
+    assert np.allclose(np.linalg.norm(got, axis=1), 1.0, atol=1e-5)
+    assert np.min(np.sum(got * ref, axis=1)) > 0.99999
+    assert np.all(np.sum(got * pts, axis=1) <= 1e-6)  # towards the camera at the origin
+    true_plane = np.array([0.3, 0.0, -1.0]) / np.linalg.norm([0.3, 0.0, -1.0])
+    assert np.median(got[:800] @ true_plane) > 0.999
+    assert estimate_normals(np.zeros((0, 3))).shape == (0, 3)
+
+
 def test_voxel_select_count_and_spread():
     rng = np.random.default_rng(4)
     x = synthetic_stairs(rng, 3000)[0]

@@ -393,20 +393,93 @@ def voxel_select(points: np.ndarray, target: int, rng: np.random.Generator,
     return np.sort(sel)
 
 
+@njit(cache=True, nogil=True)
+def _pca_normals(pts: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """(N, 3) unit normals: the smallest-eigenvalue eigenvector of the covariance of each
+    point's neighbours idx (N, k), oriented so n . p <= 0. Closed-form symmetric 3x3 eigen
+    solution (trigonometric eigenvalues, eigenvector from the rows' largest cross product):
+    one pass instead of numpy's gather + einsum + batched eigh (~10x less time)."""
+    n, k = idx.shape
+    out = np.empty((n, 3))
+    for i in range(n):
+        m0 = m1 = m2 = 0.0
+        for j in range(k):
+            q = idx[i, j]
+            m0 += pts[q, 0]
+            m1 += pts[q, 1]
+            m2 += pts[q, 2]
+        m0 /= k
+        m1 /= k
+        m2 /= k
+        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+        for j in range(k):
+            q = idx[i, j]
+            d0, d1, d2 = pts[q, 0] - m0, pts[q, 1] - m1, pts[q, 2] - m2
+            a00 += d0 * d0
+            a01 += d0 * d1
+            a02 += d0 * d2
+            a11 += d1 * d1
+            a12 += d1 * d2
+            a22 += d2 * d2
+        p1 = a01 * a01 + a02 * a02 + a12 * a12
+        if p1 <= 1e-30 * (a00 * a00 + a11 * a11 + a22 * a22 + 1e-300):
+            # diagonal: the axis of the smallest variance
+            v0, v1, v2 = 0.0, 0.0, 0.0
+            if a00 <= a11 and a00 <= a22:
+                v0 = 1.0
+            elif a11 <= a22:
+                v1 = 1.0
+            else:
+                v2 = 1.0
+        else:
+            qm = (a00 + a11 + a22) / 3.0
+            p2 = (a00 - qm) ** 2 + (a11 - qm) ** 2 + (a22 - qm) ** 2 + 2.0 * p1
+            pp = np.sqrt(p2 / 6.0)
+            b00, b11, b22 = (a00 - qm) / pp, (a11 - qm) / pp, (a22 - qm) / pp
+            b01, b02, b12 = a01 / pp, a02 / pp, a12 / pp
+            r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+                       + b02 * (b01 * b12 - b11 * b02))
+            r = min(1.0, max(-1.0, r))
+            lam = qm + 2.0 * pp * np.cos(np.arccos(r) / 3.0 + 2.0 * np.pi / 3.0)
+            # rows of A - lam I; the eigenvector is orthogonal to all of them
+            r0 = (a00 - lam, a01, a02)
+            r1 = (a01, a11 - lam, a12)
+            r2 = (a02, a12, a22 - lam)
+            c0 = (r0[1] * r1[2] - r0[2] * r1[1], r0[2] * r1[0] - r0[0] * r1[2],
+                  r0[0] * r1[1] - r0[1] * r1[0])
+            c1 = (r0[1] * r2[2] - r0[2] * r2[1], r0[2] * r2[0] - r0[0] * r2[2],
+                  r0[0] * r2[1] - r0[1] * r2[0])
+            c2 = (r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2],
+                  r1[0] * r2[1] - r1[1] * r2[0])
+            n0 = c0[0] ** 2 + c0[1] ** 2 + c0[2] ** 2
+            n1 = c1[0] ** 2 + c1[1] ** 2 + c1[2] ** 2
+            n2 = c2[0] ** 2 + c2[1] ** 2 + c2[2] ** 2
+            if n0 >= n1 and n0 >= n2:
+                v0, v1, v2, nn = c0[0], c0[1], c0[2], n0
+            elif n1 >= n2:
+                v0, v1, v2, nn = c1[0], c1[1], c1[2], n1
+            else:
+                v0, v1, v2, nn = c2[0], c2[1], c2[2], n2
+            if nn <= 0.0:  # a repeated smallest eigenvalue (collinear points): any axis
+                v0, v1, v2, nn = 0.0, 0.0, 1.0, 1.0
+            s = 1.0 / np.sqrt(nn)
+            v0, v1, v2 = v0 * s, v1 * s, v2 * s
+        if v0 * pts[i, 0] + v1 * pts[i, 1] + v2 * pts[i, 2] > 0.0:
+            v0, v1, v2 = -v0, -v1, -v2
+        out[i, 0], out[i, 1], out[i, 2] = v0, v1, v2
+    return out
+
+
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """(N, 3) float32 unit PCA normals of the k nearest neighbours (scipy cKDTree), oriented
     towards the origin (the camera): n . p <= 0. For `use_normals` nets fed raw points."""
     from scipy.spatial import cKDTree
 
-    pts = np.asarray(points, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
-    k = max(3, min(k, n))
-    _, idx = cKDTree(pts).query(pts, k=k)
-    nb = pts[idx.reshape(n, k)]
-    x = nb - nb.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", x, x)
-    _, vecs = np.linalg.eigh(cov)
-    nrm = vecs[:, :, 0]
-    flip = np.einsum("ij,ij->i", nrm, pts) > 0
-    nrm[flip] *= -1.0
-    return nrm.astype(np.float32)
+    if n == 0:
+        return np.zeros((0, 3), dtype=np.float32)
+    k = max(1, min(k, n))
+    _, idx = cKDTree(pts).query(pts, k=k, workers=-1)  # workers: same result, both cores
+    return _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64)
+                        ).astype(np.float32)

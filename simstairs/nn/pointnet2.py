@@ -349,7 +349,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
         out = np.empty(pts.shape[0], dtype=np.int16)
         out[sel] = lab_sel
     else:
-        _, nn_idx = cKDTree(xyz).query(pts, k=1)
+        _, nn_idx = cKDTree(xyz).query(pts, k=1, workers=-1)
         out = lab_sel[nn_idx].astype(np.int16)
     if cfg.order == "height":
         from simstairs.modeling.ordering import order_by_height
