@@ -21,6 +21,44 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def _stages(clouds, checkpoint: str) -> dict[str, list[float]]:
+    """Seconds per stage of the segmenter on each cloud (after 3 warm-up clouds)."""
+    import torch
+    from scipy.spatial import cKDTree
+
+    from simstairs.modeling.ordering import order_by_height
+    from simstairs.nn.ops import collate_indices, estimate_normals
+    from simstairs.nn.pointnet2 import load_checkpoint, prepare_inference, up_alignment
+
+    model, cfg, _ = load_checkpoint(checkpoint)
+    model.eval()
+    names = ("align + select + indices", "normals", "net", "labels to all points",
+             "height order")
+    out: dict[str, list[float]] = {k: [] for k in names}
+    for i, c in enumerate(clouds):
+        t = [time.perf_counter()]
+        pts = (c.points.astype(np.float64) @ up_alignment(c.up_cam).T).astype(np.float32)
+        sel, ci = prepare_inference(pts, cfg, np.random.default_rng(i))
+        xyz = pts[sel]
+        t.append(time.perf_counter())
+        feats = torch.from_numpy(estimate_normals(xyz))[None] if cfg.use_normals else None
+        t.append(time.perf_counter())
+        with torch.inference_mode():
+            lab = model(torch.from_numpy(xyz)[None], collate_indices([ci]), feats)[0]
+            lab = lab.argmax(-1).numpy()
+        t.append(time.perf_counter())
+        _, nn = cKDTree(xyz).query(pts, k=1, workers=-1)
+        full = lab[nn]
+        t.append(time.perf_counter())
+        if cfg.order == "height":
+            order_by_height(pts, full > 0)
+        t.append(time.perf_counter())
+        if i >= 3:
+            for k, a, b in zip(names, t, t[1:]):
+                out[k].append(b - a)
+    return out
+
+
 def main() -> None:
     import torch
 
@@ -65,6 +103,9 @@ def main() -> None:
     print("| stage | median ms | p95 ms |\n|---|---|---|")
     for name, v in (("segmentation (pointnet2)", seg), ("modeling", mod), ("total", tot)):
         print(f"| {name} | {q(v, 50):.1f} | {q(v, 95):.1f} |")
+    print("\n| segmentation stage (shipped net) | median ms |\n|---|---|")
+    for name, v in _stages(clouds, a.checkpoint).items():
+        print(f"| {name} | {q(v, 50):.1f} |")
     print("\n| training step, batch 8 x 4096, forward + CSCE + backward + AdamW (incl. indices) "
           "| ms / step | samples/s |\n|---|---|---|")
     rng = np.random.default_rng(0)
