@@ -3,6 +3,8 @@
 Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 = step order,
 1 = the first step the robot would step onto), which `simstairs.modeling.model_stairs` takes.
 - `oracle`: the ground-truth labels that come with a sample (modeling on known geometry);
+- `oracle_height`: the ground-truth tread mask, numbered by `order_by_height` (what a
+  `model.order=height` net would give if its tread / non-step call were perfect);
 - `baseline`: the learning-free plane-segmentation method (simstairs.baselines);
 - `pointnet2`: the learned PointNet++ segmenter from a checkpoint (simstairs.nn).
 """
@@ -15,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-SEGMENTERS = ("oracle", "baseline", "pointnet2")
+SEGMENTERS = ("oracle", "oracle_height", "baseline", "pointnet2")
 #: the checkpoint shipped with the repository (see README: regenerating it is one command)
 SHIPPED_CHECKPOINT = "checkpoints/pointnet2_small.pt"
 
@@ -60,6 +62,13 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     checkpoint, device: the PointNet++ checkpoint for `pointnet2` (default: the shipped one)."""
     if name == "oracle":
         return _oracle
+    if name == "oracle_height":
+        from simstairs.modeling.ordering import order_by_height
+
+        def _oracle_height(points, *, up=None, labels=None, rng=None):
+            return order_by_height(points, _oracle(points, labels=labels) > 0, up)
+
+        return _oracle_height
     if name == "baseline":
         from simstairs.baselines import BaselineConfig, segment_baseline
 

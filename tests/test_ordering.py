@@ -102,3 +102,15 @@ def test_two_gaps_one_doubled():
     lab = c.labels[keep]
     got = order_by_height(c.points[keep], lab > 0, c.up)
     assert np.array_equal(got[lab > 0], lab[lab > 0])
+
+
+def test_oracle_height_segmenter():
+    from simstairs.segmenters import SegmenterError, get_segmenter
+
+    c = analytic_stair_cloud(approach="descending", noise_m=0.004, rng=np.random.default_rng(7))
+    seg = get_segmenter("oracle_height")
+    got = seg(c.points, up=c.up, labels=c.labels)
+    assert np.array_equal(got, order_by_height(c.points, c.labels > 0, c.up))
+    assert np.array_equal(got, c.labels)  # an ideal staircase: the truth order
+    with pytest.raises(SegmenterError, match="needs ground-truth labels"):
+        seg(c.points, up=c.up)
