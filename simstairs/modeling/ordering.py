@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["height_levels", "order_by_height", "stand_height"]
+from simstairs.modeling.correction import CAM_UP
+from simstairs.validation import unit_vector
 
-#: the camera optical frame's up (y down)
-_CAM_UP = np.array([0.0, -1.0, 0.0])
+__all__ = ["height_levels", "order_by_height", "stand_height"]
 
 
 def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
@@ -139,11 +139,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
     if mask.shape != (pts.shape[0],):
         raise ValueError(f"tread_mask must have shape ({pts.shape[0]},), got {mask.shape}")
-    u = _CAM_UP if up is None else np.asarray(up, dtype=np.float64).reshape(-1)
-    norm = float(np.linalg.norm(u)) if u.shape == (3,) else float("nan")
-    if not np.isfinite(norm) or norm < 1e-9:
-        raise ValueError(f"up must be a finite non-zero 3-vector, got {up!r}")
-    u = u / norm
+    u = CAM_UP if up is None else unit_vector(up)
     labels = np.zeros(pts.shape[0], dtype=np.int16)
     idx = np.flatnonzero(mask)
     if idx.size < min_points:
