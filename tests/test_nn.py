@@ -185,6 +185,28 @@ def test_voxel_select_count_and_spread():
     assert np.array_equal(ops.voxel_select(x[:100], 512, rng), np.arange(100))
 
 
+def test_range_select_favours_far_points_without_repeats():
+    from simstairs.nn.pointnet2 import select_input
+
+    rng = np.random.default_rng(5)
+    # a camera's cloud: as many points per metre of range band, near band 1-2 m, far 4-5 m;
+    # weights r^2 keep far points ~ (4.5 / 1.5)^2 = 9x as often as near ones
+    r = np.concatenate([rng.uniform(1, 2, 3000), rng.uniform(4, 5, 3000)])
+    d = rng.normal(size=(6000, 3))
+    x = (d / np.linalg.norm(d, axis=1, keepdims=True) * r[:, None]).astype(np.float32)
+    sel = ops.range_select(x, 1000, rng)
+    assert sel.shape == (1000,) and len(np.unique(sel)) == 1000 and np.all(np.diff(sel) > 0)
+    far = (sel >= 3000).sum()
+    assert 800 < far < 950, far  # uniform draws would give ~500
+    assert np.array_equal(ops.range_select(x[:10], 20, rng), np.arange(10))
+    # same seed, same selection; every sampling gives target sorted unique indices
+    assert np.array_equal(ops.range_select(x, 1000, np.random.default_rng(1)),
+                          ops.range_select(x, 1000, np.random.default_rng(1)))
+    for s in ("random", "range", "voxel"):
+        got = select_input(x, 700, s, np.random.default_rng(2))
+        assert got.shape == (700,) and np.all(np.diff(got) > 0), s
+
+
 # --------------------------------------------------------------------------- the net
 
 

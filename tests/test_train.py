@@ -6,6 +6,7 @@ import csv
 
 import numpy as np
 import pytest
+import torch
 
 from simstairs.dataset.format import write_paper_txt
 from simstairs.dataset.generate import GenerateConfig, run as generate
@@ -77,6 +78,25 @@ def test_train_logs_checkpoints_and_resumes(sources, tmp_path):
         train(TrainConfig(**{**_cfg(tmp_path, sim, real).__dict__,
                              "model": PointNet2Config(width="lite", input_points=512,
                                                       npoints=[64, 16, 8, 4], nsample=8)}))
+
+
+def test_init_starts_a_fresh_run_from_a_checkpoints_weights(sources, tmp_path):
+    sim, real = sources
+    first = train(_cfg(tmp_path / "a", sim, real, epochs=1))
+    src, _, _ = load_checkpoint(first["last"])
+    # zero epochs: the saved net is exactly the init weights (nothing trained on top)
+    cfg = _cfg(tmp_path / "b", sim, real, epochs=1, init=str(first["last"]))
+    cfg.train.lr = 0.0
+    res = train(cfg)
+    got, _, extra = load_checkpoint(res["last"])
+    assert extra["epoch"] == 1 and extra["config"]["config"]["init"] == str(first["last"])
+    for k, v in src.state_dict().items():
+        if k.endswith(("running_mean", "running_var", "num_batches_tracked")):
+            continue  # batch-norm statistics still move in train mode at lr 0
+        assert torch.equal(v, got.state_dict()[k]), k
+    other = PointNet2Config(**{**TINY.__dict__, "num_steps": TINY.num_steps + 2})
+    with pytest.raises(ValueError, match="init=.*do not match"):
+        train(TrainConfig(**{**cfg.__dict__, "model": other, "out": str(tmp_path / "c")}))
 
 
 def test_pointnet2_segmenter_in_predict(sources, tmp_path):

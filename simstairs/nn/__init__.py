@@ -14,11 +14,12 @@ _EXPORTS = {
     "PointNet2Config": "pointnet2", "PointNet2Seg": "pointnet2", "tread_model": "pointnet2",
     "CheckpointError": "pointnet2",
     "validate_config": "pointnet2", "prepare_inference": "pointnet2",
+    "select_input": "pointnet2",
     "predict_labels": "pointnet2", "save_checkpoint": "pointnet2",
     "load_checkpoint": "pointnet2", "resolve_device": "pointnet2",
     "CloudIndices": "ops", "BatchIndices": "ops", "compute_indices": "ops",
     "collate_indices": "ops", "farthest_point_sample": "ops", "ball_query": "ops",
-    "three_nn": "ops", "voxel_select": "ops", "estimate_normals": "ops",
+    "three_nn": "ops", "voxel_select": "ops", "range_select": "ops", "estimate_normals": "ops",
     "csce_loss": "loss", "curvature_suppression": "loss",
 }
 

@@ -35,11 +35,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
-    estimate_normals, voxel_select
+    estimate_normals, range_select, voxel_select
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
-    "prepare_inference", "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
+    "prepare_inference", "select_input", "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
 ]
 
 _SA_SSG = ((32, 32, 64), (64, 64, 128), (128, 128, 256), (256, 256, 512))
@@ -71,8 +71,8 @@ class PointNet2Config:
     use_normals: bool = False
     #: dropout before the last head layer (0 = off; dropout's mask RNG is slow on CPU)
     dropout: float = 0.0
-    #: points the net sees per cloud (training resamples to it; inference voxel-downsamples
-    #: and pads/crops to it)
+    #: points the net sees per cloud (training and inference select them by `sampling`;
+    #: smaller clouds are padded with repeats)
     input_points: int = 4096
     #: rotate each cloud so its gravity-up is the optical frame's up (0, -1, 0) before the
     #: net sees it (train: the sample's up; inference: the caller's up, e.g. an IMU). Step
@@ -80,7 +80,8 @@ class PointNet2Config:
     align_up: bool = True
     #: how a cloud is reduced to input_points, the same in training and inference so the
     #: net sees the neighbourhood densities it was trained on: "random" (uniform over the
-    #: sensor's points, ~0.1 ms) or "voxel" (spatially even, ~1 ms)
+    #: sensor's points, ~0.1 ms), "range" (weights range^2: far treads keep more points,
+    #: ~0.3 ms) or "voxel" (spatially even, ~5 ms)
     sampling: str = "random"
     #: where the step order comes from: "net" (the argmax label is the order, the paper's
     #: labelling) or "height" (any label >= 1 means tread; `order_by_height` numbers the
@@ -95,10 +96,27 @@ def tread_model() -> PointNet2Config:
     return PointNet2Config(num_steps=1, width="lite", use_normals=True, order="height")
 
 
+SAMPLINGS = ("random", "range", "voxel")
+
+
+def select_input(points: np.ndarray, target: int, sampling: str,
+                 rng: np.random.Generator) -> np.ndarray:
+    """(<= target,) sorted int64 indices of the net's input points of a cloud (N, 3) by
+    `sampling` (PointNet2Config.sampling); all of them when N <= target."""
+    n = points.shape[0]
+    if n <= target:
+        return np.arange(n, dtype=np.int64)
+    if sampling == "voxel":
+        return voxel_select(points, target, rng)
+    if sampling == "range":
+        return range_select(points, target, rng)
+    return np.sort(rng.choice(n, target, replace=False))
+
+
 def validate_config(cfg: PointNet2Config) -> None:
     """Raise ValueError naming the first inconsistent field of `cfg`."""
-    if cfg.sampling not in ("random", "voxel"):
-        raise ValueError(f"model.sampling must be 'random' or 'voxel', got {cfg.sampling!r}")
+    if cfg.sampling not in SAMPLINGS:
+        raise ValueError(f"model.sampling must be one of {SAMPLINGS}, got {cfg.sampling!r}")
     if cfg.order not in ("net", "height"):
         raise ValueError(f"model.order must be 'net' or 'height', got {cfg.order!r}")
     if cfg.num_steps < 1:
@@ -288,9 +306,8 @@ def up_alignment(up) -> np.ndarray:
 
 def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
                       rng: np.random.Generator) -> tuple[np.ndarray, CloudIndices]:
-    """Pick the net's `cfg.input_points` points of a raw cloud (N, 3): voxel downsampling
-    tuned to about that count, a random crop to exactly it, or — for smaller clouds — all
-    points padded with random repeats (duplicates are harmless to max-pooling). Returns
+    """Pick the net's `cfg.input_points` points of a raw cloud (N, 3) by `cfg.sampling`
+    (`select_input`), or — for smaller clouds — all points padded with random repeats (duplicates are harmless to max-pooling). Returns
     sel (input_points,) int64 indices into `points` and the CloudIndices of points[sel]."""
     pts = np.asarray(points, dtype=np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -299,10 +316,7 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
     if n == 0:
         raise ValueError("prepare_inference: empty cloud")
     target = cfg.input_points
-    if cfg.sampling == "voxel":
-        sel = voxel_select(pts, target, rng)
-    else:
-        sel = np.sort(rng.choice(n, target, replace=False)) if n > target else np.arange(n)
+    sel = select_input(pts, target, cfg.sampling, rng)
     if sel.shape[0] < target:
         sel = np.concatenate([sel, rng.choice(sel, target - sel.shape[0], replace=True)])
     return sel, compute_indices(pts[sel], cfg)

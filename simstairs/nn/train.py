@@ -24,9 +24,10 @@ import torch
 
 from simstairs.augment import PointSample, build_augmentations, paper_augmentations
 from simstairs.nn.loss import csce_loss
-from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, voxel_select
+from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
-                                    resolve_device, save_checkpoint, tread_model, up_alignment)
+                                    resolve_device, save_checkpoint, select_input, tread_model,
+                                    up_alignment)
 
 
 @dataclass
@@ -87,6 +88,10 @@ class TrainConfig:
     seed: int = 0
     #: continue from out/last.pt when it exists
     resume: bool = True
+    #: start (a fresh run) from this checkpoint's weights, e.g. to fine-tune the shipped
+    #: net on new data or another `model.sampling`; the layers must match model=... ("":
+    #: random init). A resumed run takes out/last.pt instead.
+    init: str = ""
     progress: bool = True
 
 
@@ -158,10 +163,8 @@ def _resample(s: PointSample, n: int, rng: np.random.Generator, sampling: str = 
               ) -> PointSample:
     """`n` points of a sample, chosen as inference chooses them (see PointNet2Config.sampling)."""
     m = len(s.points)
-    if sampling == "voxel" and m > n:
-        sel = voxel_select(s.points, n, rng)
-    else:
-        sel = rng.choice(m, n, replace=m < n)
+    # the net's selection, then (a cloud smaller than n) padded with random repeats
+    sel = select_input(s.points, n, sampling, rng) if m > n else rng.choice(m, n, replace=True)
     return PointSample(points=s.points[sel], labels=s.labels[sel],
                        cls=None if s.cls is None else s.cls[sel],
                        normals=None if s.normals is None else s.normals[sel], up=s.up)
@@ -292,6 +295,18 @@ def _plot_curves(log_path: Path, png: Path) -> None:
     save_figure(fig, png)
 
 
+def _init_weights(model: PointNet2Seg, path: str, device) -> None:
+    """Load the weights of checkpoint `path` into `model`; ValueError naming `init` when a
+    layer is missing or has another shape (another width, num_steps or use_normals)."""
+    src, _, _ = load_checkpoint(path, device)
+    want, have = model.state_dict(), src.state_dict()
+    bad = sorted(k for k in want if k not in have or have[k].shape != want[k].shape)
+    if bad or set(have) - set(want):
+        raise ValueError(f"init={path!r}: its layers do not match model=... (first differing: "
+                         f"{(bad or sorted(set(have) - set(want)))[0]})")
+    model.load_state_dict(have)
+
+
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training; returns the final metrics and paths."""
     from tqdm import tqdm
@@ -326,8 +341,11 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         if "optimizer" in extra:
             opt.load_state_dict(extra["optimizer"])
         start, best = int(extra["epoch"]), float(extra.get("best_val_miou", -1.0))
-    elif log_path.exists():
-        log_path.unlink()
+    else:
+        if log_path.exists():
+            log_path.unlink()
+        if cfg.init:
+            _init_weights(model, cfg.init, device)
     bs = cfg.train.batch_size
     steps_per_epoch = max(1, cfg.data.samples_per_epoch // bs)
     total = cfg.train.epochs * steps_per_epoch
