@@ -13,4 +13,5 @@ data:
 out: runs/train
 seed: 0
 resume: true
+init: ""
 progress: true
