@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from simstairs.modeling.ordering import height_levels, order_by_height, stand_height
+from simstairs.modeling.ordering import height_levels, order_by_height, stand_height, surface_depth
 from simstairs.modeling.synthetic import analytic_stair_cloud
 
 
@@ -83,6 +83,37 @@ def test_floor_called_tread_is_not_a_step():
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
     assert order_by_height(c.points, mask, c.up, stand_tol_m=0)[treads].min() == 2
+
+
+def test_top_floor_strip_called_tread_is_not_a_step():
+    # the floor beyond the top step (1.5 m deep, 3 m wide, at tread 5's height, label 0)
+    # with only its 0.3 m near strip called tread: as shallow as a tread, but its surface
+    # (with tread 5, the same height) is 1.8 m deep
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
+                             rng=np.random.default_rng(8))
+    T = c.T_world_cam
+    pw = c.points @ T[:3, :3].T + T[:3, 3]
+    rng = np.random.default_rng(9)
+    top = np.stack([rng.uniform(1.5, 3.0, 3000), rng.uniform(-1.5, 1.5, 3000),
+                    np.full(3000, 5 * 0.17)], axis=1)
+    pts = np.concatenate([c.points, (top - T[:3, 3]) @ T[:3, :3]])
+    lab = np.concatenate([c.labels, np.zeros(3000, np.int64)])
+    strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
+    treads = lab > 0
+    up = c.up / np.linalg.norm(c.up)
+    # tread 4 (walls on both sides, up to 0.9 m above the stair): its surface is at most its
+    # going (0.3 m; 5-95 % extent, the cells its risers share are left out), the wall
+    # strips at its height do not join it
+    assert 0.15 < surface_depth(pts, np.flatnonzero(lab == 4), up) <= 0.3
+    assert surface_depth(pts, np.flatnonzero(strip), up) > 1.3
+    got = order_by_height(pts, treads | strip, up)
+    # the floor strip is dropped; tread 5 merges with it (same height) and goes too
+    assert np.array_equal(got[lab <= 4], np.where(lab[lab <= 4] > 0, lab[lab <= 4], 0))
+    assert not got[strip].any()
+    off = order_by_height(pts, treads | strip, up, max_surface_depth_m=0)
+    assert off[strip].min() == 5  # without the check the strip is "step 5"
+    # walls, no floor beyond: nothing dropped
+    assert np.array_equal(order_by_height(c.points, c.labels > 0, c.up), c.labels)
 
 
 def test_stand_height_needs_level_ground():

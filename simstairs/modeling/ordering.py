@@ -12,7 +12,7 @@ import numpy as np
 from simstairs.modeling.correction import CAM_UP
 from simstairs.validation import unit_vector
 
-__all__ = ["height_levels", "order_by_height", "stand_height"]
+__all__ = ["height_levels", "order_by_height", "stand_height", "surface_depth"]
 
 
 def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
@@ -56,16 +56,67 @@ def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
     return [np.flatnonzero((piece == j) & near) for j in range(lev.size)]
 
 
+def _horizontal(points: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(N, 2) coordinates of points (N, 3) in a plane perpendicular to unit `u`."""
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    return points @ np.stack([e1, np.cross(u, e1)], axis=1)
+
+
+def _minor_extent_2d(xy: np.ndarray) -> float:
+    """Robust (5-95 %) extent, m, of horizontal coordinates (M, 2) along their minor axis."""
+    xy = xy - xy.mean(axis=0)
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    lo, hi = np.percentile(xy @ vecs[:, 0], [5.0, 95.0])  # eigenvalues ascending
+    return float(hi - lo)
+
+
 def _minor_extent(p: np.ndarray, u: np.ndarray) -> float:
     """Robust (5-95 %) extent, m, of points (M, 3) along the minor axis of their horizontal
     footprint (up `u`): a tread's depth however the stair is yawed."""
-    flat = p - np.outer(p @ u, u)
-    flat = flat - flat.mean(axis=0)
-    _, vecs = np.linalg.eigh(flat.T @ flat)
-    # eigenvalues ascending: column 0 is along u (zero spread), column 1 the minor axis
-    t = flat @ vecs[:, 1]
-    lo, hi = np.percentile(t, [5.0, 95.0])
-    return float(hi - lo)
+    return _minor_extent_2d(_horizontal(p, u))
+
+
+def surface_depth(points: np.ndarray, level: np.ndarray, up: np.ndarray, *,
+                  band_m: float = 0.03, cell_m: float = 0.08, wall_m: float = 0.3) -> float:
+    """Depth, m (`_minor_extent`), of the flat surface a height level belongs to, the net's
+    labels aside. A segmenter often calls only the near strip of the floor beyond the top
+    step (or below the last step of a descent) tread: that strip is as shallow as a tread,
+    the surface it belongs to is not.
+
+    points: (N, 3) m; level: index array of the level's points; up: (3,) unit. The surface:
+    the points within `band_m` of the level's median height, on a horizontal grid of
+    `cell_m` cells, without the cells that also hold points up to `wall_m` above or below
+    the band (walls, risers, stair sides: a wall beside a tread would otherwise join it
+    with a long strip), 8-connected to a cell of the level's own points."""
+    u = unit_vector(up)
+    return _surface_depth(points @ u, _horizontal(points, u), np.asarray(level), band_m,
+                          cell_m, wall_m)
+
+
+def _surface_depth(h: np.ndarray, xy: np.ndarray, level: np.ndarray, band_m: float,
+                   cell_m: float, wall_m: float) -> float:
+    """surface_depth on precomputed heights h (N,) and horizontal coordinates xy (N, 2)."""
+    from scipy import ndimage
+
+    hl = h - float(np.median(h[level]))
+    is_level = np.zeros(h.shape[0], dtype=bool)
+    is_level[level] = True
+    near = np.abs(hl) < wall_m
+    ij = np.floor(xy[near] / cell_m).astype(np.int64)
+    ij -= ij.min(axis=0)
+    in_band = np.abs(hl[near]) < band_m
+    flat = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
+    flat[ij[in_band, 0], ij[in_band, 1]] = True
+    flat[ij[~in_band, 0], ij[~in_band, 1]] = False  # a cell with off-band points: vertical
+    comp, _ = ndimage.label(flat, structure=np.ones((3, 3), dtype=bool))
+    point_comp = comp[ij[:, 0], ij[:, 1]]
+    seeds = np.unique(point_comp[is_level[near] & (point_comp > 0)])
+    if seeds.size == 0:
+        return 0.0
+    keep = np.zeros(int(comp.max()) + 1, dtype=bool)
+    keep[seeds] = True
+    return _minor_extent_2d(xy[near][keep[point_comp] & in_band])
 
 
 def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int = 10,
@@ -109,7 +160,8 @@ def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75) -> float:
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
-                    max_tread_depth_m: float = 0.6) -> np.ndarray:
+                    max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0
+                    ) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -122,7 +174,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`) of the points
          not called tread: the surface the robot stands on, step 0 (0 turns this off);
        - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
-         landing (0 turns this off).
+         landing (0 turns this off);
+       - the lowest or highest level when its flat surface, all points at its height
+         joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
+         whose near strip was called tread (0 turns this off).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance along the camera's
@@ -155,6 +210,13 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m]
     if max_tread_depth_m > 0:
         pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
+    if max_surface_depth_m > 0 and pieces:
+        # only the lowest and the highest level can be the floor a flight starts from or
+        # ends on (a landing between treads is caught by max_tread_depth_m)
+        h_all, xy_all = pts @ u, _horizontal(pts, u)
+        ends = {0, len(pieces) - 1}
+        pieces = [p for j, p in enumerate(pieces) if j not in ends or _surface_depth(
+            h_all, xy_all, idx[p], 0.03, 0.08, 0.3) <= max_surface_depth_m]
     if len(pieces) <= 1:
         if pieces:
             labels[idx[pieces[0]]] = 1
