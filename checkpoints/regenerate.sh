@@ -1,22 +1,32 @@
 #!/usr/bin/env bash
-# Regenerates checkpoints/pointnet2_small.pt (about 80 min on 2 CPU cores):
-# 4000 default-stairs d455 clouds (two seeds), then 24 epochs x 2400 clouds of the `tread`
-# PointNet++ (lite, tread vs non-step from xyz + estimated normals, step order from heights)
-# with the paper's augmentations and CSCE from epoch 9, then the last checkpoint without its
-# optimizer state. The shipped file's log is checkpoints/pointnet2_small.log.csv.
+# Regenerates checkpoints/pointnet2_small.pt (about 2.5 h on 2 CPU cores), in two stages:
+# 1. 4000 default-stairs d455 clouds (seeds 100, 101), 24 epochs x 2400 clouds of the `tread`
+#    PointNet++ (lite, tread vs non-step from xyz + estimated normals, step order from
+#    heights), uniform input sampling, the paper's augmentations, CSCE from epoch 9;
+# 2. 4000 more clouds (seeds 102, 103), then 30 epochs x 2400 clouds over all 8000 started from
+#    stage 1's weights (init=), with range^2 input sampling (model.sampling=range: far treads
+#    keep more of the 4096 points) and CSCE throughout.
+# The last checkpoint is shipped without its optimizer state; its log is
+# checkpoints/pointnet2_small.log.csv (stage 2; stage 1's is pointnet2_small_stage1.log.csv).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-simstairs generate n=2000 out=runs/data/train_d455 workers=2 shard_size=50 keep_depth=false seed=100
-simstairs generate n=2000 out=runs/data/train_d455_b workers=2 shard_size=50 keep_depth=false seed=101
-simstairs train model=tread \
+for s in 100:train_d455 101:train_d455_b 102:train_d455_c 103:train_d455_d; do
+  simstairs generate n=2000 out=runs/data/${s#*:} workers=2 shard_size=50 keep_depth=false seed=${s%%:*}
+done
+simstairs train model=tread model.sampling=random \
   'data.sources=[{path:runs/data/train_d455,weight:1.0},{path:runs/data/train_d455_b,weight:1.0}]' \
   data.val_fraction=0.02 data.samples_per_epoch=2400 train.epochs=24 train.val_every=6 \
   train.csce_switch_epoch=8 out=runs/ship2
+simstairs train model=tread model.sampling=range init=runs/ship2/last.pt \
+  'data.sources=[{path:runs/data/train_d455,weight:1.0},{path:runs/data/train_d455_b,weight:1.0},{path:runs/data/train_d455_c,weight:1.0},{path:runs/data/train_d455_d,weight:1.0}]' \
+  data.val_fraction=0.02 data.samples_per_epoch=2400 train.epochs=30 train.val_every=5 \
+  train.lr=1.5e-3 train.warmup_epochs=0.5 train.csce_switch_epoch=0 out=runs/ship3
 python - <<'PY'
 from simstairs.nn.pointnet2 import load_checkpoint, save_checkpoint
-model, cfg, extra = load_checkpoint("runs/ship2/last.pt")
+model, cfg, extra = load_checkpoint("runs/ship3/last.pt")
 extra.pop("optimizer", None)
 save_checkpoint("checkpoints/pointnet2_small.pt", model, cfg, extra)
 PY
-cp runs/ship2/log.csv checkpoints/pointnet2_small.log.csv
-cp runs/ship2/curves.png docs/pointnet2_small_curves.png
+cp runs/ship2/log.csv checkpoints/pointnet2_small_stage1.log.csv
+cp runs/ship3/log.csv checkpoints/pointnet2_small.log.csv
+cp runs/ship3/curves.png docs/pointnet2_small_curves.png

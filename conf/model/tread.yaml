@@ -1,5 +1,6 @@
 # The shipped recipe: lite PointNet++ that labels tread vs non-step (num_steps 1) from xyz +
-# estimated normals; the step order is read off the tread heights (order: height, see
+# estimated normals, input points drawn with weights range^2 (far treads keep more); the
+# step order is read off the tread heights (order: height, see
 # simstairs.modeling.ordering). Learns far faster on 2 CPU cores than the paper's 17-way
 # order labels (README, "Training"). Schema simstairs.nn.pointnet2.PointNet2Config
 num_steps: 1
@@ -11,5 +12,5 @@ use_normals: true
 dropout: 0.0
 input_points: 4096
 align_up: true
-sampling: random
+sampling: range
 order: height

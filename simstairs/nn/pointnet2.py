@@ -92,8 +92,10 @@ class PointNet2Config:
 
 def tread_model() -> PointNet2Config:
     """The shipped recipe (conf/model/tread.yaml): lite, num_steps 1 (tread vs non-step),
-    estimated normals as features, step order from heights (`order="height"`)."""
-    return PointNet2Config(num_steps=1, width="lite", use_normals=True, order="height")
+    estimated normals as features, range^2 input sampling, step order from heights
+    (`order="height"`)."""
+    return PointNet2Config(num_steps=1, width="lite", use_normals=True, sampling="range",
+                           order="height")
 
 
 SAMPLINGS = ("random", "range", "voxel")
