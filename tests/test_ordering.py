@@ -92,7 +92,6 @@ def test_top_floor_strip_called_tread_is_not_a_step():
     c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
                              rng=np.random.default_rng(8))
     T = c.T_world_cam
-    pw = c.points @ T[:3, :3].T + T[:3, 3]
     rng = np.random.default_rng(9)
     top = np.stack([rng.uniform(1.5, 3.0, 3000), rng.uniform(-1.5, 1.5, 3000),
                     np.full(3000, 5 * 0.17)], axis=1)
