@@ -401,8 +401,8 @@ def range_select(points: np.ndarray, target: int, rng: np.random.Generator,
     A depth camera's points thin out as 1 / range^2 on a surface, so uniform draws leave a
     far tread a handful of points; range^2 weights even that out in part (d455 val views,
     treads under 100 points: median 31 kept of 4096 vs 24 uniform, 39 voxel_select) at
-    ~0.3 ms, where voxel_select needs ~5 ms. Weighted
-    sampling without replacement by Efraimidis-Spirakis keys log(u) / w (largest win).
+    ~0.3 ms, where voxel_select needs ~5 ms. Weighted sampling without replacement by
+    Efraimidis-Spirakis keys log(u) / w (the largest win).
     With N <= target all indices are returned."""
     pts = np.asarray(points)
     n = pts.shape[0]

@@ -39,7 +39,8 @@ from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, comput
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
-    "prepare_inference", "select_input", "predict_labels", "save_checkpoint", "load_checkpoint", "resolve_device",
+    "prepare_inference", "select_input", "predict_labels", "save_checkpoint", "load_checkpoint",
+    "resolve_device",
 ]
 
 _SA_SSG = ((32, 32, 64), (64, 64, 128), (128, 128, 256), (256, 256, 512))
@@ -309,7 +310,8 @@ def up_alignment(up) -> np.ndarray:
 def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
                       rng: np.random.Generator) -> tuple[np.ndarray, CloudIndices]:
     """Pick the net's `cfg.input_points` points of a raw cloud (N, 3) by `cfg.sampling`
-    (`select_input`), or — for smaller clouds — all points padded with random repeats (duplicates are harmless to max-pooling). Returns
+    (`select_input`), or — for smaller clouds — all points padded with random repeats
+    (duplicates are harmless to max-pooling). Returns
     sel (input_points,) int64 indices into `points` and the CloudIndices of points[sel]."""
     pts = np.asarray(points, dtype=np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3:
