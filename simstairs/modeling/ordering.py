@@ -77,25 +77,24 @@ def _minor_extent(p: np.ndarray, u: np.ndarray) -> float:
     return _minor_extent_2d(_horizontal(p, u))
 
 
-def surface_depth(points: np.ndarray, level: np.ndarray, up: np.ndarray, *,
-                  band_m: float = 0.03, cell_m: float = 0.08, wall_m: float = 0.3) -> float:
+def surface_depth(points: np.ndarray, level: np.ndarray, up: np.ndarray, **params) -> float:
     """Depth, m (`_minor_extent`), of the flat surface a height level belongs to, the net's
     labels aside. A segmenter often calls only the near strip of the floor beyond the top
     step (or below the last step of a descent) tread: that strip is as shallow as a tread,
     the surface it belongs to is not.
 
     points: (N, 3) m; level: index array of the level's points; up: (3,) unit. The surface:
-    the points within `band_m` of the level's median height, on a horizontal grid of
-    `cell_m` cells, without the cells that also hold points up to `wall_m` above or below
-    the band (walls, risers, stair sides: a wall beside a tread would otherwise join it
-    with a long strip), 8-connected to a cell of the level's own points."""
+    the points within `band_m` (0.03) of the level's median height, on a horizontal grid of
+    `cell_m` (0.08) cells, without the cells that also hold points up to `wall_m` (0.3)
+    above or below the band (walls, risers, stair sides: a wall beside a tread would
+    otherwise join it with a long strip), 8-connected to a cell of the level's own points.
+    params: band_m, cell_m, wall_m (metres)."""
     u = unit_vector(up)
-    return _surface_depth(points @ u, _horizontal(points, u), np.asarray(level), band_m,
-                          cell_m, wall_m)
+    return _surface_depth(points @ u, _horizontal(points, u), np.asarray(level), **params)
 
 
-def _surface_depth(h: np.ndarray, xy: np.ndarray, level: np.ndarray, band_m: float,
-                   cell_m: float, wall_m: float) -> float:
+def _surface_depth(h: np.ndarray, xy: np.ndarray, level: np.ndarray, band_m: float = 0.03,
+                   cell_m: float = 0.08, wall_m: float = 0.3) -> float:
     """surface_depth on precomputed heights h (N,) and horizontal coordinates xy (N, 2)."""
     from scipy import ndimage
 
@@ -200,7 +199,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if idx.size < min_points:
         return labels
     sub = pts[idx]
-    h = sub @ u
+    h_all = pts @ u
+    h = h_all[idx]
     pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
                                        min_points=min_points) if p.size]
     if stand_tol_m > 0:
@@ -213,10 +213,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if max_surface_depth_m > 0 and pieces:
         # only the lowest and the highest level can be the floor a flight starts from or
         # ends on (a landing between treads is caught by max_tread_depth_m)
-        h_all, xy_all = pts @ u, _horizontal(pts, u)
+        xy_all = _horizontal(pts, u)
         ends = {0, len(pieces) - 1}
-        pieces = [p for j, p in enumerate(pieces) if j not in ends or _surface_depth(
-            h_all, xy_all, idx[p], 0.03, 0.08, 0.3) <= max_surface_depth_m]
+        pieces = [p for j, p in enumerate(pieces)
+                  if j not in ends or _surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
     if len(pieces) <= 1:
         if pieces:
             labels[idx[pieces[0]]] = 1

@@ -300,10 +300,11 @@ def _init_weights(model: PointNet2Seg, path: str, device) -> None:
     layer is missing or has another shape (another width, num_steps or use_normals)."""
     src, _, _ = load_checkpoint(path, device)
     want, have = model.state_dict(), src.state_dict()
-    bad = sorted(k for k in want if k not in have or have[k].shape != want[k].shape)
-    if bad or set(have) - set(want):
+    bad = sorted({k for k in want.keys() | have.keys()
+                  if k not in want or k not in have or have[k].shape != want[k].shape})
+    if bad:
         raise ValueError(f"init={path!r}: its layers do not match model=... (first differing: "
-                         f"{(bad or sorted(set(have) - set(want)))[0]})")
+                         f"{bad[0]})")
     model.load_state_dict(have)
 
 
