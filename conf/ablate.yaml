@@ -25,6 +25,8 @@ train:
   threads: 2
   val_every: 0
   class_weighting: sqrt_inverse
+  small_tread_boost: 1.0
+  small_tread_points: 200
 samples_per_epoch: 400
 rows: [Baseline, NoCor, CSCE, RRS, RRNS, RBS, RGP, RRPG, All]
 augment:

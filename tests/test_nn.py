@@ -409,6 +409,25 @@ def test_csce_equals_ce_before_switch():
     assert torch.allclose(loss1, loss + 2.0 * parts1["cs"])
 
 
+def test_csce_point_weights():
+    lab, nrm, _ = _riser_tread_batch()
+    logits = torch.randn(1, lab.shape[1], 5, dtype=torch.float64)
+    cw = torch.tensor([1.0, 2.0, 2.0, 3.0, 3.0], dtype=torch.float64)
+    plain, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw)
+    ones, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw,
+                        point_weight=torch.ones(lab.shape, dtype=torch.float64))
+    assert torch.allclose(plain, ones, rtol=1e-12)
+    # the exact weighted mean: sum w c_y ce / sum w c_y
+    w = torch.rand(lab.shape, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    got, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw, point_weight=w)
+    ce = -logits[0].log_softmax(-1)[torch.arange(lab.shape[1]), lab[0]]
+    cy = cw[lab[0]]
+    assert math.isclose(float(got), float((w[0] * cy * ce).sum() / (w[0] * cy).sum()),
+                        rel_tol=1e-12)
+    with pytest.raises(ValueError, match="point_weight"):
+        csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, point_weight=w[:, :10])
+
+
 def test_csce_matches_formula():
     lab, nrm, _ = _riser_tread_batch()
     logits = torch.randn(1, lab.shape[1], 5, dtype=torch.float64)

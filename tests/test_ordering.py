@@ -115,6 +115,24 @@ def test_top_floor_strip_called_tread_is_not_a_step():
     assert np.array_equal(order_by_height(c.points, c.labels > 0, c.up), c.labels)
 
 
+def test_step_one_at_stand_height_is_kept_when_mostly_called_tread():
+    # the robot right at an open-riser stair, the floor under it out of view: the points
+    # nearest its foot that the net did not call tread are tread 1's misses (15 %), so
+    # stand_height finds tread 1's height. Tread 1 is still a step: 85 % of the points at its
+    # height are called tread (a floor the robot stands on is mostly not)
+    c = analytic_stair_cloud(noise_m=0.003, floor=False, risers=False, cam_distance_m=0.3,
+                             rng=np.random.default_rng(10))
+    miss = (c.labels == 1) & (np.random.default_rng(11).random(len(c.labels)) < 0.15)
+    mask = (c.labels > 0) & ~miss
+    up = c.up / np.linalg.norm(c.up)
+    tread1_h = float(np.median(c.points[c.labels == 1] @ up))
+    assert abs(stand_height(c.points[~mask], up) - tread1_h) < 0.01
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[mask], c.labels[mask])
+    # without the share check tread 1 is taken for the stand surface and dropped
+    assert not order_by_height(c.points, mask, c.up, stand_max_share=1.01)[c.labels == 1].any()
+
+
 def test_stand_height_needs_level_ground():
     c = analytic_stair_cloud(noise_m=0.002, rng=np.random.default_rng(5))
     up = c.up / np.linalg.norm(c.up)

@@ -13,7 +13,7 @@ from simstairs.dataset.generate import GenerateConfig, run as generate
 from simstairs.dataset.store import SimDataset
 from simstairs.nn.pointnet2 import PointNet2Config, load_checkpoint
 from simstairs.nn.train import (DataConfig, OptimConfig, SourceConfig, TrainConfig, load_data,
-                                train)
+                                small_tread_weights, train)
 from simstairs.sensor.config import sensor_preset
 
 TINY = PointNet2Config(width="lite", npoints=[128, 32, 8, 4], radii=[0.1, 0.2, 0.4, 0.8],
@@ -116,6 +116,28 @@ def test_pointnet2_segmenter_in_predict(sources, tmp_path):
     with pytest.raises(SegmenterError, match="no such file"):
         predict(PredictConfig(input=str(sim), segmenter="pointnet2",
                               checkpoint=str(tmp_path / "nope.pt"), out=str(tmp_path / "x.json")))
+
+
+def test_small_tread_weights(sources, tmp_path):
+    # cloud 0: non-step, tread 1 with 400 points, tread 2 with 30, one unlabelled point;
+    # cloud 1: tread 3 with 3 points (capped at the boost)
+    lab = np.zeros((2, 500), np.int64)
+    lab[0, :400], lab[0, 400:430], lab[0, 499] = 1, 2, -1
+    lab[1, :3] = 3
+    w = small_tread_weights(lab, boost=4.0, ref_points=300)
+    assert np.all(w[0, :400] == 1.0) and np.all(w[0, 430:] == 1.0)
+    assert np.allclose(w[0, 400:430], np.sqrt(300 / 30))
+    assert np.all(w[1, :3] == 4.0) and np.all(w[1, 3:] == 1.0)
+    assert np.all(small_tread_weights(lab, 1.0, 300) == 1.0)
+    with pytest.raises(ValueError, match="small_tread_boost"):
+        small_tread_weights(lab, 0.5, 300)
+    # a run with the boost on trains (the weights reach the loss) and logs a finite loss
+    sim, real = sources
+    cfg = _cfg(tmp_path, sim, real, epochs=1)
+    cfg.train.small_tread_boost, cfg.train.small_tread_points = 3.0, 100
+    train(cfg)
+    rows = list(csv.DictReader(open(tmp_path / "log.csv")))
+    assert np.isfinite(float(rows[0]["train_loss"]))
 
 
 def test_bad_training_config(sources, tmp_path):

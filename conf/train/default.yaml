@@ -11,3 +11,5 @@ device: auto
 threads: 2
 val_every: 1
 class_weighting: sqrt_inverse
+small_tread_boost: 1.0
+small_tread_points: 200

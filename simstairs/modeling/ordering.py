@@ -156,11 +156,19 @@ def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75) -> float:
     return float(np.median(gaps))
 
 
+def _level_share(h_all: np.ndarray, h_level: np.ndarray, band_m: float = 0.03) -> float:
+    """Share of all points within `band_m` of a level's median height that are the level's
+    own (tread-called) points. h_all: (N,) heights of the cloud; h_level: (M,) the level's."""
+    hm = float(np.median(h_level))
+    in_band = int(np.count_nonzero(np.abs(h_all - hm) < band_m))
+    return float(np.count_nonzero(np.abs(h_level - hm) < band_m)) / max(in_band, 1)
+
+
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
-                    max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0
-                    ) -> np.ndarray:
+                    max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
+                    stand_max_share: float = 0.75) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -207,7 +215,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         # not from all points: close to a stair, the nearest level points are tread 1's
         h0 = stand_height(pts[~mask], u, stand_frac)
         if h0 is not None:
-            pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m]
+            pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m
+                      or _level_share(h_all, h[p]) >= stand_max_share]
     if max_tread_depth_m > 0:
         pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
     if max_surface_depth_m > 0 and pieces:

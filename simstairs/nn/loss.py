@@ -57,14 +57,18 @@ def curvature_suppression(probs: torch.Tensor, labels: torch.Tensor, normals: to
 
 def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor, epoch: int,
               switch_epoch: int, lambda_cs: float = 1.0, ignore_index: int = -1,
-              class_weight: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+              class_weight: torch.Tensor | None = None, point_weight: torch.Tensor | None = None
+              ) -> tuple[torch.Tensor, dict[str, float]]:
     """The CSCE loss of the module docstring.
 
     logits (B, N, C = K+1); labels (B, N) long in 0..K (ignore_index = unlabelled/padding);
     normals (B, N, 3) per-point normals (exact or estimated; NaN rows are skipped);
     epoch: current epoch (0-based); switch_epoch: n (k = 1 from epoch n on);
     lambda_cs: weight of L_cs. class_weight: optional (C,) per-class CE weights (L_ce is then
-    the weighted mean, as torch's cross_entropy defines it). Returns (loss, parts) with parts = {"ce", "cs", "k", "loss"}
+    the weighted mean, as torch's cross_entropy defines it). point_weight: optional (B, N)
+    per-point CE weights w_bj >= 0 on top: L_ce = sum w_bj c_y ce_bj / sum w_bj c_y over the
+    labelled points (c_y the class weight, 1 without class_weight), so all-ones point weights
+    give exactly the unweighted-by-point L_ce. Returns (loss, parts) with parts = {"ce", "cs", "k", "loss"}
     as python floats (cs is computed, without gradient, before the switch too, for logging).
     Before epoch n the loss is exactly L_ce.
     """
@@ -74,8 +78,19 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     c = logits.shape[-1]
     labels = labels.long()
     valid = labels != ignore_index
-    ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
-                         ignore_index=ignore_index)
+    if point_weight is None:
+        ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
+                             ignore_index=ignore_index)
+    else:
+        if point_weight.shape != labels.shape:
+            raise ValueError(f"csce_loss: point_weight {tuple(point_weight.shape)} does not "
+                             f"match labels {tuple(labels.shape)}")
+        per = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
+                              ignore_index=ignore_index, reduction="none")
+        y = labels.reshape(-1).clamp(0, c - 1)
+        cy = class_weight[y] if class_weight is not None else torch.ones_like(per)
+        w = point_weight.reshape(-1).to(per.dtype) * valid.reshape(-1)
+        ce = (per * w).sum() / (cy * w).sum().clamp_min(1e-12)
     k = 1 if epoch >= switch_epoch else 0
     if k:
         cs = curvature_suppression(logits.float().softmax(dim=-1), labels, normals, valid)

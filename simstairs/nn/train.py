@@ -69,6 +69,12 @@ class OptimConfig:
     #: Step points are a few percent of a robot's view (the floor dominates): unweighted CE
     #: first collapses to class 0 and needs many more steps to leave it.
     class_weighting: str = "sqrt_inverse"
+    #: extra CE weight on the points of treads with few points in the net's input: a tread
+    #: with n < small_tread_points points weighs min(small_tread_boost,
+    #: sqrt(small_tread_points / n)) per point (1.0: off). Far treads hold 30-60 of the
+    #: 4096 points and are most of what the net misses (README, "where it fails").
+    small_tread_boost: float = 1.0
+    small_tread_points: int = 200
 
 
 @dataclass
@@ -186,6 +192,25 @@ def make_batch(samples: list[PointSample], mcfg: PointNet2Config, device):
         # inference (predict_labels); the exact normals only drive the CSCE loss
         feats = t(np.stack([estimate_normals(x) for x in xyz]))
     return t(xyz), t(lab), t(nrm), feats, idx
+
+
+def small_tread_weights(labels: np.ndarray, boost: float, ref_points: int) -> np.ndarray:
+    """(B, N) float32 per-point CE weights from paper labels (B, N) (0 non-step, k >= 1 step,
+    < 0 unlabelled): a point of step k whose cloud holds n_k < ref_points points of k weighs
+    min(boost, sqrt(ref_points / n_k)); every other point 1 (see OptimConfig)."""
+    if boost < 1.0 or ref_points < 1:
+        raise ValueError(f"train.small_tread_boost must be >= 1 and small_tread_points >= 1, "
+                         f"got {boost!r} and {ref_points!r}")
+    w = np.ones(labels.shape, dtype=np.float32)
+    if boost == 1.0:
+        return w
+    for b, lab in enumerate(labels):
+        steps = np.where(lab > 0, lab, 0).astype(np.int64)
+        n = np.bincount(steps, minlength=1).astype(np.float64)
+        per_step = np.minimum(boost, np.sqrt(ref_points / np.maximum(n, 1.0)))
+        per_step[0] = 1.0
+        w[b] = np.maximum(per_step[steps], 1.0)
+    return w
 
 
 def class_weights(train_sets: list[list[Cloud]], num_steps: int, mode: str) -> np.ndarray | None:
@@ -370,12 +395,18 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                     s = _as_sample(c)
                 batch.append(_resample(s, cfg.model.input_points, rng, cfg.model.sampling))
             xyz, lab, nrm, feats, idx = make_batch(batch, cfg.model, device)
+            pw = None
+            if cfg.train.small_tread_boost != 1.0:
+                # from the paper labels before make_batch clips them to num_steps (tread: 1)
+                pw = torch.from_numpy(small_tread_weights(
+                    np.stack([s.labels for s in batch]), cfg.train.small_tread_boost,
+                    cfg.train.small_tread_points)).to(device)
             for g in opt.param_groups:
                 g["lr"] = _lr_at(epoch * steps_per_epoch + step, total, warm, cfg.train.lr)
             logits = model(xyz, idx, feats)
             switch = cfg.train.csce_switch_epoch if cfg.train.loss == "csce" else 10**9
             loss, parts = csce_loss(logits, lab, nrm, epoch, switch, cfg.train.csce_lambda,
-                                    class_weight=cw_t)
+                                    class_weight=cw_t, point_weight=pw)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
