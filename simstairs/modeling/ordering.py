@@ -179,7 +179,11 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     1. Height levels: `height_levels` of h = p . up over the tread points (histogram modes
        `min_sep_m` apart, smoothing `sigma_m`); a level is one tread, except
        - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`) of the points
-         not called tread: the surface the robot stands on, step 0 (0 turns this off);
+         not called tread: the surface the robot stands on, step 0 (0 turns this off),
+         unless the level holds at least `stand_max_share` of all points within 3 cm of
+         its height (`_level_share`): a floor the robot stands on extends far beyond what
+         is called tread; a tread 1 whose few missed points are all the level ground near
+         the robot (floor under it out of view) is mostly called tread;
        - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
          landing (0 turns this off);
        - the lowest or highest level when its flat surface, all points at its height
