@@ -131,13 +131,18 @@ def test_small_tread_weights(sources, tmp_path):
     assert np.all(small_tread_weights(lab, 1.0, 300) == 1.0)
     with pytest.raises(ValueError, match="small_tread_boost"):
         small_tread_weights(lab, 0.5, 300)
-    # a run with the boost on trains (the weights reach the loss) and logs a finite loss
+    # the same one-epoch run with and without the boost: the weights reach the loss
     sim, real = sources
-    cfg = _cfg(tmp_path, sim, real, epochs=1)
-    cfg.train.small_tread_boost, cfg.train.small_tread_points = 3.0, 100
-    train(cfg)
-    rows = list(csv.DictReader(open(tmp_path / "log.csv")))
-    assert np.isfinite(float(rows[0]["train_loss"]))
+    ce = []
+    for name, boost in (("off", 1.0), ("on", 3.0)):
+        cfg = _cfg(tmp_path / name, sim, real, epochs=1)
+        cfg.train.small_tread_boost, cfg.train.small_tread_points = boost, 100
+        train(cfg)
+        ce.append(float(next(csv.DictReader(open(tmp_path / name / "log.csv")))["train_ce"]))
+    assert np.isfinite(ce).all() and ce[0] != ce[1]
+    cfg.train.small_tread_boost = 0.5
+    with pytest.raises(ValueError, match="small_tread_boost"):
+        train(cfg)
 
 
 def test_bad_training_config(sources, tmp_path):

@@ -68,9 +68,9 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     the weighted mean, as torch's cross_entropy defines it). point_weight: optional (B, N)
     per-point CE weights w_bj >= 0 on top: L_ce = sum w_bj c_y ce_bj / sum w_bj c_y over the
     labelled points (c_y the class weight, 1 without class_weight), so all-ones point weights
-    give exactly the unweighted-by-point L_ce. Returns (loss, parts) with parts = {"ce", "cs", "k", "loss"}
-    as python floats (cs is computed, without gradient, before the switch too, for logging).
-    Before epoch n the loss is exactly L_ce.
+    give exactly the L_ce without them. Returns (loss, parts) with parts = {"ce", "cs", "k",
+    "loss"} as python floats (cs is computed, without gradient, before the switch too, for
+    logging). Before epoch n the loss is exactly L_ce.
     """
     if logits.dim() != 3 or labels.shape != logits.shape[:2] or normals.shape != (*logits.shape[:2], 3):
         raise ValueError(f"csce_loss: logits {tuple(logits.shape)}, labels {tuple(labels.shape)}, "

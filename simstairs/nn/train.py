@@ -339,6 +339,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
     if cfg.train.loss not in ("ce", "csce"):
         raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
+    small_tread_weights(np.zeros((1, 1), np.int64), cfg.train.small_tread_boost,
+                        cfg.train.small_tread_points)  # a bad boost fails before any work
     torch.set_num_threads(max(1, cfg.train.threads))
     device = resolve_device(cfg.train.device)
     out = Path(cfg.out)
