@@ -10,6 +10,7 @@ data:
     - {path: dataset, weight: 1.0, max_samples: 0}
   val_fraction: 0.1
   samples_per_epoch: 512
+  min_tread_points: 0
 out: runs/train
 seed: 0
 resume: true

@@ -13,7 +13,7 @@ from simstairs.dataset.generate import GenerateConfig, run as generate
 from simstairs.dataset.store import SimDataset
 from simstairs.nn.pointnet2 import PointNet2Config, load_checkpoint
 from simstairs.nn.train import (DataConfig, OptimConfig, SourceConfig, TrainConfig, load_data,
-                                small_tread_weights, train)
+                                drop_sparse_treads, small_tread_weights, train)
 from simstairs.sensor.config import sensor_preset
 
 TINY = PointNet2Config(width="lite", npoints=[128, 32, 8, 4], radii=[0.1, 0.2, 0.4, 0.8],
@@ -116,6 +116,28 @@ def test_pointnet2_segmenter_in_predict(sources, tmp_path):
     with pytest.raises(SegmenterError, match="no such file"):
         predict(PredictConfig(input=str(sim), segmenter="pointnet2",
                               checkpoint=str(tmp_path / "nope.pt"), out=str(tmp_path / "x.json")))
+
+
+def test_sparse_treads_become_non_step(sources):
+    lab = np.array([0] * 5 + [1] * 40 + [2] * 10 + [3] * 30 + [-1] * 2, dtype=np.int16)
+    got = drop_sparse_treads(lab, 30)
+    assert got.dtype == lab.dtype
+    assert np.array_equal(got, np.where(lab == 2, 0, lab))  # only tread 2 (10 points) goes
+    sim, real = sources
+    srcs = [SourceConfig(str(sim)), SourceConfig(str(real))]
+    plain, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34), seed=0)
+    kept, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34, min_tread_points=300),
+                        seed=0)
+    dropped = 0
+    for a, b in zip((c for s in plain for c in s), (c for s in kept for c in s)):
+        counts = np.bincount(np.maximum(a.labels, 0))
+        sparse = np.isin(a.labels, [k for k in range(1, counts.size) if 0 < counts[k] < 300])
+        assert np.all(b.labels[sparse] == 0)  # treads under 300 points: non-step
+        assert np.array_equal(b.labels[~sparse], a.labels[~sparse])  # the rest as it was
+        dropped += int(sparse.any())
+    assert dropped > 0  # the threshold did drop some tread
+    with pytest.raises(ValueError, match="data.min_tread_points"):
+        load_data(DataConfig(sources=srcs, min_tread_points=-1), seed=0)
 
 
 def test_small_tread_weights(sources, tmp_path):

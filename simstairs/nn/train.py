@@ -15,7 +15,7 @@ import csv
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,10 @@ class DataConfig:
     #: fraction of every source held out for validation (a fixed, seeded split)
     val_fraction: float = 0.1
     samples_per_epoch: int = 512
+    #: treads with fewer points than this in a cloud are labelled non-step (0: off), as the
+    #: paper labels ambiguous steps and as eval's truth counts a tread (from 30 points):
+    #: otherwise the net learns to call 10-29-point far treads tread, which score as FP
+    min_tread_points: int = 0
 
 
 @dataclass
@@ -141,10 +145,21 @@ def _load_source(i: int, src: SourceConfig) -> list[Cloud]:
     return out
 
 
+def drop_sparse_treads(labels: np.ndarray, min_points: int) -> np.ndarray:
+    """Paper labels (N,) with every step k of fewer than `min_points` points set to 0."""
+    lab = np.asarray(labels)
+    steps = np.where(lab > 0, lab, 0).astype(np.int64)
+    sparse = np.bincount(steps) < min_points
+    sparse[0] = False
+    return np.where(sparse[steps], 0, lab).astype(lab.dtype)
+
+
 def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[Cloud]]]:
     """(train, val) clouds per source; the split is fixed by `seed`."""
     if not cfg.sources:
         raise ValueError("data.sources is empty")
+    if cfg.min_tread_points < 0:
+        raise ValueError(f"data.min_tread_points must be >= 0, got {cfg.min_tread_points}")
     if not 0 <= cfg.val_fraction < 1:
         raise ValueError(f"data.val_fraction must be in [0, 1), got {cfg.val_fraction}")
     train, val = [], []
@@ -152,6 +167,9 @@ def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[
         if src.weight < 0:
             raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
         clouds = _load_source(i, src)
+        if cfg.min_tread_points > 0:
+            clouds = [replace(c, labels=drop_sparse_treads(c.labels, cfg.min_tread_points))
+                      for c in clouds]
         perm = np.random.default_rng([seed, 7, i]).permutation(len(clouds))
         n_val = int(round(cfg.val_fraction * len(clouds)))
         val.append([clouds[j] for j in perm[:n_val]])
