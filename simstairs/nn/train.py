@@ -48,8 +48,9 @@ class DataConfig:
     val_fraction: float = 0.1
     samples_per_epoch: int = 512
     #: treads with fewer points than this in a cloud are labelled non-step (0: off), as the
-    #: paper labels ambiguous steps and as eval's truth counts a tread (from 30 points):
-    #: otherwise the net learns to call 10-29-point far treads tread, which score as FP
+    #: paper labels ambiguous steps and as eval's truth counts a tread (from 30 points), so
+    #: that 10-29-point far treads are not learnt as tread (an FP in eval); as a fine-tune of
+    #: the shipped net it did not help (README, "Shipped checkpoint")
     min_tread_points: int = 0
 
 
