@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates checkpoints/pointnet2_small.pt (about 3.3 h on 2 CPU cores), in three stages:
+# Regenerates checkpoints/pointnet2_small.pt (about 3.5 h on 2 CPU cores), in three stages:
 # 1. 4000 default-stairs d455 clouds (seeds 100, 101), 24 epochs x 2400 clouds of the `tread`
 #    PointNet++ (lite, tread vs non-step from xyz + estimated normals, step order from
 #    heights), uniform input sampling, the paper's augmentations, CSCE from epoch 9;
