@@ -156,10 +156,11 @@ def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75) -> float:
     return float(np.median(gaps))
 
 
-def _level_share(h_all: np.ndarray, h_level: np.ndarray, band_m: float = 0.03) -> float:
-    """Share of all points within `band_m` of a level's median height that are the level's
-    own (tread-called) points. h_all: (N,) heights of the cloud; h_level: (M,) the level's."""
-    hm = float(np.median(h_level))
+def _level_share(h_all: np.ndarray, h_level: np.ndarray, hm: float,
+                 band_m: float = 0.03) -> float:
+    """Share of all points within `band_m` of a level's median height `hm` that are the
+    level's own (tread-called) points. h_all: (N,) heights of the cloud; h_level: (M,) the
+    level's."""
     in_band = int(np.count_nonzero(np.abs(h_all - hm) < band_m))
     return float(np.count_nonzero(np.abs(h_level - hm) < band_m)) / max(in_band, 1)
 
@@ -219,8 +220,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         # not from all points: close to a stair, the nearest level points are tread 1's
         h0 = stand_height(pts[~mask], u, stand_frac)
         if h0 is not None:
-            pieces = [p for p in pieces if abs(float(np.median(h[p])) - h0) > stand_tol_m
-                      or _level_share(h_all, h[p]) >= stand_max_share]
+            def stands_on(p: np.ndarray) -> bool:
+                hm = float(np.median(h[p]))
+                return (abs(hm - h0) <= stand_tol_m
+                        and _level_share(h_all, h[p], hm) < stand_max_share)
+
+            pieces = [p for p in pieces if not stands_on(p)]
     if max_tread_depth_m > 0:
         pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
     if max_surface_depth_m > 0 and pieces:

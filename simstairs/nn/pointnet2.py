@@ -311,8 +311,8 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
                       rng: np.random.Generator) -> tuple[np.ndarray, CloudIndices]:
     """Pick the net's `cfg.input_points` points of a raw cloud (N, 3) by `cfg.sampling`
     (`select_input`), or — for smaller clouds — all points padded with random repeats
-    (duplicates are harmless to max-pooling). Returns
-    sel (input_points,) int64 indices into `points` and the CloudIndices of points[sel]."""
+    (duplicates are harmless to max-pooling). Returns sel (input_points,) int64 indices
+    into `points` and the CloudIndices of points[sel]."""
     pts = np.asarray(points, dtype=np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must have shape (N, 3), got {pts.shape}")

@@ -146,11 +146,18 @@ def _load_source(i: int, src: SourceConfig) -> list[Cloud]:
     return out
 
 
+def _step_counts(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(steps (N,) int64: the paper labels with unlabelled (< 0) as 0, counts: points per
+    step number, index 0 the non-step and unlabelled points)."""
+    steps = np.where(labels > 0, labels, 0).astype(np.int64)
+    return steps, np.bincount(steps, minlength=1)
+
+
 def drop_sparse_treads(labels: np.ndarray, min_points: int) -> np.ndarray:
     """Paper labels (N,) with every step k of fewer than `min_points` points set to 0."""
     lab = np.asarray(labels)
-    steps = np.where(lab > 0, lab, 0).astype(np.int64)
-    sparse = np.bincount(steps) < min_points
+    steps, counts = _step_counts(lab)
+    sparse = counts < min_points
     sparse[0] = False
     return np.where(sparse[steps], 0, lab).astype(lab.dtype)
 
@@ -217,19 +224,22 @@ def small_tread_weights(labels: np.ndarray, boost: float, ref_points: int) -> np
     """(B, N) float32 per-point CE weights from paper labels (B, N) (0 non-step, k >= 1 step,
     < 0 unlabelled): a point of step k whose cloud holds n_k < ref_points points of k weighs
     min(boost, sqrt(ref_points / n_k)); every other point 1 (see OptimConfig)."""
-    if boost < 1.0 or ref_points < 1:
-        raise ValueError(f"train.small_tread_boost must be >= 1 and small_tread_points >= 1, "
-                         f"got {boost!r} and {ref_points!r}")
+    _check_small_tread(boost, ref_points)
     w = np.ones(labels.shape, dtype=np.float32)
     if boost == 1.0:
         return w
     for b, lab in enumerate(labels):
-        steps = np.where(lab > 0, lab, 0).astype(np.int64)
-        n = np.bincount(steps, minlength=1).astype(np.float64)
-        per_step = np.minimum(boost, np.sqrt(ref_points / np.maximum(n, 1.0)))
+        steps, n = _step_counts(lab)
+        per_step = np.clip(np.sqrt(ref_points / np.maximum(n, 1.0)), 1.0, boost)
         per_step[0] = 1.0
-        w[b] = np.maximum(per_step[steps], 1.0)
+        w[b] = per_step[steps]
     return w
+
+
+def _check_small_tread(boost: float, ref_points: int) -> None:
+    if boost < 1.0 or ref_points < 1:
+        raise ValueError(f"train.small_tread_boost must be >= 1 and small_tread_points >= 1, "
+                         f"got {boost!r} and {ref_points!r}")
 
 
 def class_weights(train_sets: list[list[Cloud]], num_steps: int, mode: str) -> np.ndarray | None:
@@ -358,8 +368,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
     if cfg.train.loss not in ("ce", "csce"):
         raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
-    small_tread_weights(np.zeros((1, 1), np.int64), cfg.train.small_tread_boost,
-                        cfg.train.small_tread_points)  # a bad boost fails before any work
+    _check_small_tread(cfg.train.small_tread_boost, cfg.train.small_tread_points)
     torch.set_num_threads(max(1, cfg.train.threads))
     device = resolve_device(cfg.train.device)
     out = Path(cfg.out)
