@@ -162,3 +162,60 @@ def test_oracle_height_segmenter():
     assert np.array_equal(got, c.labels)  # an ideal staircase: the truth order
     with pytest.raises(SegmenterError, match="needs ground-truth labels"):
         seg(c.points, up=c.up)
+
+
+def _world(c, pts=None):
+    T = c.T_world_cam
+    return (c.points if pts is None else pts) @ T[:3, :3].T + T[:3, 3]
+
+
+def _to_cam(c, pw):
+    T = c.T_world_cam
+    return (pw - T[:3, 3]) @ T[:3, :3]
+
+
+@pytest.mark.parametrize("approach, yaw_deg", [("ascending", 0.0), ("ascending", 35.0),
+                                               ("descending", 20.0)])
+def test_robot_standing_on_a_tread(approach, yaw_deg):
+    # the robot on tread 3 (camera above its centre, 0.5 m up), looking along the stair:
+    # its own tread and the ones behind it (below when ascending, above when descending)
+    # are the truth's step 0; the next tread ahead is step 1
+    sgn = 1.0 if approach == "ascending" else -1.0
+    c = analytic_stair_cloud(approach=approach, num_steps=6, floor=False, noise_m=0.003,
+                             cam_distance_m=-2.5 * 0.30, cam_height_m=sgn * 3 * 0.17 + 0.5,
+                             yaw_deg=yaw_deg, rng=np.random.default_rng(12))
+    ahead = c.labels >= 4
+    mask = c.labels > 0
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[ahead], c.labels[ahead] - 3)
+    assert not got[~ahead].any()
+    # the own-tread check off: tread 3 (or 1 when descending) is taken for a step
+    off = order_by_height(c.points, mask, c.up, own_margin_m=None)
+    assert off[c.labels == 3].min() >= 1
+
+
+def test_level_far_beyond_the_flight_is_dropped():
+    # a flat top (a box, a table: 0.3 m deep, level, called tread) one rise above tread 5
+    # but 2 m further on: no stair runs 2 m per step
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, rng=np.random.default_rng(13))
+    rng = np.random.default_rng(14)
+    top = np.stack([rng.uniform(3.4, 3.7, 1400), rng.uniform(-0.5, 0.5, 1400),
+                    np.full(1400, 6 * 0.17)], axis=1)
+    pts = np.concatenate([c.points, _to_cam(c, top)])
+    lab = np.concatenate([c.labels, np.zeros(1400, np.int64)])
+    box = np.r_[np.zeros(len(c.points), bool), np.ones(1400, bool)]
+    got = order_by_height(pts, (lab > 0) | box, c.up)
+    assert np.array_equal(got, lab)
+    assert order_by_height(pts, (lab > 0) | box, c.up, max_run_m=0)[box].min() == 6
+
+
+def test_tread_beyond_a_mid_landing_is_kept():
+    # treads 1-3, a 1.6 m mid landing (rise 4, not called tread), tread 5 beyond it: tread 3
+    # to tread 5 is 1.9 m over two numbers, a plausible run
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, rng=np.random.default_rng(15))
+    pw = _world(c)
+    keep = c.labels != 4
+    pw, lab = pw[keep], c.labels[keep]
+    pw[lab == 5, 0] += 1.3
+    got = order_by_height(_to_cam(c, pw), lab > 0, c.up)
+    assert np.array_equal(got, lab)

@@ -165,11 +165,56 @@ def _level_share(h_all: np.ndarray, h_level: np.ndarray, hm: float,
     return float(np.count_nonzero(np.abs(h_level - hm) < band_m)) / max(in_band, 1)
 
 
+def _going_axis(xy_levels: list[np.ndarray]) -> np.ndarray | None:
+    """Unit horizontal axis (2,) along which the treads are shallow: the minor eigenvector
+    of the summed scatter of each level's footprint about its own mean (a tread is longer
+    across the stair than along it; summing over levels lets the large treads decide).
+    None for a degenerate (isotropic) scatter."""
+    S = sum((q - q.mean(axis=0)).T @ (q - q.mean(axis=0)) for q in xy_levels)
+    vals, vecs = np.linalg.eigh(S)
+    return None if vals[1] <= 1.05 * vals[0] else vecs[:, 0]
+
+
+def _own_level(xy_levels: list[np.ndarray], margin_m: float) -> int | None:
+    """Index of the one level whose footprint, along `_going_axis` (2-98 % extent widened
+    by `margin_m`), holds the camera's foot (the horizontal origin): the tread the robot
+    stands on. None when no level or more than one does."""
+    a = _going_axis(xy_levels)
+    if a is None:
+        return None
+    own = []
+    for j, q in enumerate(xy_levels):
+        lo, hi = np.percentile(q @ a, [2.0, 98.0])
+        if lo - margin_m <= 0.0 <= hi + margin_m:
+            own.append(j)
+    return own[0] if len(own) == 1 else None
+
+
+def _drop_far_ends(cxy: np.ndarray, numbers: np.ndarray, max_run_m: float) -> np.ndarray:
+    """(K,) bool keep-mask over levels in step order: the first / last level is dropped when
+    its horizontal centre distance to its neighbour (cxy (K, 2) m) per step number exceeds
+    `max_run_m`."""
+    run = np.linalg.norm(np.diff(cxy, axis=0), axis=1) / np.diff(numbers)
+    keep = np.ones(cxy.shape[0], dtype=bool)
+    keep[0] = run[0] <= max_run_m
+    keep[-1] &= run[-1] <= max_run_m
+    return keep
+
+
+def _numbers(level_h: np.ndarray) -> np.ndarray:
+    """Step numbers of levels in step order from their heights (m): 1, then each next
+    max(1, round(|dh| / `_rise`)) on."""
+    gaps = np.abs(np.diff(level_h))
+    rise = _rise(gaps)
+    return np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
+
+
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
                     max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
-                    stand_max_share: float = 0.75) -> np.ndarray:
+                    stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
+                    max_run_m: float = 1.2) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -194,10 +239,19 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance along the camera's
        horizontal forward), descending otherwise.
+       The robot's own tread (on a stair): the one level whose footprint along the going
+       axis (`_own_level`, widened by `own_margin_m`; None turns this off) holds the
+       camera's foot. It is step 0, as are the levels on its far side (below it when
+       ascending, above when descending: behind the robot, the truth's step 0 too); with
+       levels on one side of it only, that side sets the direction.
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
        truth labels do.
+    4. The first or last level is dropped when its horizontal centre distance to its
+       neighbour per number exceeds `max_run_m` (0 turns this off): no stair has such
+       a run (goings <= 0.4 m; a mid landing, <= 1.6 m deep in the generator, uses up a
+       number); such a level is a flat top of something else, and it wrecks the depth.
     Fewer than `min_points` tread points: all 0.
     """
     pts = np.asarray(points, dtype=np.float64)
@@ -236,9 +290,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         pieces = [p for j, p in enumerate(pieces)
                   if j not in ends or _surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
     if len(pieces) <= 1:
-        if pieces:
-            labels[idx[pieces[0]]] = 1
-        return labels
+        return _one_or_none(labels, idx, pieces)
     fwd = np.array([0.0, 0.0, 1.0]) - u[2] * u  # the optical axis, horizontal
     fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-9)  # (looking straight down: any axis)
     level_h = np.array([np.median(h[p]) for p in pieces])  # increasing (split order)
@@ -246,10 +298,33 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     w = np.array([p.size for p in pieces], dtype=np.float64)
     dh, ds = level_h - np.average(level_h, weights=w), level_s - np.average(level_s, weights=w)
     ascending = float(np.sum(w * dh * ds)) >= 0.0
+    xy = _horizontal(sub, u)
+    own = None if own_margin_m is None else _own_level([xy[p] for p in pieces], own_margin_m)
+    if own is not None:
+        above, below = level_h > level_h[own], level_h < level_h[own]
+        if above.any() != below.any():
+            ascending = bool(above.any())
+        keep = above if ascending else below
+        pieces, level_h = [p for p, k in zip(pieces, keep) if k], level_h[keep]
+        if len(pieces) <= 1:
+            return _one_or_none(labels, idx, pieces)
     order = np.arange(len(pieces)) if ascending else np.arange(len(pieces))[::-1]
-    gaps = np.abs(np.diff(level_h[order]))
-    rise = _rise(gaps)
-    numbers = np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
+    numbers = _numbers(level_h[order])
+    if max_run_m > 0:
+        cxy = np.array([np.median(xy[pieces[j]], axis=0) for j in order])
+        keep = _drop_far_ends(cxy, numbers, max_run_m)
+        if not keep.all():
+            order = order[keep]
+            if order.size <= 1:
+                return _one_or_none(labels, idx, [pieces[j] for j in order])
+            numbers = _numbers(level_h[order])
     for number, j in zip(numbers.astype(np.int64), order):
         labels[idx[pieces[j]]] = min(int(number), np.iinfo(np.int16).max)
+    return labels
+
+
+def _one_or_none(labels: np.ndarray, idx: np.ndarray, pieces: list[np.ndarray]) -> np.ndarray:
+    """labels with the single remaining level (if any) numbered 1."""
+    if pieces:
+        labels[idx[pieces[0]]] = 1
     return labels
