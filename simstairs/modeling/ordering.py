@@ -193,7 +193,8 @@ def _own_level(xy_levels: list[np.ndarray], margin_m: float) -> int | None:
 def _drop_far_ends(cxy: np.ndarray, numbers: np.ndarray, max_run_m: float) -> np.ndarray:
     """(K,) bool keep-mask over levels in step order: the first / last level is dropped when
     its horizontal centre distance to its neighbour (cxy (K, 2) m) per step number exceeds
-    `max_run_m`."""
+    `max_run_m`. Of two levels that far apart both go: which is the stair is not known,
+    and keeping the larger was measured worse (more misplaced first treads)."""
     run = np.linalg.norm(np.diff(cxy, axis=0), axis=1) / np.diff(numbers)
     keep = np.ones(cxy.shape[0], dtype=bool)
     keep[0] = run[0] <= max_run_m
