@@ -219,3 +219,21 @@ def test_tread_beyond_a_mid_landing_is_kept():
     pw[lab == 5, 0] += 1.3
     got = order_by_height(_to_cam(c, pw), lab > 0, c.up)
     assert np.array_equal(got, lab)
+
+
+@pytest.mark.parametrize("approach", ["ascending", "descending"])
+def test_robot_on_a_tread_not_called_tread(approach):
+    # as above, but the robot's own tread 3 is not called tread (the net's step 0): no level
+    # holds the camera's foot; stand_height (its points near the foot) splits the flight
+    sgn = 1.0 if approach == "ascending" else -1.0
+    c = analytic_stair_cloud(approach=approach, num_steps=6, floor=False, noise_m=0.003,
+                             cam_distance_m=-2.5 * 0.30, cam_height_m=sgn * 3 * 0.17 + 0.5,
+                             rng=np.random.default_rng(16))
+    mask = (c.labels > 0) & (c.labels != 3)
+    up = c.up / np.linalg.norm(c.up)
+    assert abs(stand_height(c.points[~mask], up) - float(np.median(c.points[c.labels == 3] @ up))) < 0.01
+    ahead = c.labels >= 4
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[ahead], c.labels[ahead] - 3) and not got[~ahead].any()
+    off = order_by_height(c.points, mask, c.up, stand_split=False)
+    assert off[(c.labels == 2) | (c.labels == 1)].max() >= 1  # the treads behind get numbers

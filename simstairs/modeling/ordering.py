@@ -215,7 +215,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
                     max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
-                    max_run_m: float = 1.2) -> np.ndarray:
+                    stand_split: bool = True, max_run_m: float = 1.2) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -244,7 +244,11 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        axis (`_own_level`, widened by `own_margin_m`; None turns this off) holds the
        camera's foot. It is step 0, as are the levels on its far side (below it when
        ascending, above when descending: behind the robot, the truth's step 0 too); with
-       levels on one side of it only, that side sets the direction.
+       levels on one side of it only, that side sets the direction. Without such a level
+       (the robot's tread not called tread, or out of view), `stand_split`: with levels
+       more than `stand_tol_m` above and below `stand_height` and the camera's foot within
+       the levels' span along the going axis, the robot stands within the flight; the
+       levels on the far side of the stand height are step 0.
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
@@ -271,6 +275,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     h = h_all[idx]
     pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
                                        min_points=min_points) if p.size]
+    h0 = None
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
         h0 = stand_height(pts[~mask], u, stand_frac)
@@ -301,11 +306,21 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     ascending = float(np.sum(w * dh * ds)) >= 0.0
     xy = _horizontal(sub, u)
     own = None if own_margin_m is None else _own_level([xy[p] for p in pieces], own_margin_m)
+    split = None
     if own is not None:
         above, below = level_h > level_h[own], level_h < level_h[own]
         if above.any() != below.any():
             ascending = bool(above.any())
-        keep = above if ascending else below
+        split = above if ascending else below
+    elif stand_split and h0 is not None:
+        above, below = level_h > h0 + stand_tol_m, level_h < h0 - stand_tol_m
+        a = _going_axis([xy[p] for p in pieces])
+        if above.any() and below.any() and a is not None:
+            ext = np.array([np.percentile(xy[p] @ a, [2.0, 98.0]) for p in pieces])
+            if ext[:, 0].min() <= 0.0 <= ext[:, 1].max():
+                split = above if ascending else below
+    if split is not None:
+        keep = split
         pieces, level_h = [p for p, k in zip(pieces, keep) if k], level_h[keep]
         if len(pieces) <= 1:
             return _one_or_none(labels, idx, pieces)
