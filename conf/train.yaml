@@ -11,6 +11,7 @@ data:
   val_fraction: 0.1
   samples_per_epoch: 512
   min_tread_points: 0
+  tread_labels: step
 out: runs/train
 seed: 0
 resume: true

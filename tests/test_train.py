@@ -140,6 +140,30 @@ def test_sparse_treads_become_non_step(sources):
         load_data(DataConfig(sources=srcs, min_tread_points=-1), seed=0)
 
 
+def test_class_tread_labels(sources):
+    from simstairs.nn.train import class_tread_labels
+
+    lab = np.array([0, 0, 1, 1, 2, 0, -1], dtype=np.int16)
+    cls = np.array([1, 2, 2, 2, 2, 2, 0], dtype=np.uint8)  # points 1 and 5: tread, step 0
+    got = class_tread_labels(lab, cls)
+    assert got.dtype == lab.dtype and got.tolist() == [0, 3, 1, 1, 2, 3, -1]
+    assert class_tread_labels(np.zeros(3, np.int16), np.full(3, 2)).tolist() == [1, 1, 1]
+    sim, real = sources
+    srcs = [SourceConfig(str(sim)), SourceConfig(str(real))]
+    plain, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34), seed=0)
+    cl, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34, tread_labels="class"), seed=0)
+    changed = 0
+    for a, b in zip(plain[0], cl[0]):  # synthetic: every tread-class point is a tread
+        assert np.array_equal(b.labels > 0, (a.labels > 0) | (a.cls == 2))
+        assert np.array_equal(b.labels[a.labels > 0], a.labels[a.labels > 0])
+        changed += int(not np.array_equal(a.labels, b.labels))
+    assert changed > 0  # the fixture holds tread-class points of step 0
+    for a, b in zip(plain[1], cl[1]):  # real (no classes): as it was
+        assert a.cls is None and np.array_equal(a.labels, b.labels)
+    with pytest.raises(ValueError, match="data.tread_labels must be one of"):
+        load_data(DataConfig(sources=srcs, tread_labels="nope"), seed=0)
+
+
 def test_small_tread_weights(sources, tmp_path):
     # cloud 0: non-step, tread 1 with 400 points, tread 2 with 30, one unlabelled point;
     # cloud 1: tread 3 with 3 points (capped at the boost)

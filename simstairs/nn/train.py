@@ -52,6 +52,16 @@ class DataConfig:
     #: that 10-29-point far treads are not learnt as tread (an FP in eval); as a fine-tune of
     #: the shipped net it did not help (README, "Shipped checkpoint")
     min_tread_points: int = 0
+    #: what is a tread for training: "step" (the paper labels: the treads ahead of the robot;
+    #: its own tread and those behind it are non-step) or "class" (every tread-class point
+    #: of a synthetic cloud; the ones of step 0 get one extra step number). "class" is for
+    #: nets with model.order=height: `order_by_height` finds the robot's own tread and the
+    #: ones behind it from geometry, so the net need only learn what a tread looks like.
+    #: Real sources (no classes) keep their labels.
+    tread_labels: str = "step"
+
+
+TREAD_LABELS = ("step", "class")
 
 
 @dataclass
@@ -162,12 +172,23 @@ def drop_sparse_treads(labels: np.ndarray, min_points: int) -> np.ndarray:
     return np.where(sparse[steps], 0, lab).astype(lab.dtype)
 
 
+def class_tread_labels(labels: np.ndarray, cls: np.ndarray) -> np.ndarray:
+    """Paper labels (N,) with the tread-class points (`cls` == 2) of step 0 (the robot's own
+    tread, those behind it) numbered one past the largest step."""
+    lab = np.asarray(labels)
+    extra = (np.asarray(cls) == 2) & (lab == 0)
+    return np.where(extra, max(int(lab.max(initial=0)), 0) + 1, lab).astype(lab.dtype)
+
+
 def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[Cloud]]]:
     """(train, val) clouds per source; the split is fixed by `seed`."""
     if not cfg.sources:
         raise ValueError("data.sources is empty")
     if cfg.min_tread_points < 0:
         raise ValueError(f"data.min_tread_points must be >= 0, got {cfg.min_tread_points}")
+    if cfg.tread_labels not in TREAD_LABELS:
+        raise ValueError(f"data.tread_labels must be one of {TREAD_LABELS}, got "
+                         f"{cfg.tread_labels!r}")
     if not 0 <= cfg.val_fraction < 1:
         raise ValueError(f"data.val_fraction must be in [0, 1), got {cfg.val_fraction}")
     train, val = [], []
@@ -175,6 +196,9 @@ def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[
         if src.weight < 0:
             raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
         clouds = _load_source(i, src)
+        if cfg.tread_labels == "class":
+            clouds = [c if c.cls is None else replace(c, labels=class_tread_labels(c.labels, c.cls))
+                      for c in clouds]
         if cfg.min_tread_points > 0:
             clouds = [replace(c, labels=drop_sparse_treads(c.labels, cfg.min_tread_points))
                       for c in clouds]
