@@ -231,7 +231,8 @@ def test_robot_on_a_tread_not_called_tread(approach):
                              rng=np.random.default_rng(16))
     mask = (c.labels > 0) & (c.labels != 3)
     up = c.up / np.linalg.norm(c.up)
-    assert abs(stand_height(c.points[~mask], up) - float(np.median(c.points[c.labels == 3] @ up))) < 0.01
+    own_h = float(np.median(c.points[c.labels == 3] @ up))
+    assert abs(stand_height(c.points[~mask], up) - own_h) < 0.01
     ahead = c.labels >= 4
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[ahead], c.labels[ahead] - 3) and not got[~ahead].any()

@@ -175,21 +175,6 @@ def _going_axis(xy_levels: list[np.ndarray]) -> np.ndarray | None:
     return None if vals[1] <= 1.05 * vals[0] else vecs[:, 0]
 
 
-def _own_level(xy_levels: list[np.ndarray], margin_m: float) -> int | None:
-    """Index of the one level whose footprint, along `_going_axis` (2-98 % extent widened
-    by `margin_m`), holds the camera's foot (the horizontal origin): the tread the robot
-    stands on. None when no level or more than one does."""
-    a = _going_axis(xy_levels)
-    if a is None:
-        return None
-    own = []
-    for j, q in enumerate(xy_levels):
-        lo, hi = np.percentile(q @ a, [2.0, 98.0])
-        if lo - margin_m <= 0.0 <= hi + margin_m:
-            own.append(j)
-    return own[0] if len(own) == 1 else None
-
-
 def _drop_far_ends(cxy: np.ndarray, numbers: np.ndarray, max_run_m: float) -> np.ndarray:
     """(K,) bool keep-mask over levels in step order: the first / last level is dropped when
     its horizontal centre distance to its neighbour (cxy (K, 2) m) per step number exceeds
@@ -240,9 +225,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance along the camera's
        horizontal forward), descending otherwise.
-       The robot's own tread (on a stair): the one level whose footprint along the going
-       axis (`_own_level`, widened by `own_margin_m`; None turns this off) holds the
-       camera's foot. It is step 0, as are the levels on its far side (below it when
+       The robot's own tread (on a stair): the one level whose footprint (2-98 % extent)
+       along the going axis (`_going_axis`), widened by `own_margin_m` (None turns this
+       off), holds the camera's foot. It is step 0, as are the levels on its far side (below it when
        ascending, above when descending: behind the robot, the truth's step 0 too); with
        levels on one side of it only, that side sets the direction. Without such a level
        (the robot's tread not called tread, or out of view), `stand_split`: with levels
@@ -305,22 +290,23 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     dh, ds = level_h - np.average(level_h, weights=w), level_s - np.average(level_s, weights=w)
     ascending = float(np.sum(w * dh * ds)) >= 0.0
     xy = _horizontal(sub, u)
-    own = None if own_margin_m is None else _own_level([xy[p] for p in pieces], own_margin_m)
-    split = None
-    if own is not None:
-        above, below = level_h > level_h[own], level_h < level_h[own]
-        if above.any() != below.any():
-            ascending = bool(above.any())
-        split = above if ascending else below
-    elif stand_split and h0 is not None:
-        above, below = level_h > h0 + stand_tol_m, level_h < h0 - stand_tol_m
-        a = _going_axis([xy[p] for p in pieces])
-        if above.any() and below.any() and a is not None:
-            ext = np.array([np.percentile(xy[p] @ a, [2.0, 98.0]) for p in pieces])
-            if ext[:, 0].min() <= 0.0 <= ext[:, 1].max():
-                split = above if ascending else below
-    if split is not None:
-        keep = split
+    a = _going_axis([xy[p] for p in pieces])
+    keep = None  # the levels ahead of a robot standing within the flight
+    if a is not None:
+        # each level's 2-98 % extent along the going axis; the camera's foot is at 0
+        ext = np.array([np.percentile(xy[p] @ a, [2.0, 98.0]) for p in pieces])
+        own = (np.flatnonzero((ext[:, 0] - own_margin_m <= 0.0) & (ext[:, 1] + own_margin_m >= 0.0))
+               if own_margin_m is not None else [])
+        if len(own) == 1:
+            above, below = level_h > level_h[own[0]], level_h < level_h[own[0]]
+            if above.any() != below.any():
+                ascending = bool(above.any())
+            keep = above if ascending else below
+        elif stand_split and h0 is not None and ext[:, 0].min() <= 0.0 <= ext[:, 1].max():
+            above, below = level_h > h0 + stand_tol_m, level_h < h0 - stand_tol_m
+            if above.any() and below.any():
+                keep = above if ascending else below
+    if keep is not None:
         pieces, level_h = [p for p, k in zip(pieces, keep) if k], level_h[keep]
         if len(pieces) <= 1:
             return _one_or_none(labels, idx, pieces)

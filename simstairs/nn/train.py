@@ -197,7 +197,8 @@ def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[
             raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
         clouds = _load_source(i, src)
         if cfg.tread_labels == "class":
-            clouds = [c if c.cls is None else replace(c, labels=class_tread_labels(c.labels, c.cls))
+            clouds = [c if c.cls is None
+                      else replace(c, labels=class_tread_labels(c.labels, c.cls))
                       for c in clouds]
         if cfg.min_tread_points > 0:
             clouds = [replace(c, labels=drop_sparse_treads(c.labels, cfg.min_tread_points))
