@@ -238,3 +238,17 @@ def test_robot_on_a_tread_not_called_tread(approach):
     assert np.array_equal(got[ahead], c.labels[ahead] - 3) and not got[~ahead].any()
     off = order_by_height(c.points, mask, c.up, stand_split=False)
     assert off[(c.labels == 2) | (c.labels == 1)].max() >= 1  # the treads behind get numbers
+
+
+@pytest.mark.parametrize("approach", ["ascending", "descending"])
+@pytest.mark.parametrize("yaw_deg", [90.0, 105.0])
+def test_view_across_the_stair(approach, yaw_deg):
+    # the camera 0.5 m before the flight and 1.5 m to its side, looking across it: along
+    # the optical axis the treads hardly recede (that read ascending ones as descending);
+    # along the going axis they recede from the camera
+    c = analytic_stair_cloud(approach=approach, num_steps=5, noise_m=0.003,
+                             cam_distance_m=0.5, lateral_m=-1.5, yaw_deg=yaw_deg, floor=False,
+                             rng=np.random.default_rng(17))
+    mask = c.labels > 0
+    got = order_by_height(c.points, mask, c.up)
+    assert np.array_equal(got[mask], c.labels[mask]) and not got[~mask].any()

@@ -223,8 +223,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          whose near strip was called tread (0 turns this off).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
-       the point-weighted covariance of level height and distance along the camera's
-       horizontal forward), descending otherwise.
+       the point-weighted covariance of level height and distance from the camera along
+       the going axis, `_going_axis`, when all level centres lie on one side of the
+       camera; else, or with no such axis, along the camera's horizontal forward),
+       descending otherwise.
        The robot's own tread (on a stair): the one level whose footprint (2-98 % extent)
        along the going axis (`_going_axis`), widened by `own_margin_m` (None turns this
        off), holds the camera's foot. It is step 0, as are the levels on its far side (below it when
@@ -295,6 +297,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if a is not None:
         # each level's 2-98 % extent along the going axis; the camera's foot is at 0
         ext = np.array([np.percentile(xy[p] @ a, [2.0, 98.0]) for p in pieces])
+        cs = np.array([np.median(xy[p] @ a) for p in pieces])
+        if (cs > 0).all() or (cs < 0).all():
+            # the camera off the flight: the levels recede from it along the going axis,
+            # whichever way it looks (the optical axis fails on views across the stair)
+            sa = cs * np.sign(cs[0])
+            ascending = float(np.sum(w * dh * (sa - np.average(sa, weights=w)))) >= 0.0
         own = (np.flatnonzero((ext[:, 0] - own_margin_m <= 0.0) & (ext[:, 1] + own_margin_m >= 0.0))
                if own_margin_m is not None else [])
         if len(own) == 1:
