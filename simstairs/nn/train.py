@@ -57,7 +57,8 @@ class DataConfig:
     #: of a synthetic cloud; the ones of step 0 get one extra step number). "class" is for
     #: nets with model.order=height: `order_by_height` finds the robot's own tread and the
     #: ones behind it from geometry, so the net need only learn what a tread looks like.
-    #: Real sources (no classes) keep their labels.
+    #: Real sources (no classes) keep their labels. As a fine-tune of the shipped net: fewer
+    #: missed treads, more false ones, not kept (README, "Shipped checkpoint").
     tread_labels: str = "step"
 
 
