@@ -189,7 +189,7 @@ def test_robot_standing_on_a_tread(approach, yaw_deg):
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[ahead], c.labels[ahead] - 3)
     assert not got[~ahead].any()
-    # the own-tread check off: tread 3 (or 1 when descending) is taken for a step
+    # the own-tread check off: the own tread 3 is taken for a step
     off = order_by_height(c.points, mask, c.up, own_margin_m=None)
     assert off[c.labels == 3].min() >= 1
 
