@@ -252,3 +252,17 @@ def test_view_across_the_stair(approach, yaw_deg):
     mask = c.labels > 0
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[mask], c.labels[mask]) and not got[~mask].any()
+
+
+@pytest.mark.parametrize("yaw_deg", [60.0, 90.0])
+def test_camera_beside_the_flight_stands_on_no_tread(yaw_deg):
+    # the camera 1 m beside the flight's edge, level with tread 3 along it: the foot is
+    # within tread 3's extent along the going axis but not across the stair, so no level is
+    # the robot's own and all five treads keep their numbers
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, cam_distance_m=-0.75, lateral_m=-1.5,
+                             yaw_deg=yaw_deg, floor=False, rng=np.random.default_rng(18))
+    mask = c.labels > 0
+    assert np.array_equal(order_by_height(c.points, mask, c.up)[mask], c.labels[mask])
+    # without the lateral condition tread 3 is taken for the robot's own
+    wide = order_by_height(c.points, mask, c.up, own_lateral_m=10.0)
+    assert not wide[c.labels == 3].any()

@@ -200,7 +200,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
                     max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
-                    stand_split: bool = True, max_run_m: float = 1.2) -> np.ndarray:
+                    own_lateral_m: float = 0.5, stand_split: bool = True,
+                    max_run_m: float = 1.2) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -225,17 +226,21 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance from the camera along
        the going axis, `_going_axis`, when all level centres lie on one side of the
-       camera; else, or with no such axis, along the camera's horizontal forward),
+       camera along it; else, or with no such axis, along the camera's horizontal
+       forward: a camera beside the flight part way along it still relies on the latter),
        descending otherwise.
        The robot's own tread (on a stair): the one level whose footprint (2-98 % extent)
        along the going axis (`_going_axis`), widened by `own_margin_m` (None turns this
-       off), holds the camera's foot. It is step 0, as are the levels on its far side (below it when
-       ascending, above when descending: behind the robot, the truth's step 0 too); with
-       levels on one side of it only, that side sets the direction. Without such a level
-       (the robot's tread not called tread, or out of view), `stand_split`: with levels
-       more than `stand_tol_m` above and below `stand_height` and the camera's foot within
-       the levels' span along the going axis, the robot stands within the flight; the
-       levels on the far side of the stand height are step 0.
+       off), holds the camera's foot, which also lies within `own_lateral_m` of its extent
+       across the stair (a camera beside the flight stands on none of it). It is step 0,
+       as are the levels on its far side (below it when ascending, above when descending:
+       behind the robot, the truth's step 0 too); with levels on one side of it only, that
+       side sets the direction. Without such a level (the robot's tread not called tread,
+       or out of view; also with own_margin_m=None), `stand_split`: with levels more than
+       `stand_tol_m` above and below `stand_height` and the camera's foot within the
+       levels' span along the going axis, the robot stands within the flight; only the
+       levels ahead of it (the direction's side), more than stand_tol_m from the stand
+       height, stay.
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
@@ -275,10 +280,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             pieces = [p for p in pieces if not stands_on(p)]
     if max_tread_depth_m > 0:
         pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
+    xy_all = _horizontal(pts, u)
     if max_surface_depth_m > 0 and pieces:
         # only the lowest and the highest level can be the floor a flight starts from or
         # ends on (a landing between treads is caught by max_tread_depth_m)
-        xy_all = _horizontal(pts, u)
         ends = {0, len(pieces) - 1}
         pieces = [p for j, p in enumerate(pieces)
                   if j not in ends or _surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
@@ -291,7 +296,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     w = np.array([p.size for p in pieces], dtype=np.float64)
     dh, ds = level_h - np.average(level_h, weights=w), level_s - np.average(level_s, weights=w)
     ascending = float(np.sum(w * dh * ds)) >= 0.0
-    xy = _horizontal(sub, u)
+    xy = xy_all[idx]
     a = _going_axis([xy[p] for p in pieces])
     keep = None  # the levels ahead of a robot standing within the flight
     if a is not None:
@@ -303,8 +308,14 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             # whichever way it looks (the optical axis fails on views across the stair)
             sa = cs * np.sign(cs[0])
             ascending = float(np.sum(w * dh * (sa - np.average(sa, weights=w)))) >= 0.0
-        own = (np.flatnonzero((ext[:, 0] - own_margin_m <= 0.0) & (ext[:, 1] + own_margin_m >= 0.0))
-               if own_margin_m is not None else [])
+        own = []
+        if own_margin_m is not None:
+            b = np.array([-a[1], a[0]])  # across the stair
+            lat = np.array([np.percentile(xy[p] @ b, [2.0, 98.0]) for p in pieces])
+            own = np.flatnonzero((ext[:, 0] - own_margin_m <= 0.0)
+                                 & (ext[:, 1] + own_margin_m >= 0.0)
+                                 & (lat[:, 0] - own_lateral_m <= 0.0)
+                                 & (lat[:, 1] + own_lateral_m >= 0.0))
         if len(own) == 1:
             above, below = level_h > level_h[own[0]], level_h < level_h[own[0]]
             if above.any() != below.any():
