@@ -150,16 +150,20 @@ def test_class_tread_labels(sources):
     assert class_tread_labels(np.zeros(3, np.int16), np.full(3, 2)).tolist() == [1, 1, 1]
     sim, real = sources
     srcs = [SourceConfig(str(sim)), SourceConfig(str(real))]
-    plain, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34), seed=0)
-    cl, _ = load_data(DataConfig(sources=srcs, val_fraction=0.34, tread_labels="class"), seed=0)
+    plain, plain_val = load_data(DataConfig(sources=srcs, val_fraction=0.34), seed=0)
+    cl, cl_val = load_data(DataConfig(sources=srcs, val_fraction=0.34, tread_labels="class"),
+                           seed=0)
     changed = 0
-    for a, b in zip(plain[0], cl[0]):  # synthetic: every tread-class point is a tread
-        assert np.array_equal(b.labels > 0, (a.labels > 0) | (a.cls == 2))
-        assert np.array_equal(b.labels[a.labels > 0], a.labels[a.labels > 0])
-        changed += int(not np.array_equal(a.labels, b.labels))
+    for a, b in zip(plain[0], cl[0]):  # synthetic training clouds: step-0 treads become treads
+        step0_tread = (a.cls == 2) & (a.labels == 0)
+        assert np.array_equal(b.labels > 0, (a.labels > 0) | step0_tread)
+        assert np.array_equal(b.labels[~step0_tread], a.labels[~step0_tread])
+        changed += int(step0_tread.any())
     assert changed > 0  # the fixture holds tread-class points of step 0
     for a, b in zip(plain[1], cl[1]):  # real (no classes): as it was
         assert a.cls is None and np.array_equal(a.labels, b.labels)
+    for a, b in zip((c for s in plain_val for c in s), (c for s in cl_val for c in s)):
+        assert np.array_equal(a.labels, b.labels)  # validation keeps the paper labels
     with pytest.raises(ValueError, match="data.tread_labels must be one of"):
         load_data(DataConfig(sources=srcs, tread_labels="nope"), seed=0)
 
@@ -200,6 +204,10 @@ def test_bad_training_config(sources, tmp_path):
     cfg = _cfg(tmp_path, sim, real)
     cfg.augment = [{"name": "flip"}]
     with pytest.raises(ValueError, match="unknown augmentation 'flip'"):
+        train(cfg)
+    cfg = _cfg(tmp_path, sim, real)  # TINY learns the order (model.order=net)
+    cfg.data.tread_labels = "class"
+    with pytest.raises(ValueError, match="tread_labels=class needs model.order=height"):
         train(cfg)
 
 

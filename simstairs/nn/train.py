@@ -53,9 +53,9 @@ class DataConfig:
     #: the shipped net it did not help (README, "Shipped checkpoint")
     min_tread_points: int = 0
     #: what is a tread for training: "step" (the paper labels: the treads ahead of the robot;
-    #: its own tread and those behind it are non-step) or "class" (every tread-class point
-    #: of a synthetic cloud; the ones of step 0 get one extra step number). "class" is for
-    #: nets with model.order=height: `order_by_height` finds the robot's own tread and the
+    #: its own tread and those behind it are non-step) or "class" (also the tread-class
+    #: points of step 0 of a synthetic training cloud, as one extra step number; validation
+    #: keeps the paper labels). "class" needs model.order=height: `order_by_height` finds the robot's own tread and the
     #: ones behind it from geometry, so the net need only learn what a tread looks like.
     #: Real sources (no classes) keep their labels. As a fine-tune of the shipped net: fewer
     #: missed treads, more false ones, not kept (README, "Shipped checkpoint").
@@ -178,7 +178,7 @@ def class_tread_labels(labels: np.ndarray, cls: np.ndarray) -> np.ndarray:
     tread, those behind it) numbered one past the largest step."""
     lab = np.asarray(labels)
     extra = (np.asarray(cls) == 2) & (lab == 0)
-    return np.where(extra, max(int(lab.max(initial=0)), 0) + 1, lab).astype(lab.dtype)
+    return np.where(extra, int(lab.max(initial=0)) + 1, lab).astype(lab.dtype)
 
 
 def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[Cloud]]]:
@@ -197,17 +197,19 @@ def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[
         if src.weight < 0:
             raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
         clouds = _load_source(i, src)
-        if cfg.tread_labels == "class":
-            clouds = [c if c.cls is None
-                      else replace(c, labels=class_tread_labels(c.labels, c.cls))
-                      for c in clouds]
         if cfg.min_tread_points > 0:
             clouds = [replace(c, labels=drop_sparse_treads(c.labels, cfg.min_tread_points))
                       for c in clouds]
         perm = np.random.default_rng([seed, 7, i]).permutation(len(clouds))
         n_val = int(round(cfg.val_fraction * len(clouds)))
         val.append([clouds[j] for j in perm[:n_val]])
-        train.append([clouds[j] for j in perm[n_val:]])
+        tr = [clouds[j] for j in perm[n_val:]]
+        if cfg.tread_labels == "class":
+            # training labels only: validation scores the net with the ordering, as eval
+            # does, against the paper labels (the robot's own tread 0)
+            tr = [c if c.cls is None else replace(c, labels=class_tread_labels(c.labels, c.cls))
+                  for c in tr]
+        train.append(tr)
     if not any(train):
         raise ValueError("data.sources: no training clouds")
     return train, val
@@ -395,6 +397,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.train.loss not in ("ce", "csce"):
         raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
     _check_small_tread(cfg.train.small_tread_boost, cfg.train.small_tread_points)
+    if cfg.data.tread_labels == "class" and cfg.model.order != "height":
+        # a net that learns the order would be taught the robot's own tread as a step
+        raise ValueError("data.tread_labels=class needs model.order=height, got "
+                         f"model.order={cfg.model.order!r}")
     torch.set_num_threads(max(1, cfg.train.threads))
     device = resolve_device(cfg.train.device)
     out = Path(cfg.out)
