@@ -61,11 +61,20 @@ def test_few_points_and_bad_input():
         order_by_height(pts, mask, up=[np.nan, 1.0, 0.0])
 
 
+def _world(c, pts=None):
+    T = c.T_world_cam
+    return (c.points if pts is None else pts) @ T[:3, :3].T + T[:3, 3]
+
+
+def _to_cam(c, pw):
+    T = c.T_world_cam
+    return (pw - T[:3, 3]) @ T[:3, :3]
+
+
 def _floor_patch(c, x_lo, x_hi):
     """Mask of the analytic cloud's floor points (label 0, height 0, x < 0) with x in
     [lo, hi] (world x along the ascent; the stair starts at x = 0, riser 1 stands there)."""
-    T = c.T_world_cam
-    pw = c.points @ T[:3, :3].T + T[:3, 3]
+    pw = _world(c)
     return ((c.labels == 0) & (np.abs(pw[:, 2]) < 0.02) & (pw[:, 0] < -0.02)
             & (pw[:, 0] >= x_lo) & (pw[:, 0] <= x_hi))
 
@@ -91,11 +100,10 @@ def test_top_floor_strip_called_tread_is_not_a_step():
     # (with tread 5, the same height) is 1.8 m deep
     c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
                              rng=np.random.default_rng(8))
-    T = c.T_world_cam
     rng = np.random.default_rng(9)
     top = np.stack([rng.uniform(1.5, 3.0, 3000), rng.uniform(-1.5, 1.5, 3000),
                     np.full(3000, 5 * 0.17)], axis=1)
-    pts = np.concatenate([c.points, (top - T[:3, 3]) @ T[:3, :3]])
+    pts = np.concatenate([c.points, _to_cam(c, top)])
     lab = np.concatenate([c.labels, np.zeros(3000, np.int64)])
     strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
     treads = lab > 0
@@ -162,16 +170,6 @@ def test_oracle_height_segmenter():
     assert np.array_equal(got, c.labels)  # an ideal staircase: the truth order
     with pytest.raises(SegmenterError, match="needs ground-truth labels"):
         seg(c.points, up=c.up)
-
-
-def _world(c, pts=None):
-    T = c.T_world_cam
-    return (c.points if pts is None else pts) @ T[:3, :3].T + T[:3, 3]
-
-
-def _to_cam(c, pw):
-    T = c.T_world_cam
-    return (pw - T[:3, 3]) @ T[:3, :3]
 
 
 @pytest.mark.parametrize("approach, yaw_deg", [("ascending", 0.0), ("ascending", 35.0),

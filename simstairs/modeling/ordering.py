@@ -183,7 +183,7 @@ def _drop_far_ends(cxy: np.ndarray, numbers: np.ndarray, max_run_m: float) -> np
     run = np.linalg.norm(np.diff(cxy, axis=0), axis=1) / np.diff(numbers)
     keep = np.ones(cxy.shape[0], dtype=bool)
     keep[0] = run[0] <= max_run_m
-    keep[-1] &= run[-1] <= max_run_m
+    keep[-1] = run[-1] <= max_run_m
     return keep
 
 
@@ -300,9 +300,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     a = _going_axis([xy[p] for p in pieces])
     keep = None  # the levels ahead of a robot standing within the flight
     if a is not None:
-        # each level's 2-98 % extent along the going axis; the camera's foot is at 0
-        ext = np.array([np.percentile(xy[p] @ a, [2.0, 98.0]) for p in pieces])
-        cs = np.array([np.median(xy[p] @ a) for p in pieces])
+        # each level's 2 / 50 / 98 % along the going axis; the camera's foot is at 0
+        q = np.array([np.percentile(xy[p] @ a, [2.0, 50.0, 98.0]) for p in pieces])
+        ext, cs = q[:, [0, 2]], q[:, 1]
         if (cs > 0).all() or (cs < 0).all():
             # the camera off the flight: the levels recede from it along the going axis,
             # whichever way it looks (the optical axis fails on views across the stair)

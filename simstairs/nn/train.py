@@ -55,10 +55,11 @@ class DataConfig:
     #: what is a tread for training: "step" (the paper labels: the treads ahead of the robot;
     #: its own tread and those behind it are non-step) or "class" (also the tread-class
     #: points of step 0 of a synthetic training cloud, as one extra step number; validation
-    #: keeps the paper labels). "class" needs model.order=height: `order_by_height` finds the robot's own tread and the
-    #: ones behind it from geometry, so the net need only learn what a tread looks like.
-    #: Real sources (no classes) keep their labels. As a fine-tune of the shipped net: fewer
-    #: missed treads, more false ones, not kept (README, "Shipped checkpoint").
+    #: keeps the paper labels). "class" needs model.order=height: `order_by_height` finds
+    #: the robot's own tread and the ones behind it from geometry, so the net need only
+    #: learn what a tread looks like. Real sources (no classes) keep their labels. As a
+    #: fine-tune of the shipped net: fewer missed treads, more false ones, not kept
+    #: (README, "Shipped checkpoint").
     tread_labels: str = "step"
 
 
