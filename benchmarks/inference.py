@@ -90,7 +90,7 @@ def main() -> None:
         t0 = time.perf_counter()
         lab = segment(pts, up=c.up_cam, rng=np.random.default_rng(i))
         t1 = time.perf_counter()
-        model_stairs(pts, lab, up=c.up_cam)
+        model_stairs(pts, lab, up=c.up_cam, camera_frame=True)
         t2 = time.perf_counter()
         if i >= 3:  # warm-up: numba compile, first allocations
             seg.append(t1 - t0)

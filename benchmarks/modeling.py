@@ -124,7 +124,7 @@ def bench_pipeline(frames: int) -> list[str]:
             t0 = time.perf_counter()
             lab = segment_baseline(pts, up=up, rng=np.random.default_rng(i))
             t1 = time.perf_counter()
-            model_stairs(pts, lab, up=up)
+            model_stairs(pts, lab, up=up, camera_frame=True)
             t2 = time.perf_counter()
             if i >= 3:
                 seg.append(t1 - t0)

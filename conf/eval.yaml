@@ -6,6 +6,7 @@ defaults:
 dataset: [dataset]
 segmenter: oracle
 use_sample_up: true
+up_noise_deg: 1.0          # IMU attitude error (deg, per axis) on that up; 0 = exact
 max_samples: 0
 min_visible_points: 30
 group_by: [approach]

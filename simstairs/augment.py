@@ -12,6 +12,7 @@ applies itself with its probability `prob`:
     rgp      RGPConfig       Random Gaussian Perturbation: small per-point jitter
     rrpg     RRPGConfig      Randomly Remove Points within Groups: per-step downsampling
     rotate_up RotateUpConfig rotation about the gravity-up axis (points and normals)
+    tilt_up  TiltUpConfig    an IMU's attitude error: the up the net is given is tilted
     scale    ScaleConfig     uniform scaling
     resample ResampleConfig  to a fixed point count (the net's input size)
 
@@ -48,9 +49,9 @@ import numpy as np
 
 __all__ = [
     "PointSample", "MIN_POINTS", "RISER", "RRSConfig", "RRNSConfig", "RBSConfig", "RGPConfig",
-    "RRPGConfig", "RotateUpConfig", "ScaleConfig", "ResampleConfig", "RRS", "RRNS", "RBS", "RGP",
-    "RRPG", "RotateUp", "Scale", "Resample", "Compose", "AUGMENTATIONS", "build_augmentations",
-    "paper_augmentations",
+    "RRPGConfig", "RotateUpConfig", "TiltUpConfig", "ScaleConfig", "ResampleConfig", "RRS",
+    "RRNS", "RBS", "RGP", "RRPG", "RotateUp", "TiltUp", "Scale", "Resample", "Compose",
+    "AUGMENTATIONS", "build_augmentations", "paper_augmentations", "tilted_up",
 ]
 
 #: semantic class of riser points (DESIGN.md section 3)
@@ -228,6 +229,18 @@ class RotateUpConfig:
 
 
 @dataclass
+class TiltUpConfig:
+    """With probability `prob`, replace the sample's gravity-up by one tilted by a Gaussian
+    angle of std `sigma_deg` about each horizontal axis (`tilted_up`): a robot's IMU up is
+    off by about a degree, and a net that aligns clouds by it must not depend on it being
+    exact. Points, normals and labels are unchanged."""
+
+    name: ClassVar[str] = "tilt_up"
+    prob: float = 1.0
+    sigma_deg: float = 1.0
+
+
+@dataclass
 class ScaleConfig:
     """With probability `prob`, scale points by a factor uniform in [low, high] about the
     origin (normals unchanged)."""
@@ -389,6 +402,32 @@ class RotateUp(_Transform):
                               normals=None if nrm is None else nrm.astype(np.float32))
 
 
+def tilted_up(up: np.ndarray, sigma_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """(3,) unit `up` tilted by Gaussian angles of std `sigma_deg` about two axes orthogonal
+    to it (an IMU's roll / pitch error); sigma_deg = 0 returns the unit `up` unchanged."""
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    if sigma_deg == 0:
+        return u
+    e1 = np.cross(u, np.eye(3)[int(np.argmin(np.abs(u)))])  # the axis least parallel to u
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    tx, ty = np.tan(np.radians(sigma_deg) * rng.standard_normal(2))
+    v = u + tx * e1 + ty * e2
+    return v / np.linalg.norm(v)
+
+
+class TiltUp(_Transform):
+    def _validate(self) -> None:
+        super()._validate()
+        if not 0 <= self.cfg.sigma_deg < 45:
+            raise ValueError(f"augment tilt_up: sigma_deg must be in [0, 45), got "
+                             f"{self.cfg.sigma_deg!r}")
+
+    def apply(self, sample: PointSample, rng: np.random.Generator) -> PointSample:
+        return sample.replace(up=tilted_up(sample.up, self.cfg.sigma_deg, rng))
+
+
 class Scale(_Transform):
     def _validate(self) -> None:
         super()._validate()
@@ -446,6 +485,7 @@ AUGMENTATIONS: dict[str, tuple[type, type[_Transform]]] = {
     "rgp": (RGPConfig, RGP),
     "rrpg": (RRPGConfig, RRPG),
     "rotate_up": (RotateUpConfig, RotateUp),
+    "tilt_up": (TiltUpConfig, TiltUp),
     "scale": (ScaleConfig, Scale),
     "resample": (ResampleConfig, Resample),
 }
@@ -505,7 +545,8 @@ def build_augmentations(cfgs: Iterable[Any] | None) -> Compose:
 
 def paper_augmentations(n_points: int = 4096) -> list[dict]:
     """A default pipeline (as config dicts): the paper's five augmentations, a yaw about up,
-    and a resample to the net's input size."""
+    an IMU's error on the up (std 1.5 deg per axis, a little above the 1 deg `simstairs
+    eval` assumes), and a resample to the net's input size."""
     return [
         {"name": "rrs", "prob": 0.5, "sigma": 1.0},
         {"name": "rrns", "prob": 0.3, "riser_prob": 0.5},
@@ -513,5 +554,6 @@ def paper_augmentations(n_points: int = 4096) -> list[dict]:
         {"name": "rrpg", "prob": 0.5, "coef": 0.6, "sigma_rel": 0.5},
         {"name": "rgp", "prob": 1.0, "sigma_m": 0.003, "clip_m": 0.01},
         {"name": "rotate_up", "prob": 1.0, "max_angle_deg": 30.0},
+        {"name": "tilt_up", "prob": 1.0, "sigma_deg": 1.5},
         {"name": "resample", "n_points": n_points},
     ]

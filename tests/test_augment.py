@@ -177,6 +177,23 @@ def test_rotate_up_about_a_camera_frame_up():
                                rtol=1e-5)
 
 
+def test_tilt_up_tilts_only_the_up_by_the_stated_angle():
+    s = dataclasses.replace(stairs_sample(), up=np.array([0.1, -0.9, -0.4]))
+    tr = A.TiltUp(A.TiltUpConfig(prob=1.0, sigma_deg=1.0))
+    rng = np.random.default_rng(0)
+    angles = []
+    for _ in range(4000):
+        out = tr(s, rng)
+        assert out.points is s.points and out.normals is s.normals and out.labels is s.labels
+        angles.append(np.degrees(np.arccos(min(1.0, out.up @ s.up))))
+    # two Gaussian axes of std 1 deg: the tilt is Rayleigh, RMS sqrt(2) deg, mean 1.2533 deg
+    assert abs(np.sqrt(np.mean(np.square(angles))) - np.sqrt(2)) < 0.05
+    assert abs(np.mean(angles) - 1.2533) < 0.05
+    np.testing.assert_array_equal(A.tilted_up(s.up, 0.0, rng), s.up)
+    with pytest.raises(ValueError, match="sigma_deg"):
+        build_augmentations([{"name": "tilt_up", "sigma_deg": 60.0}])
+
+
 def test_scale_and_resample():
     s = stairs_sample()
     out = run(A.Scale(A.ScaleConfig(prob=1.0, low=0.8, high=1.2)), s)

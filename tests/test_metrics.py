@@ -24,7 +24,7 @@ def _model(centers, normals=None, h=None, d=None, direction="up") -> StairModel:
     normals = np.tile(UP, (len(centers), 1)) if normals is None else np.asarray(normals, float)
     treads = tuple(Tread(index=i + 1, label=i + 1, center=c, normal=n, offset=0.0,
                          num_points=100, num_inliers=100, inlier_ratio=1.0, plane_rms_m=0.0,
-                         extent_m=np.zeros(2))
+                         extent_m=np.zeros(2), fit_normal=n)
                    for i, (c, n) in enumerate(zip(centers, normals)))
     return StairModel(num_treads=len(treads), treads=treads, step_height_m=h, step_depth_m=d,
                       step_heights_m=(), step_depths_m=(), pairs=(), direction=direction,

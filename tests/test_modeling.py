@@ -219,6 +219,149 @@ def test_rigid_transform_equivariance(correction, noise):
 
 # ----------------------------------------------------------------------------- grouping
 
+def test_shared_tread_normals_beat_each_treads_own_fit():
+    """Sparse, noisy treads: each tread's own plane tilts; the pooled up is reported for
+    every tread ("shared") and is closer to the truth; "fit" reports the own fits."""
+    c = analytic_stair_cloud(noise_m=0.01, points_per_tread=60, yaw_deg=15, grid=False,
+                             rng=np.random.default_rng(4))
+    shared = model_stairs(c.points, c.labels)
+    fit = model_stairs(c.points, c.labels, cfg={"tread_normals": "fit"})
+    assert shared.num_treads == fit.num_treads == 5
+
+    def angles(normals):
+        return np.degrees(np.arccos(np.clip(np.asarray(normals) @ c.up, -1, 1)))
+
+    for t in shared.treads:
+        np.testing.assert_allclose(t.normal, shared.up, atol=1e-12)
+        assert abs(t.offset + shared.up @ t.center) < 1e-12
+    for a, b in zip(shared.treads, fit.treads):  # same fits, only the reported normal differs
+        np.testing.assert_array_equal(a.fit_normal, b.fit_normal)
+        np.testing.assert_array_equal(b.normal, b.fit_normal)
+    own = angles([t.fit_normal for t in fit.treads])
+    assert angles([shared.up])[0] < 0.5 * own.mean() and own.max() > 2.0
+    # no correction (the paper's uncorrected baseline): there is no shared axis to report
+    none = model_stairs(c.points, c.labels, cfg={"correction": "none"})
+    for t in none.treads:
+        np.testing.assert_array_equal(t.normal, t.fit_normal)
+
+
+def _stereo_strip(rng, n=300, depth_m=0.05, sigma_disp=0.003):
+    """A floor strip 1.2 m below a level camera (optical frame: y down), 2.5-2.55 m ahead,
+    1 m wide: what a descending view sees of a tread below a nosing. Each point moves along
+    its ray by Gaussian noise of sigma_disp (1/m) on 1/z, a stereo camera's error."""
+    p = np.c_[rng.uniform(-0.5, 0.5, n), np.full(n, 1.2), rng.uniform(2.5, 2.5 + depth_m, n)]
+    w = 1.0 / p[:, 2]
+    return p * (w / (w + rng.normal(0.0, sigma_disp, n)))[:, None]
+
+
+def test_disparity_refit_is_unbiased_where_the_euclidean_one_tilts():
+    tilt = {"euclidean": [], "disparity": []}
+    for seed in range(20):
+        pts = _stereo_strip(np.random.default_rng(seed))
+        for space in tilt:
+            f = fit_plane(pts, dist_m=0.01, iters=100, rng=np.random.default_rng(0), space=space)
+            tilt[space].append(np.degrees(np.arccos(abs(f.normal[1]))))
+        assert f.core is not None and set(f.core) <= set(range(len(pts)))
+    # measured: euclidean 16.5 deg mean (the slab tilts towards the rays), disparity 2.5
+    assert np.mean(tilt["euclidean"]) > 12.0
+    assert np.mean(tilt["disparity"]) < 4.0
+
+
+def test_disparity_refit_exact_on_a_clean_plane_and_its_errors():
+    pts = _stereo_strip(np.random.default_rng(0), sigma_disp=0.0)
+    f = fit_plane(pts, dist_m=0.01, iters=100, rng=np.random.default_rng(0), space="disparity")
+    assert f.num_inliers == len(pts) and abs(abs(f.normal[1]) - 1) < 1e-9
+    assert abs(abs(f.offset) - 1.2) < 1e-9 and f.rms_m < 1e-9
+    np.testing.assert_allclose(f.center, pts.mean(axis=0), atol=1e-9)
+    with pytest.raises(ValueError, match="z > 0"):
+        fit_plane(pts - [0, 0, 3.0], dist_m=0.01, iters=10, rng=np.random.default_rng(0),
+                  space="disparity")
+    with pytest.raises(ValueError, match="space must be"):
+        fit_plane(pts, dist_m=0.01, iters=10, rng=np.random.default_rng(0), space="polar")
+
+
+def test_plane_space_auto_follows_the_frame():
+    c = analytic_stair_cloud(disparity_noise=0.003, floor=False, rng=np.random.default_rng(1))
+    assert (c.points[:, 2] > 0).all()
+
+    def normals(m):
+        return np.array([t.fit_normal for t in m.treads])
+
+    disp = model_stairs(c.points, c.labels, cfg={"plane_space": "disparity"})
+    eucl = model_stairs(c.points, c.labels, cfg={"plane_space": "euclidean"}, up=c.up)
+    assert not np.allclose(normals(disp), normals(eucl))
+    # no up: the camera frame by the docstring's contract -> disparity
+    np.testing.assert_array_equal(normals(model_stairs(c.points, c.labels)), normals(disp))
+    # an up (any frame) -> euclidean, unless the caller says it is the camera frame
+    np.testing.assert_array_equal(normals(model_stairs(c.points, c.labels, up=c.up)),
+                                  normals(eucl))
+    told = model_stairs(c.points, c.labels, up=c.up, camera_frame=True)
+    np.testing.assert_array_equal(normals(told), normals(
+        model_stairs(c.points, c.labels, up=c.up, cfg={"plane_space": "disparity"},
+                     camera_frame=True)))
+    with pytest.raises(ValueError, match="camera_frame=False"):
+        model_stairs(c.points, c.labels, up=c.up, cfg={"plane_space": "disparity"})
+    # points behind the camera: not a depth camera's cloud
+    behind = analytic_stair_cloud(**POSES[2])  # its floor reaches behind the camera
+    assert (behind.points[:, 2] <= 0).any()
+    m = model_stairs(behind.points, behind.labels)
+    assert any("z <= 0" in n for n in m.notes) and m.num_treads == 5
+    with pytest.raises(ValueError, match="z > 0"):
+        model_stairs(behind.points, behind.labels, cfg={"plane_space": "disparity"})
+
+
+@pytest.mark.parametrize("approach, tol", [
+    ("ascending", dict(fit_deg=0.5, h_m=0.001, up_deg=0.2)),      # measured 0.26, 0.0002, 0.06
+    ("descending", dict(fit_deg=3.5, h_m=0.012, up_deg=2.5))])   # measured 3.06, 0.0102, 1.87
+def test_stereo_noise_disparity_recovers_the_stair(approach, tol):
+    """Stereo-like noise (sigma 0.003 / m on 1/z: 9-37 mm along the rays at 1.7-3.5 m): the
+    disparity fits' tread normals, h and up axis within `tol` (descending views see each
+    tread as a strip behind the nosing above: looser); euclidean fits tilt twice as much."""
+    err = {"euclidean": [], "disparity": []}
+    for seed in range(3):
+        c = analytic_stair_cloud(approach=approach, disparity_noise=0.003, floor=False,
+                                 cam_distance_m=1.2, pitch_deg=35, points_per_tread=400,
+                                 grid=False, rng=np.random.default_rng(seed))
+        for space in err:
+            m = model_stairs(c.points, c.labels, cfg={"plane_space": space}, camera_frame=True,
+                             up=c.up)
+            assert m.num_treads == 5 and m.direction == c.direction
+            fit = np.degrees(np.arccos(np.clip([t.fit_normal @ c.up for t in m.treads], -1, 1)))
+            err[space].append(fit.mean())
+            if space == "disparity":
+                assert fit.max() < tol["fit_deg"], fit
+                assert abs(m.step_height_m - RISE) < tol["h_m"]
+                assert np.degrees(np.arccos(min(1.0, m.up @ c.up))) < tol["up_deg"]
+    assert np.mean(err["disparity"]) < 0.5 * np.mean(err["euclidean"]), err
+
+
+def test_pooled_up_ignores_a_tilted_nearest_tread():
+    """Two near 'treads' 25 deg off (a ramp, a patch of wall) and four level ones: the
+    pooled up is the level treads', not the nearest's."""
+    from simstairs.modeling.correction import stair_up
+
+    level = np.array([0.0, -1.0, 0.0])
+    t = np.radians(25.0)
+    tilted = np.array([np.sin(t), -np.cos(t), 0.0])
+    normals = np.array([tilted, tilted] + [level] * 4)
+    rng = np.random.default_rng(0)
+
+    def scatter(n, m=200):  # a plane patch with normal n
+        a = np.cross(n, [0.0, 0.0, 1.0])
+        b = np.cross(n, a)
+        x = rng.uniform(-0.5, 0.5, (m, 1)) * a + rng.uniform(-0.15, 0.15, (m, 1)) * b
+        return x.T @ x
+
+    scatters = np.array([scatter(n) for n in normals])
+    for weights in (None, np.full(6, 200.0)):
+        u = stair_up(normals, scatters, "pooled", 10.0, weights)
+        assert u @ level > np.cos(np.radians(0.01)), u
+    assert stair_up(normals, scatters, "nearest", 10.0) @ tilted > 0.9999
+    # equal support: the nearest group wins
+    two = np.array([tilted, level])
+    assert stair_up(two, scatters[[0, 2]], "pooled", 10.0, np.ones(2)) @ tilted > 0.9999
+
+
 def test_merged_labels_are_split_and_renumbered():
     for approach in ("ascending", "descending"):
         c = analytic_stair_cloud(approach=approach, yaw_deg=10)

@@ -72,7 +72,8 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
         from scipy.spatial import cKDTree
 
         labels = labels[cKDTree(pts[sub]).query(pts)[1]]
-    model = model_stairs(pts, labels, up=cloud.up, cfg=cfg.modeling, rng=rng)
+    model = model_stairs(pts, labels, up=cloud.up, cfg=cfg.modeling, rng=rng,
+                         camera_frame=cloud.frame == "camera")
     normals = cloud.normals if cloud.normals is not None else estimate_normals(pts)
     rms = float(np.median([t.plane_rms_m for t in model.treads])) if model.treads else 0.0
     conf = [tread_confidence(t, rms, None if cloud.up is None else np.asarray(cloud.up))

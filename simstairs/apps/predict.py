@@ -45,13 +45,14 @@ class PredictConfig:
 def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   modeling: ModelingConfig | None = None, baseline: BaselineConfig | None = None,
                   rng: np.random.Generator | None = None, checkpoint: str = "",
-                  device: str = "cpu"):
-    """(labels, StairModel, segment seconds) for one cloud."""
+                  device: str = "cpu", camera_frame: bool | None = None):
+    """(labels, StairModel, segment seconds) for one cloud. camera_frame: the points are in
+    the depth camera's optical frame (`model_stairs`; None: when up is None)."""
     seg = get_segmenter(segmenter, baseline, checkpoint, device)
     t0 = time.perf_counter()
     pred = seg(points, up=up, labels=labels, rng=rng)
     t_seg = time.perf_counter() - t0
-    model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng)
+    model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng, camera_frame=camera_frame)
     return pred, model, t_seg
 
 
@@ -75,7 +76,8 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
         labels = None if labels is None else labels[keep]
     pred, model, t_seg = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=labels,
                                        modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
-                                       checkpoint=cfg.checkpoint, device=cfg.device)
+                                       checkpoint=cfg.checkpoint, device=cfg.device,
+                                       camera_frame=cloud.frame == "camera")
     out = model.to_json_dict()
     out["timing_s"] = {**out.get("timing_s", {}), "segment": t_seg,
                        "pipeline": t_seg + (out.get("timing_s", {}).get("total") or 0.0)}

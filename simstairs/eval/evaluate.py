@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from simstairs.augment import tilted_up
 from simstairs.baselines import BaselineConfig
 from simstairs.dataset.store import SimDataset
 from simstairs.eval.metrics import aggregate, frame_errors
@@ -31,6 +32,9 @@ class EvalConfig:
     device: str = "cpu"
     #: give the pipeline the sample's gravity-up (a robot's IMU); false: camera frame only
     use_sample_up: bool = True
+    #: attitude error of that IMU up, deg: the up is tilted by a Gaussian angle of this std
+    #: about each horizontal axis (0: the exact up)
+    up_noise_deg: float = 1.0
     #: 0 = every sample
     max_samples: int = 0
     #: a tread needs this many points to count as visible (FP/FN, h/d truth)
@@ -62,6 +66,9 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     """Per-frame results and aggregates per group; see `format_table`."""
     from tqdm import tqdm
 
+    if not (isinstance(cfg.up_noise_deg, (int, float)) and 0 <= cfg.up_noise_deg < 45):
+        raise ValueError(f"up_noise_deg must be a number in [0, 45) deg; got {cfg.up_noise_deg!r}")
+
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
     if bad:
         raise ValueError(f"group_by: unknown key(s) {bad}; known: {list(GROUP_KEYS)}")
@@ -79,11 +86,13 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
             s = ds[i]
             c = s.cloud
             rng = np.random.default_rng([cfg.seed, i])
-            up = c.up_cam if cfg.use_sample_up else None
+            # its own stream, so the IMU error does not change the segmenter's or RANSAC's draws
+            up = (tilted_up(c.up_cam, cfg.up_noise_deg, np.random.default_rng([cfg.seed, i, 1]))
+                  if cfg.use_sample_up else None)
             pts = c.points.astype(np.float64)
             t0 = time.perf_counter()
             pred = segment(pts, up=up, labels=c.label, rng=rng)
-            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng)
+            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng, camera_frame=True)
             tc = time.perf_counter() - t0
             fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
             spec = s.meta.get("spec", {})

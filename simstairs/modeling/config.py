@@ -15,6 +15,8 @@ PLANE_METHODS = ("numpy", "open3d")
 CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
 UP_SOURCES = ("pooled", "nearest")
 DEPTH_FROM = ("centers", "edges")
+TREAD_NORMALS = ("shared", "fit")
+PLANE_SPACES_CFG = ("auto", "euclidean", "disparity")
 AGGREGATES = ("median", "lstsq")
 
 
@@ -45,6 +47,19 @@ class ModelingConfig:
       ransac_score_points: numpy RANSAC scores hypotheses on at most this many randomly
         chosen points of the group (final inliers always use all points).
       refine_iters: least-squares refits (inliers recomputed each time) after RANSAC.
+      plane_space: space of that refit (simstairs.modeling.planes): "euclidean" (total least
+        squares, any frame), "disparity" (least squares of 1/z over the pixel coordinates:
+        the maximum-likelihood plane for a stereo camera's points in its own optical frame;
+        the pooled up axis is then the mean of each tread's disparity fit to its core, the
+        points within plane_dist_m of its euclidean refit, which stray riser points rarely
+        reach), or "auto": disparity when `model_stairs` is told the points are in the
+        camera frame (camera_frame=True, or no `up` given) and all have z > 0, else
+        euclidean.
+      disparity_trim: disparity refit inliers lie within this many robust sigmas (1.4826 x
+        the inliers' median absolute disparity residual) ...
+      disparity_band_m: ... and within this distance of the plane (keeps a merged group's
+        other tread, a rise away, and most of a riser's points out; 0.05 instead: d455
+        test DE 24.9 -> 25.8 mm, FP 30 -> 33 %; seed-300 set DE 26.6 -> 25.4, FP 22 -> 23).
 
     Measurement correction (paper Eq. 7/8)
       correction: "auto" (tread + riser normals when a riser is found, else PCA of the tread
@@ -68,6 +83,12 @@ class ModelingConfig:
         (rejects side walls and stringers, which are vertical too).
       riser_min_inlier_ratio: a riser plane must explain this fraction of its candidates.
       riser_max_candidates: how many risers (nearest first) to try.
+      tread_normals: each tread's reported normal (Tread.normal, the navigation list):
+        "shared" (the corrected frame's up axis, StairModel.up: the pooled fit of the
+        consistent treads, or gravity; treads of one flight are parallel, and a far tread's
+        own fit tilts by several degrees with the depth noise at 2-3 m) or "fit" (each
+        tread's own plane). Tread.fit_normal always holds the own fit. Without a correction
+        (correction "none", or nothing to correct from) the own fit is reported.
 
     Parameters
       depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
@@ -94,6 +115,9 @@ class ModelingConfig:
     ransac_confidence: float = 0.999999
     ransac_score_points: int = 1024
     refine_iters: int = 2
+    plane_space: str = "auto"
+    disparity_trim: float = 3.0
+    disparity_band_m: float = 0.02
     correction: str = "auto"
     up_source: str = "pooled"
     normal_consensus_deg: float = 10.0
@@ -104,6 +128,7 @@ class ModelingConfig:
     riser_max_yaw_deg: float = 40.0
     riser_min_inlier_ratio: float = 0.5
     riser_max_candidates: int = 3
+    tread_normals: str = "shared"
     aggregate: str = "median"
     depth_from: str = "edges"
     edge_percentile: float = 2.0
@@ -120,6 +145,8 @@ def validate_config(cfg: ModelingConfig) -> None:
         "up_source": UP_SOURCES,
         "aggregate": AGGREGATES,
         "depth_from": DEPTH_FROM,
+        "tread_normals": TREAD_NORMALS,
+        "plane_space": PLANE_SPACES_CFG,
     }
     for name, allowed in choices.items():
         value = getattr(cfg, name)
@@ -136,8 +163,8 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ValueError(f"ModelingConfig.{name} must be an int >= 0; got {value!r}")
-    positive_float = ("split_gap_m", "plane_dist_m", "normal_consensus_deg",
-                      "riser_max_tilt_deg", "riser_max_yaw_deg")
+    positive_float = ("split_gap_m", "plane_dist_m", "normal_consensus_deg", "disparity_trim",
+                      "disparity_band_m", "riser_max_tilt_deg", "riser_max_yaw_deg")
     for name in positive_float:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and value > 0):

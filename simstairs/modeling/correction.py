@@ -58,21 +58,35 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def stair_up(normals: np.ndarray, scatters: np.ndarray, source: str,
-             consensus_deg: float) -> np.ndarray:
+             consensus_deg: float, weights: np.ndarray | None = None) -> np.ndarray:
     """Stair up axis from tread planes (rows ordered nearest tread first).
 
     normals: (K, 3) unit normals already oriented up; scatters: (K, 3, 3) inlier scatter
-    matrices. source "nearest": normals[0]. "pooled": the least-squares normal shared by all
-    treads within `consensus_deg` of the nearest one, i.e. the smallest eigenvector of the
-    sum of their scatter matrices (each about its own centre), which weights each tread by
-    how much plane it shows. Returns (3,) unit vector with the orientation of normals[0].
+    matrices. source "nearest": normals[0]. "pooled": one normal for the consistent treads:
+    those within `consensus_deg` of the tread normal with the most support (the summed
+    `weights`, else inlier counts from the scatters' traces, of the treads within
+    consensus_deg of it; the nearest tread wins ties), so that one or two tilted near
+    "treads" (a ramp, a bench, a patch of wall) cannot pull the rest. With `weights` (plane_space
+    "disparity": normals fitted in disparity, weights their point counts) the result is
+    their weighted mean direction; without, the smallest eigenvector of the sum of their
+    scatter matrices (each about its own centre), which weights each tread by how much
+    plane it shows. Returns (3,) unit vector with the orientation of normals[0].
     """
     n0 = normals[0]
     if source == "nearest" or normals.shape[0] == 1:
         return n0.copy()
-    keep = normals @ n0 >= np.cos(np.radians(consensus_deg))
-    _, vecs = np.linalg.eigh(scatters[keep].sum(axis=0))
-    u = vecs[:, 0]
+    cos_min = np.cos(np.radians(consensus_deg))
+    agree = normals @ normals.T >= cos_min
+    w = (np.asarray(weights, dtype=np.float64) if weights is not None
+         else np.trace(scatters, axis1=1, axis2=2))
+    support = agree.astype(np.float64) @ w
+    keep = agree[int(np.argmax(support))]  # argmax: the first (nearest) of equal supports
+    if weights is not None:
+        u = (normals[keep] * w[keep, None]).sum(axis=0)
+        u /= np.linalg.norm(u)
+    else:
+        _, vecs = np.linalg.eigh(scatters[keep].sum(axis=0))
+        u = vecs[:, 0]
     return u if u @ n0 > 0 else -u
 
 
@@ -190,7 +204,10 @@ def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np
                                          method=cfg.plane_method,
                                          score_points=cfg.ransac_score_points,
                                          refine_iters=cfg.refine_iters,
-                     confidence=cfg.ransac_confidence)
+                                         confidence=cfg.ransac_confidence,
+                                         space=cfg.plane_space,
+                                         disparity_trim=cfg.disparity_trim,
+                                         disparity_band_m=cfg.disparity_band_m)
         if fit is None or fit.num_inliers < cfg.riser_min_points:
             continue
         if fit.num_inliers < cfg.riser_min_inlier_ratio * ncand:

@@ -7,6 +7,7 @@ correction R (Eq. 7) -> corrected centres R c (Eq. 8) -> step height and depth (
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_fro
                          minimal_rotation, stair_up, tread_forward)
 from .grouping import group_by_label, split_by_height
 from .params import nosing_depths, step_parameters
-from .planes import PlaneFit, fit_plane
+from .planes import PlaneFit, disparity_normal, fit_plane
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
 
@@ -37,8 +38,9 @@ class Tread:
 
     index: step order after grouping/splitting (the label, shifted up by one for every tread
       split off below it). label: the input label the tread's points carried.
-    center: (3,) m, mean of the plane inliers. normal: (3,) unit, oriented up.
-    offset: plane n . p + offset = 0 (m). num_points: points in the group; num_inliers,
+    center: (3,) m, mean of the plane inliers. normal: (3,) unit, oriented up: the stair's
+    up axis (StairModel.up) when ModelingConfig.tread_normals is "shared", else fit_normal. fit_normal: (3,) unit, the tread's own plane fit, oriented up.
+    offset: plane normal . p + offset = 0 (m), through the centre. num_points: points in the group; num_inliers,
     inlier_ratio = num_inliers / num_points. plane_rms_m: RMS inlier distance to the plane.
     extent_m: (2,) m, inlier extent along the corrected forward (z) and lateral (x) axes.
     """
@@ -53,6 +55,7 @@ class Tread:
     inlier_ratio: float
     plane_rms_m: float
     extent_m: np.ndarray
+    fit_normal: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,6 +114,7 @@ class StairModel:
                     "label": t.label,
                     "center": _vec(t.center),
                     "normal": _vec(t.normal),
+                    "fit_normal": _vec(t.fit_normal),
                     "offset": _num(t.offset),
                     "num_points": t.num_points,
                     "num_inliers": t.num_inliers,
@@ -211,7 +215,9 @@ def _fit(points: np.ndarray, cfg: ModelingConfig, rng: np.random.Generator) -> P
     return fit_plane(points, dist_m=cfg.plane_dist_m, iters=cfg.ransac_iters, rng=rng,
                      method=cfg.plane_method, score_points=cfg.ransac_score_points,
                      refine_iters=cfg.refine_iters,
-                     confidence=cfg.ransac_confidence)
+                     confidence=cfg.ransac_confidence, space=cfg.plane_space,
+                     disparity_trim=cfg.disparity_trim,
+                     disparity_band_m=cfg.disparity_band_m)
 
 
 def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
@@ -279,7 +285,8 @@ def _no_model(reason: str, up_ref: np.ndarray, timing: dict, t0: float,
 
 
 def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
-                 rng: np.random.Generator | None = None) -> StairModel:
+                 rng: np.random.Generator | None = None,
+                 camera_frame: bool | None = None) -> StairModel:
     """Model a staircase from labelled points.
 
     points: (N, 3) float, metres. By default the camera optical frame (x right, y down,
@@ -294,6 +301,10 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     cfg: ModelingConfig (None: defaults) or a mapping of its fields.
     rng: Generator for RANSAC sampling; None uses np.random.default_rng(0) so results are
       reproducible (no global random state is touched).
+    camera_frame: the points are in the depth camera's optical frame (origin at the camera,
+      z = depth), as our samples and depth images are; None: True when `up` is None (the
+      frame the docstring assumes then), else False. With cfg.plane_space "auto" it picks
+      the disparity plane fit (True) or the euclidean one.
 
     Returns a StairModel (see its docstring). Bad data that still allows an answer (empty
     cloud, no step labels, a single tread) gives a model with `reason` set and h, d None;
@@ -309,8 +320,27 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     elif not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator or None; got {type(rng).__name__}")
     up_ref = CAM_UP if up_given is None else up_given
-    timing = {"validate": time.perf_counter() - t0}
     notes: list[str] = []
+    if camera_frame is None:
+        camera_frame = up_given is None
+    space = cfg.plane_space
+    if space == "auto":
+        space = "disparity" if camera_frame else "euclidean"
+        if camera_frame and pts.shape[0] and not (pts[:, 2] > 0).all():
+            space = "euclidean"  # no depth camera returns points at z <= 0
+            notes.append("plane_space auto: points with z <= 0, so not a depth camera's "
+                         "frame: euclidean plane fits")
+    if space == "disparity":
+        if not camera_frame:
+            raise ValueError("cfg.plane_space 'disparity' needs camera-frame points; got "
+                             "camera_frame=False")
+        if pts.shape[0] and not (pts[:, 2] > 0).all():
+            i = int(np.argmin(pts[:, 2]))
+            raise ValueError(f"points must have z > 0 (depth) in the camera frame for "
+                             f"plane_space 'disparity'; got z = {pts[i, 2]!r} at row {i}")
+    if space != cfg.plane_space:
+        cfg = dataclasses.replace(cfg, plane_space=space)
+    timing = {"validate": time.perf_counter() - t0}
 
     if pts.shape[0] == 0:
         return _no_model("empty cloud", up_ref, timing, t0, notes)
@@ -335,21 +365,32 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     normals = np.array([p.normal for p in pieces])
     indices = np.array([p.index for p in pieces], dtype=np.int64)
     inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+    # disparity fits: the up axis is fitted in disparity on each tread's core points
+    up_sets = ([pts[p.idx[p.fit.core_inliers]] for p in pieces]
+               if cfg.plane_space == "disparity" else None)
     R, method, riser = _correction(pts, lab, centres, normals, indices, inlier_pts,
-                                   np.array([p.fit.scatter for p in pieces]), up_given, cfg,
-                                   rng, notes)
+                                   np.array([p.fit.scatter for p in pieces]), up_sets,
+                                   up_given, cfg, rng, notes)
     timing["correction"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    # The corrected frame's up axis (-R[1]) is the pooled tread normal (or gravity); without
+    # a correction there is no shared axis to report.
+    shared = cfg.tread_normals == "shared" and method not in ("none", "identity")
+    u = -R[1]
     treads = []
     for p, ip in zip(pieces, inlier_pts):
         q = ip @ R.T
+        normal, offset = p.normal, float(p.offset)
+        if shared:
+            normal, offset = u, float(-u @ p.fit.center)
         treads.append(Tread(
             index=int(p.index), label=int(p.label), center=_frozen(p.fit.center),
-            normal=_frozen(p.normal), offset=float(p.offset), num_points=int(p.idx.size),
+            normal=_frozen(normal), offset=offset, num_points=int(p.idx.size),
             num_inliers=p.fit.num_inliers, inlier_ratio=p.fit.num_inliers / p.idx.size,
             plane_rms_m=p.fit.rms_m,
-            extent_m=_frozen([np.ptp(q[:, 2]), np.ptp(q[:, 0])])))
+            extent_m=_frozen([np.ptp(q[:, 2]), np.ptp(q[:, 0])]),
+            fit_normal=_frozen(p.normal)))
     treads = tuple(treads)
     if len(treads) < 2:
         timing["params"] = time.perf_counter() - t
@@ -376,14 +417,22 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         timing_s=timing, reason="", notes=tuple(notes))
 
 
-def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_given, cfg,
-                rng, notes) -> tuple[np.ndarray, str, RiserFit | None]:
+def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
+                up_given, cfg, rng, notes) -> tuple[np.ndarray, str, RiserFit | None]:
     """Choose and compute R (see `correction` module docstring). Returns (R, method, riser)."""
     mode = cfg.correction
     if mode == "none":
         return np.eye(3), "none", None
-    u = up_given if mode == "gravity" else stair_up(normals, scatters, cfg.up_source,
-                                                    cfg.normal_consensus_deg)
+    if mode == "gravity":
+        u = up_given
+    elif up_sets is not None:  # disparity: each tread's core points, refitted in disparity
+        fits = [disparity_normal(p) for p in up_sets]
+        n_up = np.array([nf if f is None else (f if f @ nf > 0 else -f)
+                         for f, nf in zip(fits, normals)])
+        u = stair_up(n_up, scatters, cfg.up_source, cfg.normal_consensus_deg,
+                     weights=np.array([len(p) for p in up_sets], dtype=np.float64))
+    else:
+        u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg)
     f_c = centre_forward(centres, u)
     riser = None
     if mode != "pca" and f_c is not None:

@@ -1,18 +1,33 @@
 """Robust plane fitting: vectorised numpy RANSAC (default) or Open3D `segment_plane`.
 
-Both back ends pick an inlier set by RANSAC and then refit by least squares (the plane
-through the inlier mean whose normal is the scatter matrix's smallest eigenvector), so
-they differ only in how hypotheses are drawn and scored. Frames: whatever frame the points
-are in; the normal's sign is arbitrary here (callers orient it).
+Both back ends pick an inlier set by RANSAC and then refit by least squares, so they differ
+only in how hypotheses are drawn and scored. The refit is done in one of two spaces:
+
+- "euclidean": the plane through the inlier mean whose normal is the scatter matrix's
+  smallest eigenvector (total least squares: right for isotropic noise, any frame).
+- "disparity": for points in a stereo camera's optical frame (origin at the camera, z the
+  depth > 0). A stereo camera's error is along each pixel's ray and about constant in
+  disparity 1/z, and a plane n . p + d = 0 is linear there: 1/z = theta . (x/z, y/z, 1) with
+  theta = -n / d and the pixel coordinates (x/z, y/z) exact. Ordinary least squares of 1/z
+  on them is the maximum-likelihood plane; the euclidean fit is biased towards the rays,
+  badly so for the narrow strips a descending view sees of each tread (measured: `fit_plane`
+  docstring).
+Frames: whatever frame the points are in (disparity: the camera frame); the normal's sign
+is arbitrary here (callers orient it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PlaneFit", "fit_plane", "ransac_numpy", "ransac_open3d", "refit_plane"]
+__all__ = ["PlaneFit", "fit_plane", "ransac_numpy", "ransac_open3d", "refit_plane",
+           "refit_plane_disparity", "disparity_normal", "PLANE_SPACES"]
+
+#: spaces of the least-squares refit (module docstring)
+PLANE_SPACES = ("euclidean", "disparity")
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,6 +38,9 @@ class PlaneFit:
     center: (3,) mean of the inliers, metres. inliers: (M,) int64 indices into the fitted
     points. rms_m: RMS point-to-plane distance of the inliers. scatter: (3, 3) sum over
     inliers of (p - center)(p - center)^T, m^2 (lets callers pool several planes).
+    core: (C,) int64 indices of the points within the RANSAC distance of the euclidean
+    refit, the tight set a disparity refit starts from (stray points of other faces rarely
+    reach it: the pooled up axis is fitted on these); None for euclidean fits (= inliers).
     """
 
     normal: np.ndarray
@@ -31,6 +49,11 @@ class PlaneFit:
     inliers: np.ndarray
     rms_m: float
     scatter: np.ndarray
+    core: np.ndarray | None = None
+
+    @property
+    def core_inliers(self) -> np.ndarray:
+        return self.inliers if self.core is None else self.core
 
     @property
     def num_inliers(self) -> int:
@@ -65,6 +88,71 @@ def refit_plane(points: np.ndarray, inliers: np.ndarray, dist_m: float,
     resid = (points[inl] - center) @ normal
     return PlaneFit(normal=normal, offset=float(-normal @ center), center=center,
                     inliers=inl, rms_m=float(np.sqrt(np.mean(resid**2))), scatter=scatter)
+
+
+def _pixel_design(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) rows (x/z, y/z, 1) and (M,) disparities 1/z of camera-frame points (z > 0)."""
+    inv_z = 1.0 / points[:, 2]
+    return np.c_[points[:, :2] * inv_z[:, None], np.ones(points.shape[0])], inv_z
+
+
+def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float,
+                          trim: float = 3.0, refine_iters: int = 3,
+                          band_m: float = 0.02) -> PlaneFit | None:
+    """Plane of camera-frame points (N, 3), z > 0, by least squares in disparity (module
+    docstring), started from `inliers` (e.g. RANSAC's). Each round fits 1/z = theta . (x/z,
+    y/z, 1) on the current inliers; the candidates are the points within `band_m` of that
+    plane (keeps another tread of a merged group, >= one rise away, out of the statistics);
+    the new inliers are the candidates whose disparity residual is within `trim` x 1.4826
+    x the current inliers' median absolute residual (a robust sigma: disparity noise is
+    about the same for every pixel, so one threshold fits near and far points) or whose
+    distance to the plane is within dist_m (so that a clean plane keeps all its points);
+    `refine_iters` rounds at most (0: one fit on `inliers`). normal = theta / |theta|,
+    offset = -1 / |theta|; center: the final inliers' mean projected onto the plane; rms_m
+    and scatter (about center) are the inliers' euclidean ones. None when fewer than 3
+    inliers remain or the plane passes through the camera (theta = 0 has no plane)."""
+    inl = np.asarray(inliers, dtype=np.int64)
+    if inl.size < 3:
+        return None
+    design, disp = _pixel_design(points)
+    theta = None
+    for _ in range(refine_iters):
+        theta = np.linalg.lstsq(design[inl], disp[inl], rcond=None)[0]
+        resid = np.abs(design @ theta - disp)
+        dist = np.abs(points @ theta - 1.0) / max(float(np.linalg.norm(theta)), 1e-300)
+        cand = dist < band_m
+        if not cand.any():
+            break
+        sigma = 1.4826 * np.median(resid[inl])
+        new = np.flatnonzero(cand & ((resid <= trim * sigma) | (dist < dist_m)))
+        if new.size < 3 or (new.size == inl.size and np.array_equal(new, inl)):
+            break
+        inl = new
+    else:
+        theta = np.linalg.lstsq(design[inl], disp[inl], rcond=None)[0]
+    norm = float(np.linalg.norm(theta))
+    if not norm > 0:
+        return None
+    normal = theta / norm
+    pts = points[inl]
+    dist = pts @ normal - 1.0 / norm
+    # the inliers' mean projected onto the plane: its height is the plane's (stray points
+    # of a riser or side face in the band would otherwise move it up or down)
+    center = pts.mean(axis=0) - dist.mean() * normal
+    x = pts - center
+    return PlaneFit(normal=normal, offset=-1.0 / norm, center=center, inliers=inl,
+                    rms_m=float(np.sqrt(np.mean(dist**2))), scatter=x.T @ x)
+
+
+def disparity_normal(points: np.ndarray) -> np.ndarray | None:
+    """(3,) unit normal (sign arbitrary) of the least-squares disparity plane of all (M, 3)
+    camera-frame points (z > 0), no trimming; None for M < 3 or a degenerate fit."""
+    if points.shape[0] < 3:
+        return None
+    design, disp = _pixel_design(points)
+    theta = np.linalg.lstsq(design, disp, rcond=None)[0]
+    norm = float(np.linalg.norm(theta))
+    return theta / norm if norm > 0 else None
 
 
 def ransac_numpy(points: np.ndarray, dist_m: float, iters: int, rng: np.random.Generator,
@@ -141,11 +229,19 @@ def ransac_open3d(points: np.ndarray, dist_m: float, iters: int, rng: np.random.
 
 def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.Generator,
               method: str = "numpy", score_points: int = 1024,
-              refine_iters: int = 2, confidence: float = 0.999999) -> PlaneFit | None:
+              refine_iters: int = 2, confidence: float = 0.999999,
+              space: str = "euclidean", disparity_trim: float = 3.0,
+              disparity_band_m: float = 0.02) -> PlaneFit | None:
     """RANSAC + least-squares plane of (N, 3) points; None when N < 3 or no plane is found.
 
     method: "numpy" (`ransac_numpy`) or "open3d" (`ransac_open3d`); both stop sampling early
-    at `confidence` and use at most `iters` hypotheses.
+    at `confidence` and use at most `iters` hypotheses. space: the refit (module docstring):
+    "euclidean" (`refit_plane`, inliers within dist_m) or "disparity" (the euclidean refit's
+    inliers are the `core`; `refit_plane_disparity` from them, trimmed at `disparity_trim`
+    robust sigmas within `disparity_band_m`; camera-frame points with z > 0). Measured on
+    the true tread points of 50 d455 test frames (143 treads of >= 30 points): mean normal
+    error euclidean 2.97 deg (ascending views 2.00, descending 9.29), disparity 1.34 deg
+    (0.99, 3.62).
     """
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -158,4 +254,16 @@ def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.G
         inl = ransac_open3d(pts, dist_m, iters, rng, confidence)
     else:
         raise ValueError(f"method must be 'numpy' or 'open3d'; got {method!r}")
+    if space == "disparity":
+        if not (pts[:, 2] > 0).all():
+            raise ValueError(f"space 'disparity' needs camera-frame points with z > 0; got "
+                             f"min z {float(pts[:, 2].min())!r}")
+        core = refit_plane(pts, inl, dist_m, refine_iters)
+        if core is None:
+            return None
+        fit = refit_plane_disparity(pts, core.inliers, dist_m, disparity_trim,
+                                    max(refine_iters, 1) + 1, disparity_band_m)
+        return None if fit is None else dataclasses.replace(fit, core=core.inliers)
+    if space != "euclidean":
+        raise ValueError(f"space must be one of {PLANE_SPACES}; got {space!r}")
     return refit_plane(pts, inl, dist_m, refine_iters)

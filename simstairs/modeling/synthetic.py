@@ -88,14 +88,17 @@ def analytic_stair_cloud(*, rise_m: float = 0.17, going_m: float = 0.30, num_ste
                          pitch_deg: float = 30.0, roll_deg: float = 0.0,
                          points_per_tread: int = 1400, points_per_riser: int = 300,
                          floor_points: int = 1500, wall_points: int = 800,
-                         noise_m: float = 0.0, grid: bool = True,
+                         noise_m: float = 0.0, disparity_noise: float = 0.0,
+                         grid: bool = True,
                          rng: np.random.Generator | None = None) -> AnalyticStairCloud:
     """Sample an ideal staircase seen from a camera (see the module docstring).
 
     approach: "ascending" or "descending". risers: sample the (visible) risers of an
     ascending stair (False: open risers). walls: side walls at y = +-(width/2 + 0.02) along
     the stair, from its surface up 0.9 m (uniform random points). noise_m: sigma of
-    isotropic Gaussian noise. grid: sample rectangles on regular grids (exact centres).
+    isotropic Gaussian noise. disparity_noise: sigma (1/m) of Gaussian noise on 1/z, each
+    point moved along its ray (a stereo camera's error; points with z <= 0 are left as
+    they are). grid: sample rectangles on regular grids (exact centres).
     Default counts give ~10k points for 5 steps.
     """
     if approach not in ("ascending", "descending"):
@@ -131,6 +134,11 @@ def analytic_stair_cloud(*, rise_m: float = 0.17, going_m: float = 0.30, num_ste
     pc = (pw - t_wc) @ R_wc  # p_cam = R_wc^T (p_w - t)
     if noise_m > 0:
         pc = pc + rng.normal(0.0, noise_m, pc.shape)
+    if disparity_noise > 0:
+        front = pc[:, 2] > 0
+        w = 1.0 / pc[front, 2]
+        noisy = np.maximum(w + rng.normal(0.0, disparity_noise, w.shape), 1e-3)
+        pc[front] *= (w / noisy)[:, None]  # z' = 1 / noisy, along the ray
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R_wc, t_wc
     ks = np.arange(1, num_steps + 1)

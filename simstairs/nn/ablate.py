@@ -60,6 +60,10 @@ class AblateConfig:
     augment: dict[str, dict[str, Any]] = field(default_factory=_default_aug)
     #: yaw about up + resample are part of every row (the usual geometric augmentation)
     rotate_deg: float = 30.0
+    #: ... and an IMU's error on the up (augment tilt_up: std per axis, deg)
+    tilt_deg: float = 1.5
+    #: the IMU error of the up the evaluation gives the pipeline (EvalConfig.up_noise_deg)
+    up_noise_deg: float = 1.0
     progress: bool = True
 
 
@@ -80,7 +84,8 @@ def _row_training(cfg: AblateConfig, row: str) -> tuple[list[dict[str, Any]], st
             "All": ["rrs", "rrns", "rbs", "rrpg", "rgp"]}.get(row, [])
     loss = "csce" if row in ("CSCE", "All") else "ce"
     pipeline = [{"name": a, **cfg.augment.get(a, {})} for a in augs]
-    pipeline += [{"name": "rotate_up", "prob": 1.0, "max_angle_deg": cfg.rotate_deg}]
+    pipeline += [{"name": "rotate_up", "prob": 1.0, "max_angle_deg": cfg.rotate_deg},
+                 {"name": "tilt_up", "prob": 1.0, "sigma_deg": cfg.tilt_deg}]
     return pipeline, loss
 
 
@@ -112,7 +117,8 @@ def run(cfg: AblateConfig) -> dict[str, Any]:
         for split in ("val", "gen"):
             ev = evaluate(EvalConfig(dataset=[str(data[split])], segmenter="pointnet2",
                                      checkpoint=trained[net_row], modeling=modeling,
-                                     group_by=[], progress=cfg.progress, seed=cfg.seed))
+                                     group_by=[], progress=cfg.progress, seed=cfg.seed,
+                                     up_noise_deg=cfg.up_noise_deg))
             results[row][split] = ev["groups"]["overall"]
         write_json(out / "ablation.json", {"rows": results, "config": _plain(cfg)})
     md = format_table(results)

@@ -1,0 +1,57 @@
+"""`simstairs eval` (simstairs.eval.evaluate) on a tiny generated set: the IMU error on the up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import simstairs.modeling as modeling
+from simstairs.dataset.store import SimDataset
+from simstairs.eval.evaluate import EvalConfig, evaluate
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    from simstairs.dataset.generate import GenerateConfig, run
+    from simstairs.sensor.config import sensor_preset
+
+    out = tmp_path_factory.mktemp("ds")
+    run(GenerateConfig(n=3, shard_size=3, n_points=3000, out=str(out), progress=False,
+                       sensor=sensor_preset("d455"), keep_depth=False))
+    return out
+
+
+def _ups_given(dataset, monkeypatch, **kw) -> tuple[np.ndarray, dict]:
+    """The up each frame's modeling received, and the result."""
+    seen = []
+    real = modeling.model_stairs
+
+    def spy(points, labels, *, up=None, **rest):
+        seen.append(np.array(up))
+        return real(points, labels, up=up, **rest)
+
+    monkeypatch.setattr(modeling, "model_stairs", spy)
+    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle", progress=False, **kw))
+    return np.array(seen), res
+
+
+def test_up_noise_tilts_the_imu_up_reproducibly(dataset, monkeypatch):
+    true_up = np.array([s.cloud.up_cam for s in SimDataset(str(dataset))])
+    exact, res0 = _ups_given(dataset, monkeypatch, up_noise_deg=0.0)
+    np.testing.assert_allclose(exact, true_up / np.linalg.norm(true_up, axis=1)[:, None],
+                               atol=1e-12)
+    noisy, res1 = _ups_given(dataset, monkeypatch)  # default: 1 deg per axis
+    again, _ = _ups_given(dataset, monkeypatch)
+    np.testing.assert_array_equal(noisy, again)
+    tilt = np.degrees(np.arccos(np.clip(np.sum(noisy * exact, axis=1), -1, 1)))
+    assert np.all(tilt > 0.01) and np.all(tilt < 5.0), tilt
+    np.testing.assert_allclose(np.linalg.norm(noisy, axis=1), 1.0)
+    # the oracle's labels do not depend on the up: same tread counts either way
+    assert [f["frame"]["num_pred"] for f in res0["frames"]] == \
+        [f["frame"]["num_pred"] for f in res1["frames"]]
+
+
+@pytest.mark.parametrize("bad", [-1.0, 45.0, "1"])
+def test_bad_up_noise_is_refused(dataset, bad):
+    with pytest.raises(ValueError, match="up_noise_deg"):
+        evaluate(EvalConfig(dataset=[str(dataset)], up_noise_deg=bad, progress=False))
