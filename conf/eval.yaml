@@ -7,6 +7,8 @@ dataset: [dataset]
 segmenter: oracle
 use_sample_up: true
 up_noise_deg: 1.0          # IMU attitude error (deg, per axis) on that up; 0 = exact
+use_sample_height: true    # camera height above the robot's stand surface (leg kinematics)
+height_noise_m: 0.01       # its error (std, m)
 max_samples: 0
 min_visible_points: 30
 group_by: [approach]

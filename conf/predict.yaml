@@ -8,6 +8,7 @@ index: 0
 segmenter: baseline
 up: []
 use_sample_up: true
+cam_height_m: 0.0
 max_points: 10000
 seed: 0
 out: model.json

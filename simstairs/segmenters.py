@@ -1,4 +1,5 @@
-"""Segmenters: one interface, `labels = segment(points, up=..., labels=...)`.
+"""Segmenters: one interface, `labels = segment(points, up=..., labels=..., rng=...,
+cam_height_m=...)`.
 
 Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 = step order,
 1 = the first step the robot would step onto), which `simstairs.modeling.model_stairs` takes.
@@ -7,6 +8,10 @@ Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 =
   `model.order=height` net would give if its tread / non-step call were perfect);
 - `baseline`: the learning-free plane-segmentation method (simstairs.baselines);
 - `pointnet2`: the learned PointNet++ segmenter from a checkpoint (simstairs.nn).
+`cam_height_m`: the camera's height (m) above the surface the robot stands on, where the
+robot knows it (leg kinematics); the segmenters that number treads by `order_by_height`
+(`oracle_height`, `pointnet2` with model.order=height) then take it as the stand height
+instead of estimating it from the points. The others ignore it.
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ class SegmenterError(ValueError):
     pass
 
 
-def _oracle(points: np.ndarray, *, up=None, labels=None, rng=None) -> np.ndarray:
+def _oracle(points: np.ndarray, *, up=None, labels=None, rng=None,
+            cam_height_m=None) -> np.ndarray:
     if labels is None:
         raise SegmenterError("segmenter=oracle needs ground-truth labels: use one of our samples, "
                              "a PLY with a `label` property or the paper's TXT")
@@ -65,8 +71,9 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     if name == "oracle_height":
         from simstairs.modeling.ordering import order_by_height
 
-        def _oracle_height(points, *, up=None, labels=None, rng=None):
-            return order_by_height(points, _oracle(points, labels=labels) > 0, up)
+        def _oracle_height(points, *, up=None, labels=None, rng=None, cam_height_m=None):
+            return order_by_height(points, _oracle(points, labels=labels) > 0, up,
+                                   cam_height_m=cam_height_m)
 
         return _oracle_height
     if name == "baseline":
@@ -74,7 +81,7 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
 
         bcfg = baseline if baseline is not None else BaselineConfig()
 
-        def _baseline(points, *, up=None, labels=None, rng=None):
+        def _baseline(points, *, up=None, labels=None, rng=None, cam_height_m=None):
             return segment_baseline(points, up=up, cfg=bcfg, rng=rng)
 
         return _baseline
@@ -85,7 +92,7 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
 
         model, mcfg, _ = _load(str(_resolve_checkpoint(checkpoint)), device)
 
-        def _net(points, *, up=None, labels=None, rng=None, normals=None):
+        def _net(points, *, up=None, labels=None, rng=None, normals=None, cam_height_m=None):
             # without an up vector the cloud is taken as camera-frame, level-ish: no rotation
             R = up_alignment(up) if mcfg.align_up else np.eye(3)
             pts = np.asarray(points, dtype=np.float64) @ R.T
@@ -93,7 +100,8 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
             # gravity up in the net's frame (aligned: the optical frame's up)
             up_net = None if up is None or mcfg.align_up else np.asarray(up, np.float64)
             with torch.inference_mode():
-                return predict_labels(model, pts, mcfg, device, rng, normals=nrm, up=up_net)
+                return predict_labels(model, pts, mcfg, device, rng, normals=nrm, up=up_net,
+                                      cam_height_m=cam_height_m)
 
         return _net
     raise SegmenterError(f"segmenter must be one of {SEGMENTERS}, got {name!r}")

@@ -55,3 +55,29 @@ def test_up_noise_tilts_the_imu_up_reproducibly(dataset, monkeypatch):
 def test_bad_up_noise_is_refused(dataset, bad):
     with pytest.raises(ValueError, match="up_noise_deg"):
         evaluate(EvalConfig(dataset=[str(dataset)], up_noise_deg=bad, progress=False))
+
+
+def test_sample_height_reaches_the_segmenter(dataset, monkeypatch):
+    import simstairs.segmenters as segmenters
+
+    seen = []
+
+    def fake(name, *a, **k):
+        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None):
+            seen.append(cam_height_m)
+            return np.asarray(labels, np.int16)
+        return seg
+
+    monkeypatch.setattr(segmenters, "get_segmenter", fake)
+    true_h = [s.meta["viewpoint"]["height_m"] for s in SimDataset(str(dataset))]
+    evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=0.0))
+    np.testing.assert_allclose(seen, true_h)
+    seen.clear()
+    evaluate(EvalConfig(dataset=[str(dataset)], progress=False))  # 1 cm kinematics error
+    err = np.array(seen) - true_h
+    assert np.all(np.abs(err) < 0.05) and np.all(err != 0)
+    seen.clear()
+    evaluate(EvalConfig(dataset=[str(dataset)], progress=False, use_sample_height=False))
+    assert seen == [None] * len(true_h)
+    with pytest.raises(ValueError, match="height_noise_m"):
+        evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=-0.1))

@@ -150,6 +150,29 @@ def test_stand_height_needs_level_ground():
     assert stand_height(risers_only, up) is None
 
 
+def test_known_camera_height_finds_the_stand_surface():
+    """The floor near the robot's feet out of view, a tread-sized floor patch in front of
+    the stair called tread: no level ground is left to estimate the stand height from, so
+    the patch becomes "step 1"; with the camera's height above the floor known (leg
+    kinematics, 1 cm off) it is the stand surface, step 0, and the treads keep their
+    numbers. A wrong height (a tread's) drops that tread instead."""
+    c = analytic_stair_cloud(noise_m=0.003, rng=np.random.default_rng(4))  # camera 1.2 m up
+    patch = _floor_patch(c, -0.45, -0.15)
+    keep = (c.labels > 0) | patch | ((c.labels == 0) & ~_floor_patch(c, -10, 10))
+    pts, lab, patch = c.points[keep], c.labels[keep], patch[keep]
+    treads = lab > 0
+    mask = treads | patch
+    assert stand_height(pts[~mask], c.up / np.linalg.norm(c.up)) is None
+    blind = order_by_height(pts, mask, c.up)
+    assert blind[patch].min() == 1 and blind[treads].min() == 2
+    got = order_by_height(pts, mask, c.up, cam_height_m=1.21)
+    assert np.array_equal(got[treads], lab[treads]) and not got[patch].any()
+    wrong = order_by_height(pts, mask, c.up, cam_height_m=1.2 - 0.17)
+    assert not wrong[lab == 1].any()
+    with pytest.raises(ValueError, match="cam_height_m"):
+        order_by_height(pts, mask, c.up, cam_height_m=float("nan"))
+
+
 def test_two_gaps_one_doubled():
     # treads 1, 3, 4 seen (2 hidden, or a landing): gaps 2r and r; a median would give
     # 1.5 r and number them 1, 2, 3

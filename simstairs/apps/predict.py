@@ -33,6 +33,9 @@ class PredictConfig:
     up: list[float] = field(default_factory=list)
     #: use the sample's stored gravity-up (an IMU) for our data when `up` is not given
     use_sample_up: bool = True
+    #: the camera's height (m) above the surface the robot stands on (leg kinematics), for
+    #: segmenters that number treads by height; 0: unknown (estimated from the points)
+    cam_height_m: float = 0.0
     #: randomly keep at most this many points (0 = all); the paper works on ~10k points
     max_points: int = 10000
     seed: int = 0
@@ -45,12 +48,14 @@ class PredictConfig:
 def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   modeling: ModelingConfig | None = None, baseline: BaselineConfig | None = None,
                   rng: np.random.Generator | None = None, checkpoint: str = "",
-                  device: str = "cpu", camera_frame: bool | None = None):
+                  device: str = "cpu", camera_frame: bool | None = None,
+                  cam_height_m: float | None = None):
     """(labels, StairModel, segment seconds) for one cloud. camera_frame: the points are in
-    the depth camera's optical frame (`model_stairs`; None: when up is None)."""
+    the depth camera's optical frame (`model_stairs`; None: when up is None); cam_height_m:
+    the camera's height above the robot's stand surface, None if unknown (segmenters)."""
     seg = get_segmenter(segmenter, baseline, checkpoint, device)
     t0 = time.perf_counter()
-    pred = seg(points, up=up, labels=labels, rng=rng)
+    pred = seg(points, up=up, labels=labels, rng=rng, cam_height_m=cam_height_m)
     t_seg = time.perf_counter() - t0
     model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng, camera_frame=camera_frame)
     return pred, model, t_seg
@@ -77,7 +82,8 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
     pred, model, t_seg = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=labels,
                                        modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
                                        checkpoint=cfg.checkpoint, device=cfg.device,
-                                       camera_frame=cloud.frame == "camera")
+                                       camera_frame=cloud.frame == "camera",
+                                       cam_height_m=cfg.cam_height_m or None)
     out = model.to_json_dict()
     out["timing_s"] = {**out.get("timing_s", {}), "segment": t_seg,
                        "pipeline": t_seg + (out.get("timing_s", {}).get("total") or 0.0)}

@@ -35,6 +35,11 @@ class EvalConfig:
     #: attitude error of that IMU up, deg: the up is tilted by a Gaussian angle of this std
     #: about each horizontal axis (0: the exact up)
     up_noise_deg: float = 1.0
+    #: give it the camera's height above the surface the robot stands on (the sample's
+    #: viewpoint height_m, which a legged robot knows from its leg kinematics)
+    use_sample_height: bool = True
+    #: Gaussian error (std, m) of that height
+    height_noise_m: float = 0.01
     #: 0 = every sample
     max_samples: int = 0
     #: a tread needs this many points to count as visible (FP/FN, h/d truth)
@@ -68,6 +73,9 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
 
     if not (isinstance(cfg.up_noise_deg, (int, float)) and 0 <= cfg.up_noise_deg < 45):
         raise ValueError(f"up_noise_deg must be a number in [0, 45) deg; got {cfg.up_noise_deg!r}")
+    if not (isinstance(cfg.height_noise_m, (int, float)) and 0 <= cfg.height_noise_m < 1):
+        raise ValueError(f"height_noise_m must be a number in [0, 1) m; got "
+                         f"{cfg.height_noise_m!r}")
 
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
     if bad:
@@ -91,7 +99,12 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                   if cfg.use_sample_up else None)
             pts = c.points.astype(np.float64)
             t0 = time.perf_counter()
-            pred = segment(pts, up=up, labels=c.label, rng=rng)
+            cam_h = None
+            height = s.meta.get("viewpoint", {}).get("height_m")
+            if cfg.use_sample_height and height is not None:
+                cam_h = float(height) + cfg.height_noise_m * float(
+                    np.random.default_rng([cfg.seed, i, 2]).standard_normal())
+            pred = segment(pts, up=up, labels=c.label, rng=rng, cam_height_m=cam_h)
             model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng, camera_frame=True)
             tc = time.perf_counter() - t0
             fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)

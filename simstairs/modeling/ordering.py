@@ -201,7 +201,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
                     own_lateral_m: float = 0.5, stand_split: bool = True,
-                    max_run_m: float = 1.2) -> np.ndarray:
+                    max_run_m: float = 1.2, cam_height_m: float | None = None) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -212,11 +212,14 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     1. Height levels: `height_levels` of h = p . up over the tread points (histogram modes
        `min_sep_m` apart, smoothing `sigma_m`); a level is one tread, except
        - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`) of the points
-         not called tread: the surface the robot stands on, step 0 (0 turns this off),
-         unless the level holds at least `stand_max_share` of all points within 3 cm of
-         its height (`_level_share`): a floor the robot stands on extends far beyond what
-         is called tread; a tread 1 whose few missed points are all the level ground near
-         the robot (floor under it out of view) is mostly called tread;
+         not called tread, or of -cam_height_m when the caller knows the camera's height
+         above the surface the robot stands on (a legged robot's leg kinematics; it also
+         serves the stand split below): that surface, step 0 (0 turns this off),
+         unless (for an estimated stand height only) the level holds at least
+         `stand_max_share` of all points within 3 cm of its height (`_level_share`): a
+         floor the robot stands on extends far beyond what is called tread; a tread 1
+         whose few missed points are all the level ground near the robot (floor under it
+         out of view) is mostly called tread;
        - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
          landing (0 turns this off);
        - the lowest or highest level when its flat surface, all points at its height
@@ -258,6 +261,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if mask.shape != (pts.shape[0],):
         raise ValueError(f"tread_mask must have shape ({pts.shape[0]},), got {mask.shape}")
     u = CAM_UP if up is None else unit_vector(up)
+    if cam_height_m is not None and not (np.isfinite(cam_height_m) and cam_height_m > 0):
+        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
+                         f"{cam_height_m!r}")
     labels = np.zeros(pts.shape[0], dtype=np.int16)
     idx = np.flatnonzero(mask)
     if idx.size < min_points:
@@ -270,12 +276,16 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     h0 = None
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
-        h0 = stand_height(pts[~mask], u, stand_frac)
+        h0 = (stand_height(pts[~mask], u, stand_frac) if cam_height_m is None
+              else -float(cam_height_m))
         if h0 is not None:
             def stands_on(p: np.ndarray) -> bool:
                 hm = float(np.median(h[p]))
+                # a known height needs no share check (it guards an estimate taken from
+                # tread 1's missed points)
                 return (abs(hm - h0) <= stand_tol_m
-                        and _level_share(h_all, h[p], hm) < stand_max_share)
+                        and (cam_height_m is not None
+                             or _level_share(h_all, h[p], hm) < stand_max_share))
 
             pieces = [p for p in pieces if not stands_on(p)]
     if max_tread_depth_m > 0:

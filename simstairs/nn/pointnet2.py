@@ -328,15 +328,16 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
 
 def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
                    device: str | torch.device = "cpu", rng: np.random.Generator | None = None,
-                   normals: np.ndarray | None = None, up: np.ndarray | None = None
-                   ) -> np.ndarray:
+                   normals: np.ndarray | None = None, up: np.ndarray | None = None,
+                   cam_height_m: float | None = None) -> np.ndarray:
     """(N,) int16 predicted labels (0 non-step, k step order) of every point of a raw cloud
     (N, 3) camera-frame metres: the net runs on `prepare_inference`'s points, the argmax
     labels go back to all N points by their nearest selected point (scipy cKDTree).
     With cfg.use_normals, `normals` (N, 3) are used, or estimated (kNN PCA) when None.
     With cfg.order = "height" the tread points are numbered by
     `simstairs.modeling.ordering.order_by_height` with `up` (gravity up in the points'
-    frame; default (0, -1, 0), which is exact for align_up nets fed aligned points).
+    frame; default (0, -1, 0), which is exact for align_up nets fed aligned points) and
+    `cam_height_m` (the camera's height above the robot's stand surface, if known).
     cfg defaults to the model's; rng to default_rng(0) (a deterministic subset)."""
     from scipy.spatial import cKDTree
 
@@ -372,7 +373,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     if cfg.order == "height":
         from simstairs.modeling.ordering import order_by_height
 
-        out = order_by_height(pts, out > 0, up)
+        out = order_by_height(pts, out > 0, up, cam_height_m=cam_height_m)
     return out
 
 
