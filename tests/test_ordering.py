@@ -171,6 +171,15 @@ def test_known_camera_height_finds_the_stand_surface():
     assert not wrong[lab == 1].any()
     with pytest.raises(ValueError, match="cam_height_m"):
         order_by_height(pts, mask, c.up, cam_height_m=float("nan"))
+    # the floor near the foot in view: the estimate (the floor's height) confirms a known
+    # height 5 cm off (as an IMU up a degree off makes a floor 3 m away) and is used; with
+    # the estimate ignored (tolerance 1 mm) the patch, 5 cm from -cam_height_m, is "step 1"
+    treads_full = c.labels > 0
+    mask = treads_full | _floor_patch(c, -0.45, -0.15)
+    got = order_by_height(c.points, mask, c.up, cam_height_m=1.25)
+    assert np.array_equal(got[treads_full], c.labels[treads_full]) and not got[~treads_full].any()
+    off = order_by_height(c.points, mask, c.up, cam_height_m=1.25, cam_height_tol_m=0.001)
+    assert off[~treads_full].max() == 1
 
 
 def test_two_gaps_one_doubled():

@@ -201,7 +201,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 1.0,
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
                     own_lateral_m: float = 0.5, stand_split: bool = True,
-                    max_run_m: float = 1.2, cam_height_m: float | None = None) -> np.ndarray:
+                    max_run_m: float = 1.2, cam_height_m: float | None = None,
+                    cam_height_tol_m: float = 0.08) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -211,11 +212,15 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
 
     1. Height levels: `height_levels` of h = p . up over the tread points (histogram modes
        `min_sep_m` apart, smoothing `sigma_m`); a level is one tread, except
-       - a level within `stand_tol_m` of `stand_height` (frac `stand_frac`) of the points
-         not called tread, or of -cam_height_m when the caller knows the camera's height
-         above the surface the robot stands on (a legged robot's leg kinematics; it also
-         serves the stand split below): that surface, step 0 (0 turns this off),
-         unless (for an estimated stand height only) the level holds at least
+       - a level within `stand_tol_m` of the stand height: `stand_height` (frac
+         `stand_frac`) of the points not called tread, or, when the caller knows the
+         camera's height above the surface the robot stands on (`cam_height_m`, a legged
+         robot's leg kinematics) and that estimate is missing or more than
+         `cam_height_tol_m` from -cam_height_m, -cam_height_m (an IMU up a degree off
+         raises a floor 3 m away by 5 cm: the estimate, from the ground nearest the foot,
+         is the better height when it agrees). It also serves the stand split below. That
+         level is the stand surface, step 0 (0 turns this off), unless (for an estimated
+         stand height without cam_height_m only) the level holds at least
          `stand_max_share` of all points within 3 cm of its height (`_level_share`): a
          floor the robot stands on extends far beyond what is called tread; a tread 1
          whose few missed points are all the level ground near the robot (floor under it
@@ -276,8 +281,11 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     h0 = None
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
-        h0 = (stand_height(pts[~mask], u, stand_frac) if cam_height_m is None
-              else -float(cam_height_m))
+        h0 = stand_height(pts[~mask], u, stand_frac)
+        if cam_height_m is not None and (h0 is None or abs(h0 + cam_height_m) > cam_height_tol_m):
+            # the estimate from the level ground nearest the foot, if it confirms the known
+            # height (nearer the foot an up off by a degree biases it less); else the known
+            h0 = -float(cam_height_m)
         if h0 is not None:
             def stands_on(p: np.ndarray) -> bool:
                 hm = float(np.median(h[p]))
