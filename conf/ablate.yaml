@@ -36,6 +36,5 @@ augment:
   rgp: {prob: 1.0, sigma_m: 0.003}
   rrpg: {prob: 0.5, coef: 0.6, sigma_rel: 0.5}
 rotate_deg: 30.0
-tilt_deg: 1.5
 up_noise_deg: 1.0
 progress: true

@@ -545,8 +545,8 @@ def build_augmentations(cfgs: Iterable[Any] | None) -> Compose:
 
 def paper_augmentations(n_points: int = 4096) -> list[dict]:
     """A default pipeline (as config dicts): the paper's five augmentations, a yaw about up,
-    an IMU's error on the up (std 1.5 deg per axis, a little above the 1 deg `simstairs
-    eval` assumes), and a resample to the net's input size."""
+    and a resample to the net's input size. (`tilt_up` is not in it: a 10-epoch fine-tune
+    with it, runs/ship8, was no better under a 1 deg IMU error than the net without.)"""
     return [
         {"name": "rrs", "prob": 0.5, "sigma": 1.0},
         {"name": "rrns", "prob": 0.3, "riser_prob": 0.5},
@@ -554,6 +554,5 @@ def paper_augmentations(n_points: int = 4096) -> list[dict]:
         {"name": "rrpg", "prob": 0.5, "coef": 0.6, "sigma_rel": 0.5},
         {"name": "rgp", "prob": 1.0, "sigma_m": 0.003, "clip_m": 0.01},
         {"name": "rotate_up", "prob": 1.0, "max_angle_deg": 30.0},
-        {"name": "tilt_up", "prob": 1.0, "sigma_deg": 1.5},
         {"name": "resample", "n_points": n_points},
     ]

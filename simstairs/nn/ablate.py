@@ -60,8 +60,6 @@ class AblateConfig:
     augment: dict[str, dict[str, Any]] = field(default_factory=_default_aug)
     #: yaw about up + resample are part of every row (the usual geometric augmentation)
     rotate_deg: float = 30.0
-    #: ... and an IMU's error on the up (augment tilt_up: std per axis, deg)
-    tilt_deg: float = 1.5
     #: the IMU error of the up the evaluation gives the pipeline (EvalConfig.up_noise_deg)
     up_noise_deg: float = 1.0
     progress: bool = True
@@ -84,8 +82,7 @@ def _row_training(cfg: AblateConfig, row: str) -> tuple[list[dict[str, Any]], st
             "All": ["rrs", "rrns", "rbs", "rrpg", "rgp"]}.get(row, [])
     loss = "csce" if row in ("CSCE", "All") else "ce"
     pipeline = [{"name": a, **cfg.augment.get(a, {})} for a in augs]
-    pipeline += [{"name": "rotate_up", "prob": 1.0, "max_angle_deg": cfg.rotate_deg},
-                 {"name": "tilt_up", "prob": 1.0, "sigma_deg": cfg.tilt_deg}]
+    pipeline += [{"name": "rotate_up", "prob": 1.0, "max_angle_deg": cfg.rotate_deg}]
     return pipeline, loss
 
 
