@@ -116,6 +116,28 @@ def test_pointnet2_segmenter_in_predict(sources, tmp_path):
     with pytest.raises(SegmenterError, match="no such file"):
         predict(PredictConfig(input=str(sim), segmenter="pointnet2",
                               checkpoint=str(tmp_path / "nope.pt"), out=str(tmp_path / "x.json")))
+    with pytest.raises(ValueError, match="cam_height_m"):
+        predict(PredictConfig(input=str(sim), segmenter="pointnet2", cam_height_m=-1.0,
+                              out=str(tmp_path / "y.json")))
+
+
+def test_predict_passes_the_camera_height(sources, tmp_path, monkeypatch):
+    import simstairs.apps.predict as app
+
+    seen = []
+
+    def fake(name, *a, **k):
+        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None):
+            seen.append(cam_height_m)
+            return np.asarray(labels, np.int16)
+        return seg
+
+    monkeypatch.setattr(app, "get_segmenter", fake)
+    sim, _ = sources
+    for h, want in ((1.1, 1.1), (0.0, None)):  # 0: unknown
+        app.run(app.PredictConfig(input=str(sim), segmenter="oracle", cam_height_m=h,
+                                  out=str(tmp_path / "m.json")))
+        assert seen[-1] == want
 
 
 def test_sparse_treads_become_non_step(sources):

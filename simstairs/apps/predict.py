@@ -71,6 +71,10 @@ def read_input(path: str, index: int, up: list[float]):
 
 
 def run(cfg: PredictConfig) -> dict[str, Any]:
+    if not (isinstance(cfg.cam_height_m, (int, float)) and np.isfinite(cfg.cam_height_m)
+            and cfg.cam_height_m >= 0):
+        raise ValueError(f"cam_height_m must be a height >= 0 (m; 0 = unknown); got "
+                         f"{cfg.cam_height_m!r}")
     cloud = read_input(cfg.input, cfg.index, cfg.up)
     up = cloud.up if (cfg.up or cfg.use_sample_up) else None
     rng = np.random.default_rng(cfg.seed)
