@@ -64,13 +64,13 @@ def stair_up(normals: np.ndarray, scatters: np.ndarray, source: str,
     normals: (K, 3) unit normals already oriented up; scatters: (K, 3, 3) inlier scatter
     matrices. source "nearest": normals[0]. "pooled": one normal for the consistent treads:
     those within `consensus_deg` of the tread normal with the most support (the summed
-    `weights`, else inlier counts from the scatters' traces, of the treads within
-    consensus_deg of it; the nearest tread wins ties), so that one or two tilted near
-    "treads" (a ramp, a bench, a patch of wall) cannot pull the rest. With `weights` (plane_space
-    "disparity": normals fitted in disparity, weights their point counts) the result is
-    their weighted mean direction; without, the smallest eigenvector of the sum of their
-    scatter matrices (each about its own centre), which weights each tread by how much
-    plane it shows. Returns (3,) unit vector with the orientation of normals[0].
+    `weights`, else scatter traces, of the treads within consensus_deg of it; the nearest
+    tread wins ties), so that one or two tilted near "treads" (a ramp, a bench, a patch of
+    wall) cannot pull the rest. With `weights` (plane_space "disparity": normals fitted in
+    disparity, weights their point counts) the result is their weighted mean direction;
+    without, the smallest eigenvector of the sum of their scatter matrices (each about its
+    own centre), which weights each tread by how much plane it shows. Returns (3,) unit
+    vector with the orientation of normals[0].
     """
     n0 = normals[0]
     if source == "nearest" or normals.shape[0] == 1:

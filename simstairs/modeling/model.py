@@ -38,10 +38,12 @@ class Tread:
 
     index: step order after grouping/splitting (the label, shifted up by one for every tread
       split off below it). label: the input label the tread's points carried.
-    center: (3,) m, mean of the plane inliers. normal: (3,) unit, oriented up: the stair's
-    up axis (StairModel.up) when ModelingConfig.tread_normals is "shared", else fit_normal. fit_normal: (3,) unit, the tread's own plane fit, oriented up.
-    offset: plane normal . p + offset = 0 (m), through the centre. num_points: points in the group; num_inliers,
-    inlier_ratio = num_inliers / num_points. plane_rms_m: RMS inlier distance to the plane.
+    center: (3,) m, mean of the plane inliers (disparity fits: projected onto the plane).
+    normal: (3,) unit, oriented up: the stair's up axis (StairModel.up) when
+    ModelingConfig.tread_normals is "shared", else fit_normal. fit_normal: (3,) unit, the
+    tread's own plane fit, oriented up. offset: plane normal . p + offset = 0 (m), through
+    the centre. num_points: points in the group; num_inliers, inlier_ratio = num_inliers /
+    num_points. plane_rms_m: RMS inlier distance to the plane (its own fit).
     extent_m: (2,) m, inlier extent along the corrected forward (z) and lateral (x) axes.
     """
 
