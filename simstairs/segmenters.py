@@ -10,8 +10,8 @@ Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 =
 - `pointnet2`: the learned PointNet++ segmenter from a checkpoint (simstairs.nn).
 `cam_height_m`: the camera's height (m) above the surface the robot stands on, where the
 robot knows it (leg kinematics); the segmenters that number treads by `order_by_height`
-(`oracle_height`, `pointnet2` with model.order=height) then take it as the stand height
-instead of estimating it from the points. The others ignore it.
+(`oracle_height`, `pointnet2` with model.order=height) then use it for the stand height
+(it confirms or replaces the estimate from the points). The others ignore it.
 """
 
 from __future__ import annotations
