@@ -420,8 +420,8 @@ def tilted_up(up: np.ndarray, sigma_deg: float, rng: np.random.Generator) -> np.
 class TiltUp(_Transform):
     def _validate(self) -> None:
         super()._validate()
-        if not 0 <= self.cfg.sigma_deg < 45:
-            raise ValueError(f"augment tilt_up: sigma_deg must be in [0, 45), got "
+        if not 0 <= self.cfg.sigma_deg < 20:  # tan() of the drawn angle stays far from 90
+            raise ValueError(f"augment tilt_up: sigma_deg must be in [0, 20), got "
                              f"{self.cfg.sigma_deg!r}")
 
     def apply(self, sample: PointSample, rng: np.random.Generator) -> PointSample:

@@ -191,7 +191,7 @@ def test_tilt_up_tilts_only_the_up_by_the_stated_angle():
     assert abs(np.mean(angles) - 1.2533) < 0.05
     np.testing.assert_array_equal(A.tilted_up(s.up, 0.0, rng), s.up)
     with pytest.raises(ValueError, match="sigma_deg"):
-        build_augmentations([{"name": "tilt_up", "sigma_deg": 60.0}])
+        build_augmentations([{"name": "tilt_up", "sigma_deg": 20.0}])
 
 
 def test_scale_and_resample():

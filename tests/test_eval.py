@@ -51,7 +51,7 @@ def test_up_noise_tilts_the_imu_up_reproducibly(dataset, monkeypatch):
         [f["frame"]["num_pred"] for f in res1["frames"]]
 
 
-@pytest.mark.parametrize("bad", [-1.0, 45.0, "1"])
+@pytest.mark.parametrize("bad", [-1.0, 20.0, "1"])
 def test_bad_up_noise_is_refused(dataset, bad):
     with pytest.raises(ValueError, match="up_noise_deg"):
         evaluate(EvalConfig(dataset=[str(dataset)], up_noise_deg=bad, progress=False))

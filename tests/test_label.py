@@ -61,3 +61,17 @@ def test_label_bad_input(tmp_path):
         run(LabelConfig(out=str(tmp_path)))
     with pytest.raises(ValueError, match="up must be"):
         run(LabelConfig(input="x.pcd", up=[0.0, 1.0], out=str(tmp_path)))
+
+
+def test_confidence_uses_the_treads_own_plane():
+    """With shared normals every tread reports the stair's up; the level term must judge the
+    tread's own plane (a tilted false tread stays suspect)."""
+    from simstairs.apps.label import tread_confidence
+    from simstairs.modeling import Tread
+
+    up = np.array([0.0, -1.0, 0.0])
+    t30 = np.array([np.sin(np.radians(30)), -np.cos(np.radians(30)), 0.0])
+    tread = Tread(index=1, label=1, center=np.zeros(3), normal=up, offset=0.0, num_points=400,
+                  num_inliers=400, inlier_ratio=1.0, plane_rms_m=0.005,
+                  extent_m=np.zeros(2), fit_normal=t30)
+    assert abs(tread_confidence(tread, 0.005, up) - np.cos(np.radians(30))) < 1e-9

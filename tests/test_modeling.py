@@ -335,6 +335,40 @@ def test_stereo_noise_disparity_recovers_the_stair(approach, tol):
     assert np.mean(err["disparity"]) < 0.5 * np.mean(err["euclidean"]), err
 
 
+def test_disparity_fit_degenerate_and_config_checks():
+    from simstairs.modeling.planes import disparity_normal, refit_plane_disparity
+
+    # a plane through the camera (x = 0) is seen edge-on: its pixels are collinear
+    rng = np.random.default_rng(0)
+    edge = np.c_[np.zeros(200), rng.uniform(-1, 1, 200), rng.uniform(1, 3, 200)]
+    assert refit_plane_disparity(edge, np.arange(200), 0.01) is None
+    assert disparity_normal(edge) is None
+    with pytest.raises(ValueError, match="disparity_band_m must be >= plane_dist_m"):
+        ModelingConfig(disparity_band_m=0.005)
+    c = analytic_stair_cloud()
+    with pytest.raises(ValueError, match="camera_frame must be"):
+        model_stairs(c.points, c.labels, camera_frame="yes")
+
+
+def test_find_riser_called_directly_with_the_default_config():
+    """plane_space "auto" is resolved by model_stairs; find_riser called on its own (any
+    frame) fits euclidean planes and finds riser 1."""
+    from simstairs.modeling.correction import find_riser
+
+    c = analytic_stair_cloud(rng=np.random.default_rng(2))
+    up = c.up / np.linalg.norm(c.up)
+    centres = c.tread_centers
+    f = centres[1] - centres[0]
+    f = f - (f @ up) * up
+    f /= np.linalg.norm(f)
+    lat_axis = np.cross(up, f)
+    lateral = np.array([[(c.points[c.labels == k] @ lat_axis).min(),
+                         (c.points[c.labels == k] @ lat_axis).max()] for k in range(1, 6)])
+    r = find_riser(c.points[c.labels == 0], centres, np.arange(1, 6), lateral, up, f,
+                   cfg=ModelingConfig(), rng=np.random.default_rng(0))
+    assert r is not None and -(r.normal @ f) > 0.999
+
+
 def test_pooled_up_ignores_a_tilted_nearest_tread():
     """Two near 'treads' 25 deg off (a ramp, a patch of wall) and four level ones: the
     pooled up is the level treads', not the nearest's."""

@@ -180,6 +180,8 @@ def test_known_camera_height_finds_the_stand_surface():
     assert np.array_equal(got[treads_full], c.labels[treads_full]) and not got[~treads_full].any()
     off = order_by_height(c.points, mask, c.up, cam_height_m=1.25, cam_height_tol_m=0.001)
     assert off[~treads_full].max() == 1
+    with pytest.raises(ValueError, match="cam_height_tol_m"):
+        order_by_height(c.points, mask, c.up, cam_height_m=1.2, cam_height_tol_m=-0.1)
 
 
 def test_two_gaps_one_doubled():

@@ -46,10 +46,11 @@ class LabelConfig:
 def tread_confidence(tread, median_rms: float, up: np.ndarray | None) -> float:
     """A [0, 1] score of how much a fitted tread can be trusted: the plane's inlier ratio x
     a support term (points / 200, capped) x a flatness term (plane RMS vs the median tread's)
-    x, with an up vector, |cos| between the tread normal and up (a tread is horizontal)."""
+    x, with an up vector, |cos| between the tread's own plane normal (`fit_normal`: the
+    reported normal may be the stair's shared up axis) and up (a tread is horizontal)."""
     support = min(1.0, tread.num_points / 200.0)
     flat = min(1.0, (median_rms + 1e-4) / (tread.plane_rms_m + 1e-4))
-    level = 1.0 if up is None else abs(float(np.dot(tread.normal, up)))
+    level = 1.0 if up is None else abs(float(np.dot(tread.fit_normal, up)))
     return float(tread.inlier_ratio * support * flat * level)
 
 

@@ -71,10 +71,11 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     """Per-frame results and aggregates per group; see `format_table`."""
     from tqdm import tqdm
 
-    if not (isinstance(cfg.up_noise_deg, (int, float)) and 0 <= cfg.up_noise_deg < 45):
-        raise ValueError(f"up_noise_deg must be a number in [0, 45) deg; got {cfg.up_noise_deg!r}")
-    if not (isinstance(cfg.height_noise_m, (int, float)) and 0 <= cfg.height_noise_m < 1):
-        raise ValueError(f"height_noise_m must be a number in [0, 1) m; got "
+    if not (isinstance(cfg.up_noise_deg, (int, float)) and 0 <= cfg.up_noise_deg < 20):
+        raise ValueError(f"up_noise_deg must be a number in [0, 20) deg; got {cfg.up_noise_deg!r}")
+    # below 0.05 m: a 5-sigma error stays under the lowest viewpoint height (0.25 m)
+    if not (isinstance(cfg.height_noise_m, (int, float)) and 0 <= cfg.height_noise_m < 0.05):
+        raise ValueError(f"height_noise_m must be a number in [0, 0.05) m; got "
                          f"{cfg.height_noise_m!r}")
 
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]

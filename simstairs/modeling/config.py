@@ -87,8 +87,12 @@ class ModelingConfig:
         "shared" (the corrected frame's up axis, StairModel.up: the pooled fit of the
         consistent treads, or gravity; treads of one flight are parallel, and a far tread's
         own fit tilts by several degrees with the depth noise at 2-3 m) or "fit" (each
-        tread's own plane). Tread.fit_normal always holds the own fit. Without a correction
-        (correction "none", or nothing to correct from) the own fit is reported.
+        tread's own plane). Tread.fit_normal always holds the own fit (compare the two to
+        spot a tilted surface: "shared" reports even a tread far off the flight's up as
+        level; keeping the own fit for treads more than normal_consensus_deg off measured
+        worse, seed-300 set NE 0.9988 -> 0.9974, as those are mostly noisy far treads).
+        Without a correction (correction "none", or nothing to correct from) the own fit
+        is reported.
 
     Parameters
       depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
@@ -169,6 +173,9 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and value > 0):
             raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
+    if cfg.disparity_band_m < cfg.plane_dist_m:
+        raise ValueError(f"ModelingConfig.disparity_band_m must be >= plane_dist_m "
+                         f"({cfg.plane_dist_m!r}); got {cfg.disparity_band_m!r}")
     if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
         raise ValueError(
             f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")

@@ -205,7 +205,10 @@ def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np
                                          score_points=cfg.ransac_score_points,
                                          refine_iters=cfg.refine_iters,
                                          confidence=cfg.ransac_confidence,
-                                         space=cfg.plane_space,
+                                         # "auto" is model_stairs' to resolve; called
+                                         # directly, the frame is unknown: euclidean
+                                         space=("euclidean" if cfg.plane_space == "auto"
+                                                else cfg.plane_space),
                                          disparity_trim=cfg.disparity_trim,
                                          disparity_band_m=cfg.disparity_band_m)
         if fit is None or fit.num_inliers < cfg.riser_min_points:

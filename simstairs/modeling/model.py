@@ -323,6 +323,8 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         raise ValueError(f"rng must be a numpy.random.Generator or None; got {type(rng).__name__}")
     up_ref = CAM_UP if up_given is None else up_given
     notes: list[str] = []
+    if camera_frame is not None and not isinstance(camera_frame, (bool, np.bool_)):
+        raise ValueError(f"camera_frame must be True, False or None; got {camera_frame!r}")
     if camera_frame is None:
         camera_frame = up_given is None
     space = cfg.plane_space

@@ -269,6 +269,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if cam_height_m is not None and not (np.isfinite(cam_height_m) and cam_height_m > 0):
         raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
                          f"{cam_height_m!r}")
+    if not (np.isfinite(cam_height_tol_m) and cam_height_tol_m > 0):
+        raise ValueError(f"cam_height_tol_m must be > 0 (m); got {cam_height_tol_m!r}")
     labels = np.zeros(pts.shape[0], dtype=np.int16)
     idx = np.flatnonzero(mask)
     if idx.size < min_points:

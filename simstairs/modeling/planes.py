@@ -35,7 +35,8 @@ class PlaneFit:
     """A plane n . p + offset = 0 fitted to a point set.
 
     normal: (3,) unit normal (sign arbitrary). offset: float, metres.
-    center: (3,) mean of the inliers, metres. inliers: (M,) int64 indices into the fitted
+    center: (3,) mean of the inliers (disparity fits: projected onto the plane), metres.
+    inliers: (M,) int64 indices into the fitted
     points. rms_m: RMS point-to-plane distance of the inliers. scatter: (3, 3) sum over
     inliers of (p - center)(p - center)^T, m^2 (lets callers pool several planes).
     core: (C,) int64 indices of the points within the RANSAC distance of the euclidean
@@ -110,14 +111,17 @@ def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float
     `refine_iters` rounds at most (0: one fit on `inliers`). normal = theta / |theta|,
     offset = -1 / |theta|; center: the final inliers' mean projected onto the plane; rms_m
     and scatter (about center) are the inliers' euclidean ones. None when fewer than 3
-    inliers remain or the plane passes through the camera (theta = 0 has no plane)."""
+    inliers remain or the pixel design is rank-deficient (collinear pixels; a plane through
+    the camera, which it sees edge-on)."""
     inl = np.asarray(inliers, dtype=np.int64)
     if inl.size < 3:
         return None
     design, disp = _pixel_design(points)
     theta = None
     for _ in range(refine_iters):
-        theta = np.linalg.lstsq(design[inl], disp[inl], rcond=None)[0]
+        theta, _, rank, _ = np.linalg.lstsq(design[inl], disp[inl], rcond=None)
+        if rank < 3:
+            return None  # collinear pixels, or a plane through the camera: no fit
         resid = np.abs(design @ theta - disp)
         dist = np.abs(points @ theta - 1.0) / max(float(np.linalg.norm(theta)), 1e-300)
         cand = dist < band_m
@@ -129,7 +133,9 @@ def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float
             break
         inl = new
     else:
-        theta = np.linalg.lstsq(design[inl], disp[inl], rcond=None)[0]
+        theta, _, rank, _ = np.linalg.lstsq(design[inl], disp[inl], rcond=None)
+        if rank < 3:
+            return None
     norm = float(np.linalg.norm(theta))
     if not norm > 0:
         return None
@@ -150,9 +156,9 @@ def disparity_normal(points: np.ndarray) -> np.ndarray | None:
     if points.shape[0] < 3:
         return None
     design, disp = _pixel_design(points)
-    theta = np.linalg.lstsq(design, disp, rcond=None)[0]
+    theta, _, rank, _ = np.linalg.lstsq(design, disp, rcond=None)
     norm = float(np.linalg.norm(theta))
-    return theta / norm if norm > 0 else None
+    return theta / norm if rank == 3 and norm > 0 else None
 
 
 def ransac_numpy(points: np.ndarray, dist_m: float, iters: int, rng: np.random.Generator,
@@ -238,7 +244,8 @@ def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.G
     at `confidence` and use at most `iters` hypotheses. space: the refit (module docstring):
     "euclidean" (`refit_plane`, inliers within dist_m) or "disparity" (the euclidean refit's
     inliers are the `core`; `refit_plane_disparity` from them, trimmed at `disparity_trim`
-    robust sigmas within `disparity_band_m`; camera-frame points with z > 0). Measured on
+    robust sigmas within `disparity_band_m`, refine_iters + 1 rounds at most; camera-frame
+    points with z > 0). Measured on
     the true tread points of 50 d455 test frames (143 treads of >= 30 points): mean normal
     error euclidean 2.97 deg (ascending views 2.00, descending 9.29), disparity 1.34 deg
     (0.99, 3.62).
@@ -246,6 +253,11 @@ def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.G
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must have shape (N, 3); got {pts.shape}")
+    if space not in PLANE_SPACES:
+        raise ValueError(f"space must be one of {PLANE_SPACES}; got {space!r}")
+    if space == "disparity" and not (pts[:, 2] > 0).all():
+        raise ValueError(f"space 'disparity' needs camera-frame points with z > 0; got "
+                         f"min z {float(pts[:, 2].min())!r}")
     if pts.shape[0] < 3:
         return None
     if method == "numpy":
@@ -255,15 +267,10 @@ def fit_plane(points: np.ndarray, *, dist_m: float, iters: int, rng: np.random.G
     else:
         raise ValueError(f"method must be 'numpy' or 'open3d'; got {method!r}")
     if space == "disparity":
-        if not (pts[:, 2] > 0).all():
-            raise ValueError(f"space 'disparity' needs camera-frame points with z > 0; got "
-                             f"min z {float(pts[:, 2].min())!r}")
         core = refit_plane(pts, inl, dist_m, refine_iters)
         if core is None:
             return None
         fit = refit_plane_disparity(pts, core.inliers, dist_m, disparity_trim,
                                     max(refine_iters, 1) + 1, disparity_band_m)
         return None if fit is None else dataclasses.replace(fit, core=core.inliers)
-    if space != "euclidean":
-        raise ValueError(f"space must be one of {PLANE_SPACES}; got {space!r}")
     return refit_plane(pts, inl, dist_m, refine_iters)
