@@ -57,17 +57,10 @@ def test_bad_up_noise_is_refused(dataset, bad):
         evaluate(EvalConfig(dataset=[str(dataset)], up_noise_deg=bad, progress=False))
 
 
-def test_sample_height_reaches_the_segmenter(dataset, monkeypatch):
+def test_sample_height_reaches_the_segmenter(dataset, monkeypatch, height_spy):
     import simstairs.segmenters as segmenters
 
-    seen = []
-
-    def fake(name, *a, **k):
-        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None):
-            seen.append(cam_height_m)
-            return np.asarray(labels, np.int16)
-        return seg
-
+    seen, fake = height_spy
     monkeypatch.setattr(segmenters, "get_segmenter", fake)
     true_h = [s.meta["viewpoint"]["height_m"] for s in SimDataset(str(dataset))]
     evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=0.0))

@@ -121,17 +121,10 @@ def test_pointnet2_segmenter_in_predict(sources, tmp_path):
                               out=str(tmp_path / "y.json")))
 
 
-def test_predict_passes_the_camera_height(sources, tmp_path, monkeypatch):
+def test_predict_passes_the_camera_height(sources, tmp_path, monkeypatch, height_spy):
     import simstairs.apps.predict as app
 
-    seen = []
-
-    def fake(name, *a, **k):
-        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None):
-            seen.append(cam_height_m)
-            return np.asarray(labels, np.int16)
-        return seg
-
+    seen, fake = height_spy
     monkeypatch.setattr(app, "get_segmenter", fake)
     sim, _ = sources
     for h, want in ((1.1, 1.1), (0.0, None)):  # 0: unknown

@@ -11,12 +11,14 @@ from dataclasses import dataclass
 
 from simstairs.validation import coerce_config
 
+from .planes import PLANE_SPACES
+
 PLANE_METHODS = ("numpy", "open3d")
 CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
 UP_SOURCES = ("pooled", "nearest")
 DEPTH_FROM = ("centers", "edges")
 TREAD_NORMALS = ("shared", "fit")
-PLANE_SPACES_CFG = ("auto", "euclidean", "disparity")
+PLANE_SPACES_CFG = ("auto",) + PLANE_SPACES
 AGGREGATES = ("median", "lstsq")
 
 

@@ -284,9 +284,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
         h0 = stand_height(pts[~mask], u, stand_frac)
-        if cam_height_m is not None and (h0 is None or abs(h0 + cam_height_m) > cam_height_tol_m):
-            # the estimate from the level ground nearest the foot, if it confirms the known
-            # height (nearer the foot an up off by a degree biases it less); else the known
+        # the estimate from the level ground nearest the foot, if it confirms the known
+        # height (nearer the foot an up off by a degree biases it less); else the known
+        if cam_height_m is not None and (h0 is None
+                                         or abs(h0 + cam_height_m) > cam_height_tol_m):
             h0 = -float(cam_height_m)
         if h0 is not None:
             def stands_on(p: np.ndarray) -> bool:

@@ -97,6 +97,13 @@ def _pixel_design(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.c_[points[:, :2] * inv_z[:, None], np.ones(points.shape[0])], inv_z
 
 
+def _disparity_theta(design: np.ndarray, disp: np.ndarray) -> np.ndarray | None:
+    """theta of the least-squares disparity plane disp = design @ theta, or None when the
+    design is rank-deficient (collinear pixels; a plane through the camera, seen edge-on)."""
+    theta, _, rank, _ = np.linalg.lstsq(design, disp, rcond=None)
+    return theta if rank == 3 and np.linalg.norm(theta) > 0 else None
+
+
 def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float,
                           trim: float = 3.0, refine_iters: int = 3,
                           band_m: float = 0.02) -> PlaneFit | None:
@@ -117,11 +124,10 @@ def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float
     if inl.size < 3:
         return None
     design, disp = _pixel_design(points)
-    theta = None
     for _ in range(refine_iters):
-        theta, _, rank, _ = np.linalg.lstsq(design[inl], disp[inl], rcond=None)
-        if rank < 3:
-            return None  # collinear pixels, or a plane through the camera: no fit
+        theta = _disparity_theta(design[inl], disp[inl])
+        if theta is None:
+            return None
         resid = np.abs(design @ theta - disp)
         dist = np.abs(points @ theta - 1.0) / max(float(np.linalg.norm(theta)), 1e-300)
         cand = dist < band_m
@@ -133,12 +139,10 @@ def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float
             break
         inl = new
     else:
-        theta, _, rank, _ = np.linalg.lstsq(design[inl], disp[inl], rcond=None)
-        if rank < 3:
+        theta = _disparity_theta(design[inl], disp[inl])
+        if theta is None:
             return None
     norm = float(np.linalg.norm(theta))
-    if not norm > 0:
-        return None
     normal = theta / norm
     pts = points[inl]
     dist = pts @ normal - 1.0 / norm
@@ -155,10 +159,8 @@ def disparity_normal(points: np.ndarray) -> np.ndarray | None:
     camera-frame points (z > 0), no trimming; None for M < 3 or a degenerate fit."""
     if points.shape[0] < 3:
         return None
-    design, disp = _pixel_design(points)
-    theta, _, rank, _ = np.linalg.lstsq(design, disp, rcond=None)
-    norm = float(np.linalg.norm(theta))
-    return theta / norm if rank == 3 and norm > 0 else None
+    theta = _disparity_theta(*_pixel_design(points))
+    return None if theta is None else theta / np.linalg.norm(theta)
 
 
 def ransac_numpy(points: np.ndarray, dist_m: float, iters: int, rng: np.random.Generator,
