@@ -592,3 +592,60 @@ def test_structured_config_via_omegaconf():
     assert abs(m.step_height_m - RISE) < 1e-6
     with pytest.raises(Exception):
         conf.ransac_iters = "many"  # the schema's types are enforced
+
+
+def test_growing_completes_a_partly_labelled_tread():
+    # A net labels the right 0.6 m of a 2 m wide tread 3 only: its centre is 0.7 m beside
+    # the tread's. Growing takes the rest of the tread back (same plane, connected across);
+    # the side walls' and risers' points near the tread's height barely move it.
+    c = analytic_stair_cloud(width_m=2.0, yaw_deg=15, walls=True)
+    lateral = (c.points - c.tread_centers[2]) @ c.R_true[0]
+    lab = c.labels.copy()
+    lab[(lab == 3) & (lateral < 0.4)] = 0
+    off = model_stairs(c.points, lab, cfg={"grow_treads": False})
+    on = model_stairs(c.points, lab)
+    t_off, t_on = off.treads[2], on.treads[2]
+    assert t_off.num_grown == 0 and (t_off.center - c.tread_centers[2]) @ c.R_true[0] > 0.65
+    assert t_on.num_grown > 0.6 * np.sum(c.labels == 3)
+    assert np.linalg.norm(t_on.center - c.tread_centers[2]) < 0.005
+    assert t_on.extent_m[1] > 1.9 > t_off.extent_m[1]
+    for t, centre in zip(on.treads, c.tread_centers):
+        assert np.linalg.norm(t.center - centre) < 0.005
+    assert abs(on.step_height_m - RISE) < 1e-3 and abs(on.step_depth_m - GOING) < 1e-3
+    assert on.to_json_dict()["treads"][2]["num_grown"] == t_on.num_grown
+    assert "growing" in on.timing_s and "growing" not in off.timing_s
+
+
+def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
+    from simstairs.modeling.growing import grow_treads
+
+    rng = np.random.default_rng(0)
+    # camera-free frame: R = identity (x lateral, y down, z forward); a tread at y = 0
+    # seeded on x in [0, 0.5], z in [0, 0.3]; free points around it
+    seed = np.c_[rng.uniform(0, 0.5, 200), np.zeros(200), rng.uniform(0, 0.3, 200)]
+    same = np.c_[rng.uniform(0.5, 1.0, 200), rng.normal(0, 0.005, 200), rng.uniform(0.02, 0.28, 200)]
+    gap = np.c_[rng.uniform(1.3, 1.6, 50), np.zeros(50), rng.uniform(0, 0.3, 50)]    # 0.3 m away
+    ahead = np.c_[rng.uniform(0, 0.5, 50), np.zeros(50), rng.uniform(0.4, 0.9, 50)]  # forward
+    off_plane = np.c_[rng.uniform(0.5, 1.0, 50), np.full(50, 0.03), rng.uniform(0.02, 0.28, 50)]
+    pts = np.concatenate([seed, same, gap, ahead, off_plane])
+    free = np.arange(len(pts)) >= 200
+    down = np.array([0.0, 1.0, 0.0])  # normal . p + offset = 0 with normal = y: y = -offset
+    kw = dict(band_m=0.02, cell_m=0.08, forward_margin_m=0.0)
+    (g,) = grow_treads(pts, free, [np.arange(200)], [(down, 0.0)], np.eye(3), **kw)
+    assert set(g.tolist()) == set(range(200, 400))  # the coplanar, connected, in-extent ones
+    # a second plane 1.5 cm below takes the points nearer to it
+    pts2 = np.concatenate([pts, seed + [0, 0.015, 0]])
+    free2 = np.r_[free, np.zeros(200, bool)]
+    g1, g2 = grow_treads(pts2, free2, [np.arange(200), np.arange(550, 750)],
+                         [(down, 0.0), (down, -0.015)], np.eye(3), **kw)
+    assert not set(g1.tolist()) & set(g2.tolist())
+    y = pts2[:, 1]
+    assert (np.abs(y[g1]) <= np.abs(y[g1] - 0.015)).all()
+    assert (np.abs(y[g2] - 0.015) <= np.abs(y[g2])).all()
+    assert len(g1) + len(g2) == 200 + 50  # the plane at 1.5 cm also reaches off_plane
+    with pytest.raises(ValueError, match="grow_cell_m must be > 0; got 0"):
+        ModelingConfig(grow_cell_m=0)
+    with pytest.raises(ValueError, match="grow_treads must be true or false; got 'yes'"):
+        ModelingConfig(grow_treads="yes")
+    with pytest.raises(ValueError, match="grow_forward_margin_m must be >= 0"):
+        ModelingConfig(grow_forward_margin_m=-0.1)

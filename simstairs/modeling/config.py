@@ -96,6 +96,19 @@ class ModelingConfig:
         Without a correction (correction "none", or nothing to correct from) the own fit
         is reported.
 
+    Tread growing (simstairs.modeling.growing; after the correction, before the parameters)
+      grow_treads: extend each tread over the label-0 points of its own plane that connect
+        to its inliers across the flight (a net often labels only part of a far tread; on
+        the shipped net's d455 test frames: FP 26 -> 23 %, CPE 100 -> 94 mm, DE 20.1 ->
+        19.1; seed-300 set FP 21 -> 15, CPE 59 -> 50). Without a correction there is no
+        lateral axis, and nothing grows.
+      grow_band_m: the points must lie within this distance of the tread's plane ...
+      grow_cell_m: ... connect to the inliers through occupied grid cells of this size in
+        the (lateral, forward) plane (8-connected) ...
+      grow_forward_margin_m: ... and lie within the inliers' forward extent (their
+        edge_percentile and 100 - edge_percentile percentiles) widened by this much. Growth
+        is lateral: forward the plane runs into a side wall's band, the landing, risers.
+
     Parameters
       depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
         distance between successive nosing edges along the corrected ascent axis, each edge
@@ -135,6 +148,10 @@ class ModelingConfig:
     riser_min_inlier_ratio: float = 0.5
     riser_max_candidates: int = 3
     tread_normals: str = "shared"
+    grow_treads: bool = True
+    grow_band_m: float = 0.02
+    grow_cell_m: float = 0.08
+    grow_forward_margin_m: float = 0.0
     aggregate: str = "median"
     depth_from: str = "edges"
     edge_percentile: float = 2.0
@@ -186,6 +203,16 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and 0 <= value < 1):
             raise ValueError(f"ModelingConfig.{name} must be in [0, 1); got {value!r}")
+    if not isinstance(cfg.grow_treads, bool):
+        raise ValueError(f"ModelingConfig.grow_treads must be true or false; got "
+                         f"{cfg.grow_treads!r}")
+    for name in ("grow_band_m", "grow_cell_m"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
+            raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
+    margin = cfg.grow_forward_margin_m
+    if not (isinstance(margin, (int, float)) and margin >= 0):
+        raise ValueError(f"ModelingConfig.grow_forward_margin_m must be >= 0; got {margin!r}")
     margin = cfg.riser_lateral_margin_m
     if not (isinstance(margin, (int, float)) and margin >= 0):
         raise ValueError(f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {margin!r}")

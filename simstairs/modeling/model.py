@@ -2,7 +2,8 @@
 
 Pipeline: validate -> group by label (drop tiny groups) -> RANSAC + least-squares plane per
 group (split groups holding two height clusters) -> orient normals up -> measurement
-correction R (Eq. 7) -> corrected centres R c (Eq. 8) -> step height and depth (Eq. 5/6).
+correction R (Eq. 7) -> tread growing over unlabelled coplanar points (`growing`) ->
+corrected centres R c (Eq. 8) -> step height and depth (Eq. 5/6).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
                          minimal_rotation, stair_up, tread_forward)
 from .grouping import group_by_label, split_by_height
+from .growing import grow_treads
 from .params import nosing_depths, step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane
 
@@ -38,13 +40,16 @@ class Tread:
 
     index: step order after grouping/splitting (the label, shifted up by one for every tread
       split off below it). label: the input label the tread's points carried.
-    center: (3,) m, mean of the plane inliers (disparity fits: projected onto the plane).
+    center: (3,) m, mean of the plane inliers and the grown points (ModelingConfig.grow_treads),
+      projected onto the tread's own plane.
     normal: (3,) unit, oriented up: the stair's up axis (StairModel.up) when
     ModelingConfig.tread_normals is "shared", else fit_normal. fit_normal: (3,) unit, the
     tread's own plane fit, oriented up. offset: plane normal . p + offset = 0 (m), through
     the centre. num_points: points in the group; num_inliers, inlier_ratio = num_inliers /
     num_points. plane_rms_m: RMS inlier distance to the plane (its own fit).
-    extent_m: (2,) m, inlier extent along the corrected forward (z) and lateral (x) axes.
+    extent_m: (2,) m, extent of the inliers and grown points along the corrected forward (z) and
+      lateral (x) axes. num_grown: label-0 points the tread grew over (they count in neither
+      num_points nor num_inliers).
     """
 
     index: int
@@ -58,6 +63,7 @@ class Tread:
     plane_rms_m: float
     extent_m: np.ndarray
     fit_normal: np.ndarray
+    num_grown: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +84,8 @@ class StairModel:
     riser_normal: (3,) normal of the riser used for the correction, or None.
     centers_corrected: (K, 3) R @ centre for each tread.
     navigation: ((centre, normal), ...) per tread, the paper's navigation list.
-    timing_s: wall time per stage (validate, grouping, plane_fit, correction, params, total).
+    timing_s: wall time per stage (validate, grouping, plane_fit, correction, growing
+      when it ran, params, total).
     reason: empty when h and d are defined, else why not. notes: non-fatal remarks.
     """
 
@@ -123,6 +130,7 @@ class StairModel:
                     "inlier_ratio": _num(t.inlier_ratio),
                     "plane_rms_m": _num(t.plane_rms_m),
                     "extent_m": _vec(t.extent_m),
+                    "num_grown": t.num_grown,
                 }
                 for t in self.treads
             ],
@@ -377,24 +385,44 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                                    up_given, cfg, rng, notes)
     timing["correction"] = time.perf_counter() - t
 
+    grown = [np.empty(0, dtype=np.int64)] * len(pieces)
+    if cfg.grow_treads and method not in ("none", "identity"):
+        t = time.perf_counter()
+        free = np.ones(pts.shape[0], dtype=bool)
+        for p in pieces:
+            free[p.idx] = False
+        grown = grow_treads(pts, free, [p.idx[p.fit.inliers] for p in pieces],
+                            [(p.normal, p.offset) for p in pieces], R,
+                            band_m=cfg.grow_band_m, cell_m=cfg.grow_cell_m,
+                            forward_margin_m=cfg.grow_forward_margin_m,
+                            edge_percentile=cfg.edge_percentile)
+        for i, (p, g) in enumerate(zip(pieces, grown)):
+            if g.size:
+                ip = np.concatenate([inlier_pts[i], pts[g]])
+                inlier_pts[i] = ip
+                # the grown set's mean, projected onto the tread's plane (as the fit's own)
+                c = ip.mean(axis=0)
+                centres[i] = c - (c @ p.normal + p.offset) * p.normal
+        timing["growing"] = time.perf_counter() - t
+
     t = time.perf_counter()
     # The corrected frame's up axis (-R[1]) is the pooled tread normal (or gravity); without
     # a correction there is no shared axis to report.
     shared = cfg.tread_normals == "shared" and method not in ("none", "identity")
     u = -R[1]
     treads = []
-    for p, ip in zip(pieces, inlier_pts):
+    for p, ip, c, g in zip(pieces, inlier_pts, centres, grown):
         q = ip @ R.T
         normal, offset = p.normal, float(p.offset)
         if shared:
-            normal, offset = u, float(-u @ p.fit.center)
+            normal, offset = u, float(-u @ c)
         treads.append(Tread(
-            index=int(p.index), label=int(p.label), center=_frozen(p.fit.center),
+            index=int(p.index), label=int(p.label), center=_frozen(c),
             normal=_frozen(normal), offset=offset, num_points=int(p.idx.size),
             num_inliers=p.fit.num_inliers, inlier_ratio=p.fit.num_inliers / p.idx.size,
             plane_rms_m=p.fit.rms_m,
             extent_m=_frozen([np.ptp(q[:, 2]), np.ptp(q[:, 0])]),
-            fit_normal=_frozen(p.normal)))
+            fit_normal=_frozen(p.normal), num_grown=int(g.size)))
     treads = tuple(treads)
     if len(treads) < 2:
         timing["params"] = time.perf_counter() - t

@@ -1,0 +1,76 @@
+"""Tread growing: extend each fitted tread over the unlabelled points of its own plane.
+
+A segmentation net often labels only part of a far tread (measured on the shipped net's d455
+test frames: a tread 2.7 m wide labelled over its left metre, stringer faces included), so
+the tread's centre sits tens of centimetres beside the visible tread's. The plane fitted to
+the labelled part still predicts where the rest of the tread is: the label-0 points within
+`band_m` of that plane, connected to the labelled inliers across the tread (lateral) axis,
+belong to it. Growth is lateral only: the points must also lie within the inliers' extent
+along the ascent axis (plus `forward_margin_m`), because forward the plane runs into what is
+not the tread (a side wall cut by the band is a line of points along the flight; an
+ascending flight's top tread runs into the landing) while risers and nosings bound a tread
+there anyway.
+
+Frames: the points' frame; R is the corrected frame's rotation (rows right, down, forward).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+__all__ = ["grow_treads"]
+
+#: 8-connected cells: a diagonal neighbour is a neighbour (sparse far points)
+_CONNECTIVITY = ndimage.generate_binary_structure(2, 2)
+
+
+def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
+                planes: list[tuple[np.ndarray, float]], R: np.ndarray, *, band_m: float,
+                cell_m: float, forward_margin_m: float,
+                edge_percentile: float = 2.0) -> list[np.ndarray]:
+    """Indices of the free points each tread grows over (module docstring).
+
+    points: (N, 3) m. free: (N,) bool, the points no tread group holds (label 0). seeds: per
+    tread, (M_i,) int indices of its plane inliers. planes: per tread (normal (3,) unit,
+    offset m) with normal . p + offset = 0. R: (3, 3) rows lateral (x), down (y), forward
+    (z) axes. band_m: most point-to-plane distance. cell_m: grid cell (m) of the
+    connectivity test in the (lateral, forward) plane: a free point joins when its cell
+    connects to a cell of the seed through occupied cells. forward_margin_m: how far beyond
+    the seed's extent along the forward axis (its edge_percentile and 100 - edge_percentile
+    percentiles) a point may lie.
+
+    Returns one (G_i,) int64 array per tread; a point within the band of two treads goes to
+    the nearer plane.
+    """
+    n = points.shape[0]
+    q = points @ R.T
+    best = np.full(n, np.inf)
+    owner = np.full(n, -1, dtype=np.int64)
+    for i, (seed, (normal, offset)) in enumerate(zip(seeds, planes)):
+        if seed.size == 0:
+            continue
+        dist = np.abs(points @ normal + offset)
+        lo, hi = np.percentile(q[seed, 2], [edge_percentile, 100.0 - edge_percentile])
+        # + 1 um: after the rotation, points of one row across the tread differ in the last
+        # bits, and a margin of 0 must still take the whole row
+        lo, hi = lo - 1e-6, hi + 1e-6
+        cand = free & (dist < band_m) & (q[:, 2] >= lo - forward_margin_m) \
+            & (q[:, 2] <= hi + forward_margin_m)
+        cand_idx = np.flatnonzero(cand)
+        if cand_idx.size == 0:
+            continue
+        xz = q[np.r_[seed, cand_idx]][:, [0, 2]]
+        cells = np.floor((xz - xz.min(axis=0)) / cell_m).astype(np.int64)
+        occupied = np.zeros(cells.max(axis=0) + 1, dtype=bool)
+        occupied[cells[:, 0], cells[:, 1]] = True
+        comp, _ = ndimage.label(occupied, structure=_CONNECTIVITY)
+        comp_of = comp[cells[:, 0], cells[:, 1]]
+        joined = np.isin(comp_of[seed.size:], np.unique(comp_of[:seed.size]))
+        idx = cand_idx[joined]
+        nearer = dist[idx] < best[idx]
+        best[idx[nearer]] = dist[idx[nearer]]
+        owner[idx[nearer]] = i
+    order = np.argsort(owner, kind="stable")
+    bounds = np.searchsorted(owner[order], np.arange(len(seeds) + 1))
+    return [order[bounds[i]:bounds[i + 1]].astype(np.int64) for i in range(len(seeds))]
