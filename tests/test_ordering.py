@@ -298,3 +298,35 @@ def test_camera_beside_the_flight_stands_on_no_tread(yaw_deg):
     # without the lateral condition tread 3 is taken for the robot's own
     wide = order_by_height(c.points, mask, c.up, own_lateral_m=10.0)
     assert not wide[c.labels == 3].any()
+
+
+def test_tread_level_made_deep_by_clutter_is_taken_back():
+    # Clutter called tread beside the flight at treads 3's and 6's heights (2 x 1 m, 1.5 m
+    # to the side): their levels are too deep for a tread and were dropped whole. The
+    # tread is the horizontal component where the flight puts it (tread 3 in a gap of two
+    # rises, tread 6 one rise beyond the last kept level); the clutter stays 0.
+    rise = 0.17
+    c = analytic_stair_cloud(num_steps=6, rise_m=rise, noise_m=0.003, rng=np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    clutter = []
+    for k in (3, 6):
+        clutter.append(np.c_[rng.uniform(-0.5, 1.5, 400), rng.uniform(2.0, 3.0, 400),
+                             np.full(400, k * rise) + rng.normal(0, 0.003, 400)])
+    pts = np.concatenate([c.points, _to_cam(c, np.concatenate(clutter))])
+    truth = np.r_[c.labels, np.zeros(800, dtype=c.labels.dtype)]
+    mask = truth > 0
+    mask[-800:] = True
+    off = order_by_height(pts, mask, c.up, level_cell_m=0)
+    assert not off[truth == 3].any() and not off[truth == 6].any()
+    got = order_by_height(pts, mask, c.up)
+    assert np.array_equal(got[truth > 0], truth[truth > 0])
+    assert not got[-800:].any()
+    # far from where the flight puts a tread, a component is not taken
+    shifted = pts.copy()
+    w = _world(c, shifted[truth == 3]) + [0.0, 0.6, 0.0]
+    shifted[truth == 3] = _to_cam(c, w)
+    assert not order_by_height(shifted, mask, c.up, flight_tol=0.5)[truth == 3].any()
+    with pytest.raises(ValueError, match="flight_tol must be >= 0"):
+        order_by_height(pts, mask, c.up, flight_tol=-1.0)
+    with pytest.raises(ValueError, match="level_cell_m must be >= 0"):
+        order_by_height(pts, mask, c.up, level_cell_m=float("nan"))

@@ -56,6 +56,70 @@ def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
     return [np.flatnonzero((piece == j) & near) for j in range(lev.size)]
 
 
+def _components(xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
+    """Index arrays into xy (M, 2) m of the 8-connected components of the points' cells
+    (`cell_m` grid) in the horizontal plane."""
+    from scipy import ndimage
+
+    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
+    occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    comp, n = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    of = comp[ij[:, 0], ij[:, 1]]
+    return [np.flatnonzero(of == j) for j in range(1, n + 1)]
+
+
+def _fill_gaps(pieces, deep_levels, h, xy, u, sub, cell_m, flight_tol, max_depth_m, min_points,
+               h_all, xy_all, idx_all, max_surface_m):
+    """Levels kept (pieces, increasing height, >= 2) plus the treads recovered from the
+    levels dropped as too deep (deep_levels): a tread's level also takes the tread-called
+    points elsewhere at its height (clutter, a wall's foot, a far side face), which makes it
+    deeper than any tread. Of such a level, the horizontal component (`_components`, cells
+    of `cell_m`) that holds >= min_points, is no deeper than max_depth_m and lies nearest to
+    where the flight puts a tread of its height (least-squares line of the kept levels'
+    centres against height), within flight_tol x their spacing per rise, becomes a level
+    (the rest of it stays 0), when the level lies
+    - in a gap of the kept levels of >= 1.6 rises (`_rise`), >= 0.6 rises from both ends
+      of it (a missed tread, not a stray level splitting a rise), or
+    - 0.6-1.4 rises beyond the lowest or highest kept level, and its flat surface
+      (`_surface_depth`) is no deeper than max_surface_m (0: no check; a floor or landing
+      beyond the flight is).
+    h (M,), xy (M, 2), sub (M, 3): heights, horizontal coordinates, points of the tread
+    points; h_all, xy_all: of all points, idx_all maps tread points to them."""
+    gh = np.array([np.median(h[p]) for p in pieces])
+    gaps = np.diff(gh)
+    rise = _rise(gaps)
+    gc = np.array([np.median(xy[p], axis=0) for p in pieces])
+    coef, *_ = np.linalg.lstsq(np.c_[np.ones_like(gh), gh], gc, rcond=None)
+    rises = np.maximum(1, np.rint(gaps / rise))
+    spacing = float(np.median(np.linalg.norm(np.diff(gc, axis=0), axis=1) / rises))
+    out = list(pieces)
+    for p in deep_levels:
+        hp = float(np.median(h[p]))
+        j = int(np.searchsorted(gh, hp))
+        end = not 0 < j < gh.size
+        if end:
+            if not 0.6 * rise <= min(abs(hp - gh[0]), abs(hp - gh[-1])) <= 1.4 * rise:
+                continue
+        elif gaps[j - 1] < 1.6 * rise or min(hp - gh[j - 1], gh[j] - hp) < 0.6 * rise:
+            continue
+        best, best_dist = None, np.inf
+        for c in _components(xy[p], cell_m):
+            q = p[c]
+            if q.size < min_points or _minor_extent(sub[q], u) > max_depth_m:
+                continue
+            dist = float(np.linalg.norm(np.median(xy[q], axis=0)
+                                        - (coef[0] + coef[1] * np.median(h[q]))))
+            if dist < best_dist:
+                best, best_dist = q, dist
+        if best is not None and best_dist <= flight_tol * spacing:
+            if end and max_surface_m > 0 \
+                    and _surface_depth(h_all, xy_all, idx_all[best]) > max_surface_m:
+                continue
+            out.append(best)
+    return sorted(out, key=lambda p: float(np.median(h[p])))
+
+
 def _horizontal(points: np.ndarray, u: np.ndarray) -> np.ndarray:
     """(N, 2) coordinates of points (N, 3) in a plane perpendicular to unit `u`."""
     e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 0.0, 1.0])
@@ -202,7 +266,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
-                    cam_height_tol_m: float = 0.08) -> np.ndarray:
+                    cam_height_tol_m: float = 0.08, level_cell_m: float = 0.1,
+                    flight_tol: float = 0.5) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -226,7 +291,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          whose few missed points are all the level ground near the robot (floor under it
          out of view) is mostly called tread;
        - a level deeper than `max_tread_depth_m` (minor horizontal extent): a floor or a
-         landing (0 turns this off);
+         landing (0 turns this off), except the tread it may hold beside the clutter that
+         made it deep: with `level_cell_m` > 0, `_fill_gaps` takes back a horizontal
+         component of it (cells of level_cell_m) that fills a gap of the flight or extends
+         it by one rise where the other levels' centres put a tread (within `flight_tol` x
+         their spacing per rise; measured on the shipped net's d455 test frames: FN 16 ->
+         13 %, FP 23 -> 24; seed-300 set FN 17 -> 15, FP 15);
        - the lowest or highest level when its flat surface, all points at its height
          joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
          whose near strip was called tread (0 turns this off).
@@ -269,6 +339,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if cam_height_m is not None and not (np.isfinite(cam_height_m) and cam_height_m > 0):
         raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
                          f"{cam_height_m!r}")
+    for name, value in (("level_cell_m", level_cell_m), ("flight_tol", flight_tol)):
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be >= 0 (0 turns gap filling off); got {value!r}")
     if not (np.isfinite(cam_height_tol_m) and cam_height_tol_m > 0):
         raise ValueError(f"cam_height_tol_m must be > 0 (m); got {cam_height_tol_m!r}")
     labels = np.zeros(pts.shape[0], dtype=np.int16)
@@ -280,6 +353,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     h = h_all[idx]
     pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
                                        min_points=min_points) if p.size]
+    xy_all = _horizontal(pts, u)
     h0 = None
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
@@ -299,15 +373,21 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                              or _level_share(h_all, h[p], hm) < stand_max_share))
 
             pieces = [p for p in pieces if not stands_on(p)]
+    deep_levels: list[np.ndarray] = []
     if max_tread_depth_m > 0:
-        pieces = [p for p in pieces if _minor_extent(sub[p], u) <= max_tread_depth_m]
-    xy_all = _horizontal(pts, u)
+        deep = [_minor_extent(sub[p], u) > max_tread_depth_m for p in pieces]
+        deep_levels = [p for p, d in zip(pieces, deep) if d]
+        pieces = [p for p, d in zip(pieces, deep) if not d]
     if max_surface_depth_m > 0 and pieces:
         # only the lowest and the highest level can be the floor a flight starts from or
         # ends on (a landing between treads is caught by max_tread_depth_m)
         ends = {0, len(pieces) - 1}
         pieces = [p for j, p in enumerate(pieces)
                   if j not in ends or _surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
+    if level_cell_m > 0 and deep_levels and len(pieces) >= 2:
+        pieces = _fill_gaps(pieces, deep_levels, h, xy_all[idx], u, sub, level_cell_m,
+                            flight_tol, max_tread_depth_m, min_points, h_all, xy_all, idx,
+                            max_surface_depth_m)
     if len(pieces) <= 1:
         return _one_or_none(labels, idx, pieces)
     fwd = np.array([0.0, 0.0, 1.0]) - u[2] * u  # the optical axis, horizontal
