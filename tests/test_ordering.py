@@ -330,3 +330,22 @@ def test_tread_level_made_deep_by_clutter_is_taken_back():
         order_by_height(pts, mask, c.up, flight_tol=-1.0)
     with pytest.raises(ValueError, match="level_cell_m must be >= 0"):
         order_by_height(pts, mask, c.up, level_cell_m=float("nan"))
+
+
+@pytest.mark.parametrize("approach", ["ascending", "descending"])
+def test_known_camera_height_keeps_only_levels_ahead(approach):
+    # A level on the wrong side of the known stand surface called tread: a rail top 0.7 m
+    # above the landing of a descent, a pit floor patch 0.3 m below the floor of an ascent
+    # (both tread-sized, beside the flight). It is no step the robot approaches.
+    c = analytic_stair_cloud(approach=approach, noise_m=0.003, rng=np.random.default_rng(7))
+    rng = np.random.default_rng(8)
+    z = 0.7 if approach == "descending" else -0.3
+    junk = np.c_[rng.uniform(-0.6, -0.1, 300), rng.uniform(0.8, 1.0, 300), np.full(300, z)]
+    pts = np.concatenate([c.points, _to_cam(c, junk)])
+    truth = np.r_[c.labels, np.zeros(300, dtype=c.labels.dtype)]
+    mask = truth > 0
+    mask[-300:] = True
+    got = order_by_height(pts, mask, c.up, cam_height_m=1.2)
+    assert np.array_equal(got[truth > 0], truth[truth > 0]) and not got[-300:].any()
+    off = order_by_height(pts, mask, c.up, cam_height_m=1.2, ahead_only=False)
+    assert off[-300:].any()

@@ -267,7 +267,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
                     cam_height_tol_m: float = 0.08, level_cell_m: float = 0.1,
-                    flight_tol: float = 0.5) -> np.ndarray:
+                    flight_tol: float = 0.5, ahead_only: bool = True) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -318,7 +318,13 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        `stand_tol_m` above and below `stand_height` and the camera's foot within the
        levels' span along the going axis, the robot stands within the flight; only the
        levels ahead of it (the direction's side), more than stand_tol_m from the stand
-       height, stay.
+       height, stay. Otherwise, with `ahead_only` and a known `cam_height_m`, only the
+       levels ahead of the stand height stay (above it ascending, below it descending):
+       what the net calls tread on the other side (the floor below an ascent, a wall top
+       or a rail above a descent) is not a step the robot is approaching (measured on the
+       shipped net's d455 test frames: CPE 94 -> 63 mm, FP 24 -> 22 %, FN 13 -> 14;
+       seed-300 set CPE 50 -> 30, FP 15 -> 13; from an estimated stand height instead it
+       lost treads, test FN 12 -> 19, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
@@ -426,6 +432,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             above, below = level_h > h0 + stand_tol_m, level_h < h0 - stand_tol_m
             if above.any() and below.any():
                 keep = above if ascending else below
+    if keep is None and ahead_only and cam_height_m is not None:
+        # the stand height is known (h0 is set): a step ahead of the robot is above it
+        # (ascending) or below it (descending); a level on the other side is something else
+        ahead = level_h > h0 + stand_tol_m if ascending else level_h < h0 - stand_tol_m
+        if not ahead.all():
+            keep = ahead
     if keep is not None:
         pieces, level_h = [p for p, k in zip(pieces, keep) if k], level_h[keep]
         if len(pieces) <= 1:
