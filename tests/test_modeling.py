@@ -649,3 +649,27 @@ def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
         ModelingConfig(grow_treads="yes")
     with pytest.raises(ValueError, match="grow_forward_margin_m must be >= 0"):
         ModelingConfig(grow_forward_margin_m=-0.1)
+
+
+def test_given_up_replaces_a_treads_up_that_is_far_off():
+    # An IMU's up is about a degree off; a tread fit more than up_max_dev_deg (5) from it
+    # has failed, and the given up is used. Here the treads are exact and the given up is
+    # what is off: 2 deg keeps the treads' up (exact answer), 10 deg is taken as given.
+    c = analytic_stair_cloud(yaw_deg=10)
+    axis = np.cross(c.up, c.R_true[2])
+    axis /= np.linalg.norm(axis)
+
+    def tilted(deg):
+        a = np.radians(deg)
+        return np.cos(a) * c.up + np.sin(a) * np.cross(axis, c.up)
+
+    near = model_stairs(c.points, c.labels, up=tilted(2.0))
+    assert near.up @ c.up > np.cos(np.radians(1e-4)) and abs(near.step_height_m - RISE) < 1e-6
+    assert not any("up_max_dev_deg" in n for n in near.notes)
+    far = model_stairs(c.points, c.labels, up=tilted(10.0))
+    assert far.up @ tilted(10.0) > np.cos(np.radians(1e-4))
+    assert any("from the given up" in n for n in far.notes)
+    off = model_stairs(c.points, c.labels, up=tilted(10.0), cfg={"up_max_dev_deg": 0})
+    assert off.up @ c.up > np.cos(np.radians(1e-4))
+    with pytest.raises(ValueError, match="up_max_dev_deg must be in"):
+        ModelingConfig(up_max_dev_deg=95)

@@ -349,3 +349,13 @@ def test_known_camera_height_keeps_only_levels_ahead(approach):
     assert np.array_equal(got[truth > 0], truth[truth > 0]) and not got[-300:].any()
     off = order_by_height(pts, mask, c.up, cam_height_m=1.2, ahead_only=False)
     assert off[-300:].any()
+
+
+def test_minor_extent_ignores_a_few_far_points():
+    from simstairs.modeling.ordering import _minor_extent_2d
+
+    rng = np.random.default_rng(9)
+    tread = np.c_[rng.uniform(0, 0.3, 500), rng.uniform(-1.0, 1.0, 500)]  # 0.3 m deep
+    stray = np.c_[rng.uniform(6, 8, 10), rng.uniform(5, 7, 10)]           # 2 % far away
+    assert 0.25 < _minor_extent_2d(tread) < 0.3
+    assert 0.25 < _minor_extent_2d(np.concatenate([tread, stray])) < 0.35

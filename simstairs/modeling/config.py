@@ -74,6 +74,13 @@ class ModelingConfig:
         (the nearest tread's normal only, as the paper).
       normal_consensus_deg: treads whose normal is further than this from the nearest
         tread's are left out of the pooled up estimate.
+      up_max_dev_deg: when `up` is given (an IMU's gravity-up, about a degree off) and the
+        treads' up axis is further than this from it, the treads' fit failed (far, narrow
+        descending strips; an L-turn's flights mixed): the given up is used instead, with a
+        note (0 turns this off; measured on the shipped net's d455 test frames: HE 8.7 ->
+        6.0 mm, NE 0.9989 -> 0.9997, DE 19.2 -> 18.1; seed-300 set HE 7.3 -> 5.3, DE 24.1
+        -> 23.5; 3 deg instead: HE 4.8 / 4.3, i.e. mostly the IMU's up, which is
+        correction "gravity").
       riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
       riser_margin_frac: candidate riser points must lie inside the height band between two
         tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
@@ -140,6 +147,7 @@ class ModelingConfig:
     correction: str = "auto"
     up_source: str = "pooled"
     normal_consensus_deg: float = 10.0
+    up_max_dev_deg: float = 5.0
     riser_min_points: int = 30
     riser_margin_frac: float = 0.15
     riser_lateral_margin_m: float = 0.05
@@ -210,6 +218,9 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
             raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
+    dev = cfg.up_max_dev_deg
+    if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
+        raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")
     margin = cfg.grow_forward_margin_m
     if not (isinstance(margin, (int, float)) and margin >= 0):
         raise ValueError(f"ModelingConfig.grow_forward_margin_m must be >= 0; got {margin!r}")

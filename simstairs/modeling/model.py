@@ -465,6 +465,12 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
                      weights=np.array([len(p) for p in up_sets], dtype=np.float64))
     else:
         u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg)
+    if cfg.up_max_dev_deg > 0 and up_given is not None and mode != "gravity":
+        dev = float(np.degrees(np.arccos(np.clip(u @ up_given, -1.0, 1.0))))
+        if dev > cfg.up_max_dev_deg:  # a failed tread fit, not an IMU error (~1 deg)
+            notes.append(f"the treads' up is {dev:.1f} deg from the given up (more than "
+                         f"up_max_dev_deg): the given up is used")
+            u = up_given
     f_c = centre_forward(centres, u)
     riser = None
     if mode != "pca" and f_c is not None:
