@@ -614,6 +614,11 @@ def test_growing_completes_a_partly_labelled_tread():
     assert abs(on.step_height_m - RISE) < 1e-3 and abs(on.step_depth_m - GOING) < 1e-3
     assert on.to_json_dict()["treads"][2]["num_grown"] == t_on.num_grown
     assert "growing" in on.timing_s and "growing" not in off.timing_s
+    # labelled across, a tread does not grow over its side walls' points in the band
+    full = model_stairs(c.points, c.labels)
+    assert [t.num_grown for t in full.treads] == [0] * 5
+    with pytest.raises(ValueError, match="grow_min_extension_m must be >= 0"):
+        ModelingConfig(grow_min_extension_m=-1)
 
 
 def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():

@@ -115,6 +115,9 @@ class ModelingConfig:
       grow_forward_margin_m: ... and lie within the inliers' forward extent (their
         edge_percentile and 100 - edge_percentile percentiles) widened by this much. Growth
         is lateral: forward the plane runs into a side wall's band, the landing, risers.
+      grow_min_extension_m: a tread grows only when the joining points widen it by at
+        least this much (a tread labelled across gains only its risers' and side faces'
+        stray points; with the sample's own labels growing anyway took test FP 1 -> 6 %).
 
     Parameters
       depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
@@ -160,6 +163,7 @@ class ModelingConfig:
     grow_band_m: float = 0.02
     grow_cell_m: float = 0.08
     grow_forward_margin_m: float = 0.0
+    grow_min_extension_m: float = 0.15
     aggregate: str = "median"
     depth_from: str = "edges"
     edge_percentile: float = 2.0
@@ -221,9 +225,10 @@ def validate_config(cfg: ModelingConfig) -> None:
     dev = cfg.up_max_dev_deg
     if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
         raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")
-    margin = cfg.grow_forward_margin_m
-    if not (isinstance(margin, (int, float)) and margin >= 0):
-        raise ValueError(f"ModelingConfig.grow_forward_margin_m must be >= 0; got {margin!r}")
+    for name in ("grow_forward_margin_m", "grow_min_extension_m"):
+        margin = getattr(cfg, name)
+        if not (isinstance(margin, (int, float)) and margin >= 0):
+            raise ValueError(f"ModelingConfig.{name} must be >= 0; got {margin!r}")
     margin = cfg.riser_lateral_margin_m
     if not (isinstance(margin, (int, float)) and margin >= 0):
         raise ValueError(f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {margin!r}")

@@ -5,7 +5,10 @@ test frames: a tread 2.7 m wide labelled over its left metre, stringer faces inc
 the tread's centre sits tens of centimetres beside the visible tread's. The plane fitted to
 the labelled part still predicts where the rest of the tread is: the label-0 points within
 `band_m` of that plane, connected to the labelled inliers across the tread (lateral) axis,
-belong to it. Growth is lateral only: the points must also lie within the inliers' extent
+belong to it, when they extend it across by `min_extension_m` or more (else the tread
+was labelled across, and what joined are stray points of its risers and side faces: with
+the sample's own labels, growing anyway took FP 1 -> 6 % on the d455 test frames). Growth
+is lateral only: the points must also lie within the inliers' extent
 along the ascent axis (plus `forward_margin_m`), because forward the plane runs into what is
 not the tread (a side wall cut by the band is a line of points along the flight; an
 ascending flight's top tread runs into the landing) while risers and nosings bound a tread
@@ -27,7 +30,7 @@ _CONNECTIVITY = ndimage.generate_binary_structure(2, 2)
 
 def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
                 planes: list[tuple[np.ndarray, float]], R: np.ndarray, *, band_m: float,
-                cell_m: float, forward_margin_m: float,
+                cell_m: float, forward_margin_m: float, min_extension_m: float = 0.15,
                 edge_percentile: float = 2.0) -> list[np.ndarray]:
     """Indices of the free points each tread grows over (module docstring).
 
@@ -38,7 +41,8 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
     connectivity test in the (lateral, forward) plane: a free point joins when its cell
     connects to a cell of the seed through occupied cells. forward_margin_m: how far beyond
     the seed's extent along the forward axis (its edge_percentile and 100 - edge_percentile
-    percentiles) a point may lie.
+    percentiles) a point may lie. min_extension_m: a tread grows only when the joining
+    points extend its lateral extent (same percentiles) by at least this much, in all.
 
     Returns one (G_i,) int64 array per tread; a point within the band of two treads goes to
     the nearer plane.
@@ -68,6 +72,13 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
         comp_of = comp[cells[:, 0], cells[:, 1]]
         joined = np.isin(comp_of[seed.size:], np.unique(comp_of[:seed.size]))
         idx = cand_idx[joined]
+        if idx.size:
+            # no lateral extension: the tread was labelled across; what joined are stray
+            # points of its risers and side faces, which would only move its centre
+            xlo, xhi = np.percentile(q[seed, 0], [edge_percentile, 100.0 - edge_percentile])
+            xg = q[idx, 0]
+            if max(0.0, xg.max() - xhi) + max(0.0, xlo - xg.min()) < min_extension_m:
+                continue
         nearer = dist[idx] < best[idx]
         best[idx[nearer]] = dist[idx[nearer]]
         owner[idx[nearer]] = i

@@ -395,6 +395,7 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                             [(p.normal, p.offset) for p in pieces], R,
                             band_m=cfg.grow_band_m, cell_m=cfg.grow_cell_m,
                             forward_margin_m=cfg.grow_forward_margin_m,
+                            min_extension_m=cfg.grow_min_extension_m,
                             edge_percentile=cfg.edge_percentile)
         for i, (p, g) in enumerate(zip(pieces, grown)):
             if g.size:
