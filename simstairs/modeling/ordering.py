@@ -128,16 +128,14 @@ def _horizontal(points: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def _minor_extent_2d(xy: np.ndarray) -> float:
-    """Robust (5-95 %) extent, m, of horizontal coordinates (M, 2) along their minor axis,
-    the axis taken from the 90 % of points nearest the median (a few stray points metres
-    away would otherwise turn the axes: a 0.2 m deep tread read 1 m deep)."""
-    xy = xy - np.median(xy, axis=0)
-    r = np.linalg.norm(xy, axis=1)
-    core = xy[r <= np.percentile(r, 90.0)]
-    core = core - core.mean(axis=0)
-    _, vecs = np.linalg.eigh(core.T @ core)
-    lo, hi = np.percentile(xy @ vecs[:, 0], [5.0, 95.0])  # eigenvalues ascending
-    return float(hi - lo)
+    """Robust (5-95 %) extent, m, of horizontal coordinates (M, 2) along their minor axis:
+    the least 5-95 % extent over directions 5 deg apart. Percentiles along each direction
+    ignore a few stray points, where the scatter matrix's axes do not (a few points metres
+    away turned them: a 0.2 m deep tread read 1 m deep)."""
+    ang = np.radians(np.arange(0.0, 180.0, 5.0))
+    proj = xy @ np.stack([np.cos(ang), np.sin(ang)])
+    lo, hi = np.percentile(proj, [5.0, 95.0], axis=0)
+    return float(np.min(hi - lo))
 
 
 def _minor_extent(p: np.ndarray, u: np.ndarray) -> float:
