@@ -678,3 +678,38 @@ def test_given_up_replaces_a_treads_up_that_is_far_off():
     assert off.up @ c.up > np.cos(np.radians(1e-4))
     with pytest.raises(ValueError, match="up_max_dev_deg must be in"):
         ModelingConfig(up_max_dev_deg=95)
+
+
+def test_completion_finds_a_missed_step_one_and_a_gap():
+    # Labels as a net + ordering give them when step 1 (a low, near step) was called floor:
+    # steps 2..5 numbered 1..4. With the camera's height known the first labelled tread is
+    # two rises above the stand surface: step 1 is looked for where the flight puts it.
+    c = analytic_stair_cloud(noise_m=0.002, rng=np.random.default_rng(3))
+    shifted = np.where(c.labels > 1, c.labels - 1, 0)
+    kw = dict(up=c.up, camera_frame=True)
+    m = model_stairs(c.points, shifted, cam_height_m=1.2, **kw)
+    assert m.num_treads == 5 and [t.label for t in m.treads] == [0, 1, 2, 3, 4]
+    assert any("completion" in n for n in m.notes) and "completion" in m.timing_s
+    for t, centre in zip(m.treads, c.tread_centers):
+        assert np.linalg.norm(t.center - centre) < 0.01
+    assert abs(m.step_height_m - RISE) < 0.003 and abs(m.step_depth_m - GOING) < 0.005
+    # without the camera height nothing says a step is missing before the first
+    assert model_stairs(c.points, shifted, **kw).num_treads == 4
+    # a gap (tread 3 unlabelled) is filled without it
+    gap = np.where(c.labels == 3, 0, c.labels)
+    g = model_stairs(c.points, gap, **kw)
+    assert [t.index for t in g.treads] == [1, 2, 3, 4, 5] and g.treads[2].label == 0
+    assert np.linalg.norm(g.treads[2].center - c.tread_centers[2]) < 0.01
+    off = model_stairs(c.points, gap, cfg={"complete_treads": False}, **kw)
+    assert [t.index for t in off.treads] == [1, 2, 4, 5]
+    # a wrong height claiming step 1 is missing: there lies the floor, which runs on
+    # towards the robot, so no tread is made of it
+    wrong = model_stairs(c.points, c.labels, cam_height_m=1.2 + RISE, **kw)
+    assert [t.label for t in wrong.treads] == [1, 2, 3, 4, 5]
+    loose = model_stairs(c.points, c.labels, cam_height_m=1.2 + RISE,
+                         cfg={"complete_front_m": 0, "complete_max_surface_m": 0}, **kw)
+    assert loose.treads[0].label == 0  # (what the two floor checks keep out)
+    with pytest.raises(ValueError, match="cam_height_m must be a finite height > 0"):
+        model_stairs(c.points, c.labels, cam_height_m=-1.0)
+    with pytest.raises(ValueError, match="complete_front_frac must be >= 0"):
+        ModelingConfig(complete_front_frac=-0.5)

@@ -52,12 +52,14 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   cam_height_m: float | None = None):
     """(labels, StairModel, segment seconds) for one cloud. camera_frame: the points are in
     the depth camera's optical frame (`model_stairs`; None: when up is None); cam_height_m:
-    the camera's height above the robot's stand surface, None if unknown (segmenters)."""
+    the camera's height above the robot's stand surface, None if unknown (segmenters, and
+    the modeling's tread completion)."""
     seg = get_segmenter(segmenter, baseline, checkpoint, device)
     t0 = time.perf_counter()
     pred = seg(points, up=up, labels=labels, rng=rng, cam_height_m=cam_height_m)
     t_seg = time.perf_counter() - t0
-    model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng, camera_frame=camera_frame)
+    model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng, camera_frame=camera_frame,
+                         cam_height_m=cam_height_m)
     return pred, model, t_seg
 
 

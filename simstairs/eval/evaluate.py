@@ -106,7 +106,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                 cam_h = float(height) + cfg.height_noise_m * float(
                     np.random.default_rng([cfg.seed, i, 2]).standard_normal())
             pred = segment(pts, up=up, labels=c.label, rng=rng, cam_height_m=cam_h)
-            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng, camera_frame=True)
+            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng, camera_frame=True,
+                                 cam_height_m=cam_h)
             tc = time.perf_counter() - t0
             fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
             spec = s.meta.get("spec", {})

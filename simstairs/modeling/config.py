@@ -103,6 +103,25 @@ class ModelingConfig:
         Without a correction (correction "none", or nothing to correct from) the own fit
         is reported.
 
+    Tread completion (simstairs.modeling.completion; after the correction)
+      complete_treads: look for the treads the labels missed where the flight puts them: a
+        gap in the step indices, and before step 1 when `model_stairs` is given the camera's
+        height and the first tread is >= 1.6 rises from the stand surface (the net calls a
+        low near step 1 floor). Found treads have label 0. Measured on the shipped net's
+        d455 test frames: FN 13 -> 11 %, CPE 65 -> 57 mm, DE and FP unchanged; seed-300 set
+        unchanged; the sample's own labels unchanged.
+      complete_band_frac, complete_band_max_m: the points within min(frac x rise, max) of
+        the predicted height ...
+      complete_lateral_margin_m: ... within the treads' lateral extent (5-95 %) widened by
+        this, within half a going of the predicted position along the flight; their largest
+        connected patch (grow_cell_m cells) must hold >= min_points,
+      complete_min_depth_frac: ... reach this fraction of the going along the flight (not a
+        riser's strip),
+      complete_max_surface_m: ... belong to a flat surface no deeper than this, and
+      complete_front_m, complete_front_frac: ... not run on towards the robot at the same
+        height (fewer free points over complete_front_m beyond its near edge than
+        complete_front_frac x its own density gives): a floor or landing does.
+
     Tread growing (simstairs.modeling.growing; after the correction, before the parameters)
       grow_treads: extend each tread over the label-0 points of its own plane that connect
         to its inliers across the flight (a net often labels only part of a far tread; on
@@ -159,6 +178,14 @@ class ModelingConfig:
     riser_min_inlier_ratio: float = 0.5
     riser_max_candidates: int = 3
     tread_normals: str = "shared"
+    complete_treads: bool = True
+    complete_band_frac: float = 0.35
+    complete_band_max_m: float = 0.05
+    complete_min_depth_frac: float = 0.25
+    complete_lateral_margin_m: float = 0.1
+    complete_max_surface_m: float = 0.6
+    complete_front_m: float = 0.25
+    complete_front_frac: float = 0.3
     grow_treads: bool = True
     grow_band_m: float = 0.02
     grow_cell_m: float = 0.08
@@ -222,6 +249,15 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
             raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
+    if not isinstance(cfg.complete_treads, bool):
+        raise ValueError(f"ModelingConfig.complete_treads must be true or false; got "
+                         f"{cfg.complete_treads!r}")
+    for name in ("complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
+                 "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
+                 "complete_front_frac"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
+            raise ValueError(f"ModelingConfig.{name} must be >= 0; got {value!r}")
     dev = cfg.up_max_dev_deg
     if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
         raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")

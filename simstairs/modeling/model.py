@@ -2,7 +2,8 @@
 
 Pipeline: validate -> group by label (drop tiny groups) -> RANSAC + least-squares plane per
 group (split groups holding two height clusters) -> orient normals up -> measurement
-correction R (Eq. 7) -> tread growing over unlabelled coplanar points (`growing`) ->
+correction R (Eq. 7) -> completion of missed treads where the flight puts them
+(`completion`) -> tread growing over unlabelled coplanar points (`growing`) ->
 corrected centres R c (Eq. 8) -> step height and depth (Eq. 5/6).
 """
 
@@ -20,6 +21,7 @@ from simstairs.validation import unit_vector
 from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
                          minimal_rotation, stair_up, tread_forward)
+from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
 from .params import nosing_depths, step_parameters
@@ -39,7 +41,9 @@ class Tread:
     """One modelled tread, in the input frame of `model_stairs`.
 
     index: step order after grouping/splitting (the label, shifted up by one for every tread
-      split off below it). label: the input label the tread's points carried.
+      split off below it, and by one when completion found a step 1). label: the input label
+      the tread's points carried; 0 for a tread found by completion
+      (ModelingConfig.complete_treads).
     center: (3,) m, mean of the plane inliers and the grown points (ModelingConfig.grow_treads),
       projected onto the tread's own plane.
     normal: (3,) unit, oriented up: the stair's up axis (StairModel.up) when
@@ -84,8 +88,8 @@ class StairModel:
     riser_normal: (3,) normal of the riser used for the correction, or None.
     centers_corrected: (K, 3) R @ centre for each tread.
     navigation: ((centre, normal), ...) per tread, the paper's navigation list.
-    timing_s: wall time per stage (validate, grouping, plane_fit, correction, growing
-      when it ran, params, total).
+    timing_s: wall time per stage (validate, grouping, plane_fit, correction, completion
+      and growing when they ran, params, total).
     reason: empty when h and d are defined, else why not. notes: non-fatal remarks.
     """
 
@@ -278,6 +282,41 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
     return out
 
 
+def _complete(pts, pieces, inlier_pts, R, cfg, rng, notes, cam_height_m) -> list[_Piece]:
+    """pieces plus the missing treads `missing_treads` finds (label 0), renumbered so that
+    a tread found before step 1 is step 1; in index order."""
+    free = np.ones(pts.shape[0], dtype=bool)
+    for p in pieces:
+        free[p.idx] = False
+    lat = np.concatenate([ip @ R[0] for ip in inlier_pts])
+    lo, hi = np.percentile(lat, [5.0, 95.0])
+    margin = cfg.complete_lateral_margin_m
+    found = missing_treads(pts, free, R, np.array([p.fit.center for p in pieces]),
+                           np.array([p.index for p in pieces]), (lo - margin, hi + margin),
+                           band_frac=cfg.complete_band_frac, band_max_m=cfg.complete_band_max_m,
+                           min_points=cfg.min_points, cell_m=cfg.grow_cell_m,
+                           min_depth_frac=cfg.complete_min_depth_frac,
+                           max_surface_m=cfg.complete_max_surface_m,
+                           front_m=cfg.complete_front_m, front_frac=cfg.complete_front_frac,
+                           stand_height_m=None if cam_height_m is None else -cam_height_m)
+    added = []
+    for k, idx in found:
+        fit = _fit(pts[idx], cfg, rng)
+        if fit is None:
+            continue
+        normal, offset = _orient(fit, -R[1])
+        added.append(_Piece(0, k, idx, fit, normal, offset))
+    if not added:
+        return pieces
+    notes.append(f"completion: treads {[p.index for p in added]} found where the flight "
+                 f"puts them (before renumbering)")
+    out = sorted(list(pieces) + added, key=lambda p: p.index)
+    shift = 1 - out[0].index
+    if shift > 0:
+        out = [dataclasses.replace(p, index=p.index + shift) for p in out]
+    return out
+
+
 def _no_model(reason: str, up_ref: np.ndarray, timing: dict, t0: float,
               notes: list[str], treads: tuple[Tread, ...] = (),
               R: np.ndarray | None = None, method: str = "identity") -> StairModel:
@@ -296,7 +335,8 @@ def _no_model(reason: str, up_ref: np.ndarray, timing: dict, t0: float,
 
 def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                  rng: np.random.Generator | None = None,
-                 camera_frame: bool | None = None) -> StairModel:
+                 camera_frame: bool | None = None,
+                 cam_height_m: float | None = None) -> StairModel:
     """Model a staircase from labelled points.
 
     points: (N, 3) float, metres. By default the camera optical frame (x right, y down,
@@ -315,6 +355,10 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
       z = depth), as our samples and depth images are; None: True when `up` is None (the
       frame the docstring assumes then), else False. With cfg.plane_space "auto" it picks
       the disparity plane fit (True) or the euclidean one.
+
+    cam_height_m: the camera's height (m, > 0) above the surface the robot stands on (leg
+      kinematics), or None; used with camera_frame (the camera at the origin) by tread
+      completion to look for a step 1 the labels missed (`completion`).
 
     Returns a StairModel (see its docstring). Bad data that still allows an answer (empty
     cloud, no step labels, a single tread) gives a model with `reason` set and h, d None;
@@ -335,6 +379,10 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         raise ValueError(f"camera_frame must be True, False or None; got {camera_frame!r}")
     if camera_frame is None:
         camera_frame = up_given is None
+    if cam_height_m is not None and not (isinstance(cam_height_m, (int, float, np.floating))
+                                         and np.isfinite(cam_height_m) and cam_height_m > 0):
+        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
+                         f"{cam_height_m!r}")
     space = cfg.plane_space
     if space == "auto":
         space = "disparity" if camera_frame else "euclidean"
@@ -384,6 +432,15 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                                    np.array([p.fit.scatter for p in pieces]), up_sets,
                                    up_given, cfg, rng, notes)
     timing["correction"] = time.perf_counter() - t
+
+    if cfg.complete_treads and method not in ("none", "identity") and len(pieces) >= 2:
+        t = time.perf_counter()
+        pieces = _complete(pts, pieces, inlier_pts, R, cfg, rng, notes,
+                           cam_height_m if camera_frame else None)
+        centres = np.array([p.fit.center for p in pieces])
+        indices = np.array([p.index for p in pieces], dtype=np.int64)
+        inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+        timing["completion"] = time.perf_counter() - t
 
     grown = [np.empty(0, dtype=np.int64)] * len(pieces)
     if cfg.grow_treads and method not in ("none", "identity"):
