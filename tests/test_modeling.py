@@ -437,7 +437,8 @@ def test_missing_step_uses_index_difference():
     c = analytic_stair_cloud()
     lab = c.labels.copy()
     lab[lab == 3] = 0
-    m = model_stairs(c.points, lab)
+    # (completion would find tread 3's points again: test_completion_... covers that)
+    m = model_stairs(c.points, lab, cfg={"complete_treads": False})
     assert m.pairs == ((1, 2), (2, 4), (4, 5))
     np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-9)
     np.testing.assert_allclose(m.step_depths_m, GOING, atol=1e-9)
