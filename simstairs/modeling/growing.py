@@ -48,20 +48,24 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
     the nearer plane.
     """
     n = points.shape[0]
+    free_idx = np.flatnonzero(free)
     q = points @ R.T
+    fwd_free = q[free_idx, 2]
     best = np.full(n, np.inf)
+    dist = np.full(n, np.inf)
     owner = np.full(n, -1, dtype=np.int64)
     for i, (seed, (normal, offset)) in enumerate(zip(seeds, planes)):
         if seed.size == 0:
             continue
-        dist = np.abs(points @ normal + offset)
         lo, hi = np.percentile(q[seed, 2], [edge_percentile, 100.0 - edge_percentile])
         # + 1 um: after the rotation, points of one row across the tread differ in the last
         # bits, and a margin of 0 must still take the whole row
-        lo, hi = lo - 1e-6, hi + 1e-6
-        cand = free & (dist < band_m) & (q[:, 2] >= lo - forward_margin_m) \
-            & (q[:, 2] <= hi + forward_margin_m)
-        cand_idx = np.flatnonzero(cand)
+        lo, hi = lo - 1e-6 - forward_margin_m, hi + 1e-6 + forward_margin_m
+        # the forward window first (one coordinate), the plane distance on what is left
+        cand_idx = free_idx[(fwd_free >= lo) & (fwd_free <= hi)]
+        d = np.abs(points[cand_idx] @ normal + offset)
+        cand_idx = cand_idx[d < band_m]
+        dist[cand_idx] = d[d < band_m]
         if cand_idx.size == 0:
             continue
         xz = q[np.r_[seed, cand_idx]][:, [0, 2]]
