@@ -44,9 +44,8 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
     max_surface_m: its flat surface must be no deeper. front_m, front_frac: the free points
     at its height in the front_m beyond its edge towards the lower steps (past a 5 cm gap)
     must be fewer than front_frac x what its own density gives over front_m (0: no check).
-    stand_height_m: the height (m, along
-    -R[1], camera at 0) of the surface the robot stands on, when known: then a tread is
-    also looked for before the first one (index indices.min() - 1; 0 when the first is step
+    stand_height_m: the height (m, along -R[1], camera at 0) of the surface the robot
+    stands on, when known: then a tread is also looked for before the first one (index indices.min() - 1; 0 when the first is step
     1, and the caller renumbers) if the first lies at least `min_stand_rises` rises from it
     (without a known stand height the floor or landing there passed as a tread too often:
     oracle labels on the d455 test frames FP 3 -> 15 %). Returns a list of (index, (M,)

@@ -379,7 +379,8 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         raise ValueError(f"camera_frame must be True, False or None; got {camera_frame!r}")
     if camera_frame is None:
         camera_frame = up_given is None
-    if cam_height_m is not None and not (isinstance(cam_height_m, (int, float, np.floating))
+    numeric = (int, float, np.integer, np.floating)
+    if cam_height_m is not None and not (isinstance(cam_height_m, numeric)
                                          and np.isfinite(cam_height_m) and cam_height_m > 0):
         raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
                          f"{cam_height_m!r}")

@@ -435,8 +435,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             above, below = level_h > h0 + stand_tol_m, level_h < h0 - stand_tol_m
             if above.any() and below.any():
                 keep = above if ascending else below
-    if keep is None and ahead_only and cam_height_m is not None:
-        # the stand height is known (h0 is set): a step ahead of the robot is above it
+    if keep is None and ahead_only and cam_height_m is not None and h0 is not None:
+        # the stand height is known (h0 is set unless stand_tol_m = 0): a step ahead of the robot is above it
         # (ascending) or below it (descending); a level on the other side is something else
         ahead = level_h > h0 + stand_tol_m if ascending else level_h < h0 - stand_tol_m
         if not ahead.all():
