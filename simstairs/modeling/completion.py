@@ -51,8 +51,6 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
     oracle labels on the d455 test frames FP 3 -> 15 %). Returns a list of (index, (M,)
     int64) in increasing index.
     """
-    q = points @ R.T
-    height, fwd, lat = -q[:, 1], q[:, 2], q[:, 0]
     c = centres @ R.T
     n = indices.astype(np.float64)
     A = np.c_[np.ones_like(n), n]
@@ -67,8 +65,11 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
     if stand_height_m is not None \
             and abs(h0 + rise * first - stand_height_m) >= min_stand_rises * abs(rise):
         wanted.insert(0, first - 1)
-    up = -R[1]
-    h_all, xy_all = points @ up, q[:, [0, 2]]
+    if not wanted:
+        return []
+    q = points @ R.T
+    height, fwd, lat = -q[:, 1], q[:, 2], q[:, 0]
+    xy_all = q[:, [0, 2]]
     found = []
     for k in wanted:
         sel = (free & (np.abs(height - (h0 + rise * k)) < band)
@@ -98,7 +99,7 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
             expected = idx.size / max(f95 - f5, 1e-3) * front_m
             if np.count_nonzero(front) > front_frac * expected:
                 continue
-        if max_surface_m > 0 and _surface_depth(h_all, xy_all, idx) > max_surface_m:
+        if max_surface_m > 0 and _surface_depth(height, xy_all, idx) > max_surface_m:
             continue  # part of a floor or landing
         found.append((k, idx.astype(np.int64)))
     return found

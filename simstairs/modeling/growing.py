@@ -68,6 +68,10 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
         dist[cand_idx] = d[d < band_m]
         if cand_idx.size == 0:
             continue
+        xlo, xhi = np.percentile(q[seed, 0], [edge_percentile, 100.0 - edge_percentile])
+        xc = q[cand_idx, 0]
+        if max(0.0, xc.max() - xhi) + max(0.0, xlo - xc.min()) < min_extension_m:
+            continue  # connected or not, the candidates cannot widen it enough (below)
         xz = q[np.r_[seed, cand_idx]][:, [0, 2]]
         cells = np.floor((xz - xz.min(axis=0)) / cell_m).astype(np.int64)
         occupied = np.zeros(cells.max(axis=0) + 1, dtype=bool)
@@ -79,7 +83,6 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
         if idx.size:
             # no lateral extension: the tread was labelled across; what joined are stray
             # points of its risers and side faces, which would only move its centre
-            xlo, xhi = np.percentile(q[seed, 0], [edge_percentile, 100.0 - edge_percentile])
             xg = q[idx, 0]
             if max(0.0, xg.max() - xhi) + max(0.0, xlo - xg.min()) < min_extension_m:
                 continue

@@ -133,6 +133,8 @@ def _minor_extent_2d(xy: np.ndarray) -> float:
     ignore a few stray points, where the scatter matrix's axes do not (a few points metres
     away turned them: a 0.2 m deep tread read 1 m deep)."""
     ang = np.radians(np.arange(0.0, 180.0, 5.0))
+    # every k-th point beyond 512 (deterministic; percentiles of 512 points are within ~1 %)
+    xy = xy[::max(1, xy.shape[0] // 512)]
     proj = xy @ np.stack([np.cos(ang), np.sin(ang)])
     lo, hi = np.percentile(proj, [5.0, 95.0], axis=0)
     return float(np.min(hi - lo))
