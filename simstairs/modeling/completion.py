@@ -2,16 +2,15 @@
 
 After the measurement correction the treads found lie on a line: in the corrected frame
 (x right, y down, z forward from step 1 to step 2) their heights -y and forward positions z
-grow linearly with the step index. A missing index inside that run (a gap) or just before
+grow linearly with the step index. A missing index inside that run (a gap), or just before
 step 1 when the robot's stand surface is two rises or more from it (the net often calls a
-near, low step 1 floor) predicts where a tread must be: one
-rise and one going from its neighbours. The unlabelled points there, within a band about
-that height, form the tread when they are enough, deep enough along the flight to be a
-tread (not a riser's or nosing's strip), and their flat surface (`ordering.surface_depth`)
-is no deeper than a tread, and does not run on towards the robot at the same height: before
-step 1 an ascending flight has the floor there and a descending one the landing the robot
-stands on. A patch under the camera
-itself is the robot's own tread (the truth's step 0), and is not taken either.
+near, low step 1 floor), predicts where a tread must be: one rise and one going from its
+neighbours. The unlabelled points there, within a band about that height, form the tread
+when they are enough, deep enough along the flight to be a tread (not a riser's or
+nosing's strip), their flat surface (`ordering.surface_depth`) is no deeper than a tread,
+and they do not run on towards the robot at the same height: before step 1 an ascending
+flight has the floor there and a descending one the landing the robot stands on. A patch
+under the camera itself is the robot's own tread (the truth's step 0), and is not taken.
 
 Frames: the points' frame (camera origin at 0 for the under-the-camera test); R rows are
 the corrected axes in it.
@@ -45,11 +44,11 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
     at its height in the front_m beyond its edge towards the lower steps (past a 5 cm gap)
     must be fewer than front_frac x what its own density gives over front_m (0: no check).
     stand_height_m: the height (m, along -R[1], camera at 0) of the surface the robot
-    stands on, when known: then a tread is also looked for before the first one (index indices.min() - 1; 0 when the first is step
-    1, and the caller renumbers) if the first lies at least `min_stand_rises` rises from it
-    (without a known stand height the floor or landing there passed as a tread too often:
-    oracle labels on the d455 test frames FP 3 -> 15 %). Returns a list of (index, (M,)
-    int64) in increasing index.
+    stands on, when known: then a tread is also looked for before the first one (index
+    indices.min() - 1; 0 when the first is step 1, and the caller renumbers) if the first
+    lies at least `min_stand_rises` rises from it (without a known stand height the floor
+    or landing there passed as a tread too often: oracle labels on the d455 test frames FP
+    3 -> 15 %). Returns a list of (index, (M,) int64) in increasing index.
     """
     c = centres @ R.T
     n = indices.astype(np.float64)

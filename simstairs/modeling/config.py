@@ -77,10 +77,10 @@ class ModelingConfig:
       up_max_dev_deg: when `up` is given (an IMU's gravity-up, about a degree off) and the
         treads' up axis is further than this from it, the treads' fit failed (far, narrow
         descending strips; an L-turn's flights mixed): the given up is used instead, with a
-        note (0 turns this off; measured on the shipped net's d455 test frames: HE 8.7 ->
-        6.0 mm, NE 0.9989 -> 0.9997, DE 19.2 -> 18.1; seed-300 set HE 7.3 -> 5.3, DE 24.1
-        -> 23.5; 3 deg instead: HE 4.8 / 4.3, i.e. mostly the IMU's up, which is
-        correction "gravity").
+        note (0 turns this off; the shipped net's d455 test frames, off -> on with all
+        else default: HE 8.8 -> 6.0 mm, NE 0.9989 -> 0.9997, DE 19.2 -> 18.1; seed-300 set
+        HE 7.3 -> 5.3, DE 24.7 -> 24.0; 3 deg instead gave HE 4.8 / 4.3, i.e. mostly the
+        IMU's up, which is correction "gravity").
       riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
       riser_margin_frac: candidate riser points must lie inside the height band between two
         tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
@@ -107,9 +107,9 @@ class ModelingConfig:
       complete_treads: look for the treads the labels missed where the flight puts them: a
         gap in the step indices, and before step 1 when `model_stairs` is given the camera's
         height and the first tread is >= 1.6 rises from the stand surface (the net calls a
-        low near step 1 floor). Found treads have label 0. Measured on the shipped net's
-        d455 test frames: FN 13 -> 11 %, CPE 65 -> 57 mm, DE and FP unchanged; seed-300 set
-        unchanged; the sample's own labels unchanged.
+        low near step 1 floor). Found treads have label 0. The shipped net's d455 test
+        frames, off -> on: FN 13 -> 11 %, CPE 65 -> 57 mm, DE and FP unchanged; seed-300
+        set unchanged; the sample's own labels unchanged.
       complete_band_frac, complete_band_max_m: the points within min(frac x rise, max) of
         the predicted height ...
       complete_lateral_margin_m: ... within the treads' lateral extent (5-95 %) widened by
@@ -124,9 +124,9 @@ class ModelingConfig:
 
     Tread growing (simstairs.modeling.growing; after the correction, before the parameters)
       grow_treads: extend each tread over the label-0 points of its own plane that connect
-        to its inliers across the flight (a net often labels only part of a far tread; on
-        the shipped net's d455 test frames: FP 26 -> 23 %, CPE 100 -> 94 mm, DE 20.1 ->
-        19.1; seed-300 set FP 21 -> 15, CPE 59 -> 50). Without a correction there is no
+        to its inliers across the flight (a net often labels only part of a far tread; the
+        shipped net's d455 test frames, off -> on: FP 25 -> 23 %, CPE 59 -> 57 mm, DE 18.8
+        -> 18.1; seed-300 set FP 19 -> 14, CPE 41 -> 33). Without a correction there is no
         lateral axis, and nothing grows.
       grow_band_m: the points must lie within this distance of the tread's plane ...
       grow_cell_m: ... connect to the inliers through occupied grid cells of this size in

@@ -300,8 +300,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          made it deep: with `level_cell_m` > 0, `_fill_gaps` takes back a horizontal
          component of it (cells of level_cell_m) that fills a gap of the flight or extends
          it by one rise where the other levels' centres put a tread (within `flight_tol` x
-         their spacing per rise; measured on the shipped net's d455 test frames: FN 16 ->
-         13 %, FP 23 -> 24; seed-300 set FN 17 -> 15, FP 15);
+         their spacing per rise; the shipped net's seed-300 d455 set, off -> on: FN 16 ->
+         14 %; on the test set the modeling's completion finds those treads too);
        - the lowest or highest level when its flat surface, all points at its height
          joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
          whose near strip was called tread (0 turns this off).
@@ -326,10 +326,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        height, stay. Otherwise, with `ahead_only` and a known `cam_height_m`, only the
        levels ahead of the stand height stay (above it ascending, below it descending):
        what the net calls tread on the other side (the floor below an ascent, a wall top
-       or a rail above a descent) is not a step the robot is approaching (measured on the
-       shipped net's d455 test frames: CPE 94 -> 63 mm, FP 24 -> 22 %, FN 13 -> 14;
-       seed-300 set CPE 50 -> 30, FP 15 -> 13; from an estimated stand height instead it
-       lost treads, test FN 12 -> 19, so it needs the known one).
+       or a rail above a descent) is not a step the robot is approaching (the shipped
+       net's d455 test frames, off -> on: CPE 93 -> 57 mm, FP 25 -> 23 %; seed-300 set CPE
+       53 -> 33, FP 16 -> 14; from an estimated stand height instead it lost treads, test
+       FN 12 -> 19, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
