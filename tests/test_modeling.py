@@ -714,3 +714,26 @@ def test_completion_finds_a_missed_step_one_and_a_gap():
         model_stairs(c.points, c.labels, cam_height_m=-1.0)
     with pytest.raises(ValueError, match="complete_front_frac must be >= 0"):
         ModelingConfig(complete_front_frac=-0.5)
+
+
+def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
+    # Open risers (PCA of the centres gives the ascent axis) and each tread k labelled only
+    # right of a cut that moves 0.15 m per step across the 2 m width: the centres drift
+    # 0.075 m sideways per 0.3 m going, a line 14 deg off the flight. The treads' own shape
+    # (shallow along the flight) keeps the true axis.
+    c = analytic_stair_cloud(width_m=2.0, risers=False, yaw_deg=20, noise_m=0.002,
+                             rng=np.random.default_rng(4))
+    lab = c.labels.copy()
+    for k in range(1, 6):
+        lateral = (c.points - c.tread_centers[k - 1]) @ c.R_true[0]
+        lab[(lab == k) & (lateral < -1.0 + 0.15 * k)] = 0
+    base = {"grow_treads": False, "complete_treads": False}
+    off = model_stairs(c.points, lab, cfg={**base, "forward_max_dev_deg": 0})
+    on = model_stairs(c.points, lab, cfg=base)
+    assert off.correction_method == on.correction_method == "pca"
+    ang = lambda m: np.degrees(np.arccos(np.clip(m.R[2] @ c.R_true[2], -1, 1)))
+    assert ang(off) > 10 and ang(on) < 2
+    assert any("forward_max_dev_deg" in n for n in on.notes)
+    assert abs(on.step_depth_m - GOING) < 0.005 < abs(off.step_depth_m - GOING)
+    with pytest.raises(ValueError, match="forward_max_dev_deg must be in"):
+        ModelingConfig(forward_max_dev_deg=-1)

@@ -81,6 +81,13 @@ class ModelingConfig:
         else default: HE 8.8 -> 6.0 mm, NE 0.9989 -> 0.9997, DE 19.2 -> 18.1; seed-300 set
         HE 7.3 -> 5.3, DE 24.7 -> 24.0; 3 deg instead gave HE 4.8 / 4.3, i.e. mostly the
         IMU's up, which is correction "gravity").
+      forward_max_dev_deg: the ascent axis (PCA of the tread centres, also the riser
+        search's reference) is replaced by the treads' depth axis (`correction.shape_forward`:
+        the horizontal direction of least summed 5-95 % tread extent) when they are further
+        apart than this (0 turns this off): a net that labels part of each far tread moves
+        the centres across the flight and turns their line (the shipped net's d455 sets,
+        off -> on: test DE 18.1 -> 16.7 mm, seed-300 DE 24.0 -> 14.1, FP 14 -> 15 %; oracle
+        labels DE 17.3 -> 16.2 / 19.7 -> 13.8; 15 deg: 17.6 / 16.3).
       riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
       riser_margin_frac: candidate riser points must lie inside the height band between two
         tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
@@ -170,6 +177,7 @@ class ModelingConfig:
     up_source: str = "pooled"
     normal_consensus_deg: float = 10.0
     up_max_dev_deg: float = 5.0
+    forward_max_dev_deg: float = 10.0
     riser_min_points: int = 30
     riser_margin_frac: float = 0.15
     riser_lateral_margin_m: float = 0.05
@@ -258,9 +266,10 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
             raise ValueError(f"ModelingConfig.{name} must be >= 0; got {value!r}")
-    dev = cfg.up_max_dev_deg
-    if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
-        raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")
+    for name in ("up_max_dev_deg", "forward_max_dev_deg"):
+        dev = getattr(cfg, name)
+        if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
+            raise ValueError(f"ModelingConfig.{name} must be in [0, 90); got {dev!r}")
     for name in ("grow_forward_margin_m", "grow_min_extension_m"):
         margin = getattr(cfg, name)
         if not (isinstance(margin, (int, float)) and margin >= 0):

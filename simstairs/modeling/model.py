@@ -20,7 +20,7 @@ from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
-                         minimal_rotation, stair_up, tread_forward)
+                         minimal_rotation, shape_forward, stair_up, tread_forward)
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
@@ -531,6 +531,17 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
                          f"up_max_dev_deg): the given up is used")
             u = up_given
     f_c = centre_forward(centres, u)
+    if cfg.forward_max_dev_deg > 0 and f_c is not None:
+        # partly labelled treads move their centres across the flight and turn the centre
+        # line; the treads' own shape (shallow along the flight) does not turn with them
+        f_t = shape_forward(inlier_pts, u)
+        if f_t is not None:
+            f_t = f_t if f_t @ f_c >= 0 else -f_t
+            dev = float(np.degrees(np.arccos(np.clip(f_t @ f_c, -1.0, 1.0))))
+            if dev > cfg.forward_max_dev_deg:
+                notes.append(f"the tread centres' line is {dev:.1f} deg from the treads' "
+                             f"depth axis (more than forward_max_dev_deg): that axis is used")
+                f_c = f_t
     riser = None
     if mode != "pca" and f_c is not None:
         lat_axis = np.cross(u, f_c)
