@@ -78,16 +78,16 @@ class ModelingConfig:
         treads' up axis is further than this from it, the treads' fit failed (far, narrow
         descending strips; an L-turn's flights mixed): the given up is used instead, with a
         note (0 turns this off; the shipped net's d455 test frames, off -> on with all
-        else default: HE 8.8 -> 6.0 mm, NE 0.9989 -> 0.9997, DE 19.2 -> 18.1; seed-300 set
-        HE 7.3 -> 5.3, DE 24.7 -> 24.0; 3 deg instead gave HE 4.8 / 4.3, i.e. mostly the
-        IMU's up, which is correction "gravity").
+        else default: HE 8.7 -> 5.9 mm, NE 0.9989 -> 0.9997, DE 17.9 -> 16.7; seed-300 set
+        HE 7.3 -> 5.3, DE 14.4 -> 13.7; 3 deg instead gave HE 4.8 / 4.3 before the
+        forward axis check, i.e. mostly the IMU's up, which is correction "gravity").
       forward_max_dev_deg: the ascent axis (PCA of the tread centres, also the riser
         search's reference) is replaced by the treads' depth axis (`correction.shape_forward`:
         the horizontal direction of least summed 5-95 % tread extent) when they are further
         apart than this (0 turns this off): a net that labels part of each far tread moves
         the centres across the flight and turns their line (the shipped net's d455 sets,
-        off -> on: test DE 18.1 -> 16.7 mm, seed-300 DE 24.0 -> 14.1, FP 14 -> 15 %; oracle
-        labels DE 17.3 -> 16.2 / 19.7 -> 13.8; 15 deg: 17.6 / 16.3).
+        off -> on: test DE 18.1 -> 16.7 mm, seed-300 DE 24.0 -> 13.7, FP 14 -> 15 %; oracle
+        labels DE 17.3 -> 16.6 / 19.7 -> 13.8; 15 deg instead: 17.6 / 16.3).
       riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
       riser_margin_frac: candidate riser points must lie inside the height band between two
         tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
@@ -115,8 +115,8 @@ class ModelingConfig:
         gap in the step indices, and before step 1 when `model_stairs` is given the camera's
         height and the first tread is >= 1.6 rises from the stand surface (the net calls a
         low near step 1 floor). Found treads have label 0. The shipped net's d455 test
-        frames, off -> on: FN 13 -> 11 %, CPE 65 -> 57 mm, DE and FP unchanged; seed-300
-        set unchanged; the sample's own labels unchanged.
+        frames, off -> on: FN 13 -> 11 %, CPE 64 -> 55 mm, DE 16.5 -> 16.7, FP unchanged;
+        seed-300 set unchanged; the sample's own labels unchanged.
       complete_band_frac, complete_band_max_m: the points within min(frac x rise, max) of
         the predicted height ...
       complete_lateral_margin_m: ... within the treads' lateral extent (5-95 %) widened by
@@ -132,9 +132,9 @@ class ModelingConfig:
     Tread growing (simstairs.modeling.growing; after the correction, before the parameters)
       grow_treads: extend each tread over the label-0 points of its own plane that connect
         to its inliers across the flight (a net often labels only part of a far tread; the
-        shipped net's d455 test frames, off -> on: FP 25 -> 23 %, CPE 59 -> 57 mm, DE 18.8
-        -> 18.1; seed-300 set FP 19 -> 14, CPE 41 -> 33). Without a correction there is no
-        lateral axis, and nothing grows.
+        shipped net's d455 test frames, off -> on: FP 25 -> 23 %, CPE 59 -> 55 mm; seed-300
+        set FP 19 -> 15, CPE 41 -> 32). Without a correction there is no lateral axis, and
+        nothing grows.
       grow_band_m: the points must lie within this distance of the tread's plane ...
       grow_cell_m: ... connect to the inliers through occupied grid cells of this size in
         the (lateral, forward) plane (8-connected) ...
