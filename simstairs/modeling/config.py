@@ -78,16 +78,16 @@ class ModelingConfig:
         treads' up axis is further than this from it, the treads' fit failed (far, narrow
         descending strips; an L-turn's flights mixed): the given up is used instead, with a
         note (0 turns this off; the shipped net's d455 test frames, off -> on with all
-        else default: HE 8.7 -> 5.9 mm, NE 0.9989 -> 0.9997, DE 17.9 -> 16.7; seed-300 set
-        HE 7.3 -> 5.3, DE 14.4 -> 13.7; 3 deg instead gave HE 4.8 / 4.3 before the
+        else default: HE 8.7 -> 5.9 mm, NE 0.9989 -> 0.9997, DE 18.3 -> 17.1; seed-300 set
+        HE 7.3 -> 5.3, DE 12.4 -> 11.6; 3 deg instead gave HE 4.8 / 4.3 before the
         forward axis check, i.e. mostly the IMU's up, which is correction "gravity").
       forward_max_dev_deg: the ascent axis (PCA of the tread centres, also the riser
         search's reference) is replaced by the treads' depth axis (`correction.shape_forward`:
-        the horizontal direction of least summed 5-95 % tread extent) when they are further
-        apart than this (0 turns this off): a net that labels part of each far tread moves
-        the centres across the flight and turns their line (the shipped net's d455 sets,
-        off -> on: test DE 18.1 -> 16.7 mm, seed-300 DE 24.0 -> 13.7, FP 14 -> 15 %; oracle
-        labels DE 17.3 -> 16.6 / 19.7 -> 13.8; 15 deg instead: 17.6 / 16.3).
+        the minor axis of their summed, per-tread normalised horizontal scatter) when they
+        are further apart than this (0 turns this off): a net that labels part of each far
+        tread moves the centres across the flight and turns their line (the shipped net's
+        d455 sets, off -> on: test DE 18.1 -> 17.1 mm, seed-300 DE 24.0 -> 11.6, FP 14 -> 15
+        %; oracle labels DE 17.3 -> 16.5 / 19.7 -> 13.8).
       riser_min_points: fewest label-0 candidate points (and plane inliers) for a riser.
       riser_margin_frac: candidate riser points must lie inside the height band between two
         tread heights shrunk by this fraction of the rise at each end (keeps tread edges,
@@ -115,7 +115,7 @@ class ModelingConfig:
         gap in the step indices, and before step 1 when `model_stairs` is given the camera's
         height and the first tread is >= 1.6 rises from the stand surface (the net calls a
         low near step 1 floor). Found treads have label 0. The shipped net's d455 test
-        frames, off -> on: FN 13 -> 11 %, CPE 64 -> 55 mm, DE 16.5 -> 16.7, FP unchanged;
+        frames, off -> on: FN 13 -> 11 %, CPE 64 -> 55 mm, DE 16.8 -> 17.1, FP unchanged;
         seed-300 set unchanged; the sample's own labels unchanged.
       complete_band_frac, complete_band_max_m: the points within min(frac x rise, max) of
         the predicted height ...
@@ -133,7 +133,7 @@ class ModelingConfig:
       grow_treads: extend each tread over the label-0 points of its own plane that connect
         to its inliers across the flight (a net often labels only part of a far tread; the
         shipped net's d455 test frames, off -> on: FP 25 -> 23 %, CPE 59 -> 55 mm; seed-300
-        set FP 19 -> 15, CPE 41 -> 32). Without a correction there is no lateral axis, and
+        set FP 19 -> 15, CPE 41 -> 30). Without a correction there is no lateral axis, and
         nothing grows.
       grow_band_m: the points must lie within this distance of the tread's plane ...
       grow_cell_m: ... connect to the inliers through occupied grid cells of this size in

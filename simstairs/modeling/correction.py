@@ -113,33 +113,30 @@ def centre_forward(centres: np.ndarray, u: np.ndarray) -> np.ndarray | None:
     return _horizontal(axis, u)
 
 
-def shape_forward(tread_points: list[np.ndarray], u: np.ndarray,
-                  step_deg: float = 2.0) -> np.ndarray | None:
-    """Forward axis (3,) unit, sign arbitrary, from the treads' shapes: the horizontal
-    direction (steps of step_deg, then of step_deg / 10 about the best) along which the sum
-    over treads of their 5-95 % extents is least (treads are shallow along the flight, wide
-    across it). tread_points: per
-    tread (M_i, 3) points; u: (3,) unit up. None without a horizontal basis."""
+def shape_forward(tread_points: list[np.ndarray], u: np.ndarray) -> np.ndarray | None:
+    """Forward axis (3,) unit, sign arbitrary, from the treads' shapes: the minor axis of
+    the summed scatter of each tread's horizontal footprint about its own mean, divided by
+    its point count so that every tread weighs the same (treads are shallow along the
+    flight, wide across it; unlike the line through their centres this does not turn when
+    only part of each tread is labelled). tread_points: per tread (M_i, 3) points; u: (3,)
+    unit up. None without a horizontal basis or for an isotropic scatter."""
     e1 = _horizontal(np.array([1.0, 0.0, 0.0]), u)
     if e1 is None:
         e1 = _horizontal(np.array([0.0, 1.0, 0.0]), u)
     if e1 is None:
         return None
     e2 = np.cross(u, e1)
-    pts = [p[::max(1, p.shape[0] // 512)] for p in tread_points]  # every k-th beyond 512
-
-    def best(ang):
-        dirs = np.outer(np.cos(ang), e1) + np.outer(np.sin(ang), e2)  # (A, 3)
-        total = np.zeros(ang.size)
-        for p in pts:
-            lo, hi = np.percentile(p @ dirs.T, [5.0, 95.0], axis=0)
-            total += hi - lo
-        return ang[int(np.argmin(total))]
-
-    coarse = best(np.radians(np.arange(0.0, 180.0, step_deg)))
-    # then a tenth of the step around it
-    a = best(coarse + np.radians(np.arange(-step_deg, step_deg + 1e-9, step_deg / 10.0)))
-    return np.cos(a) * e1 + np.sin(a) * e2
+    S = np.zeros((2, 2))
+    for p in tread_points:
+        if p.shape[0] < 2:
+            continue
+        xy = np.c_[p @ e1, p @ e2]
+        xy = xy - xy.mean(axis=0)
+        S += xy.T @ xy / p.shape[0]
+    vals, vecs = np.linalg.eigh(S)  # ascending: column 0 is the minor axis
+    if vals[1] <= 1.05 * vals[0]:
+        return None
+    return vecs[0, 0] * e1 + vecs[1, 0] * e2
 
 
 def tread_forward(points: np.ndarray, center: np.ndarray, u: np.ndarray) -> np.ndarray | None:

@@ -328,7 +328,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        what the net calls tread on the other side (the floor below an ascent, a wall top
        or a rail above a descent) is not a step the robot is approaching (the shipped
        net's d455 test frames, off -> on: CPE 91 -> 55 mm, FP 25 -> 23 %; seed-300 set CPE
-       52 -> 32, FP 17 -> 15; from an estimated stand height instead it lost treads, test
+       50 -> 30, FP 17 -> 15; from an estimated stand height instead it lost treads, test
        FN 12 -> 19, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
