@@ -234,7 +234,8 @@ def validate_config(cfg: ModelingConfig) -> None:
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ValueError(f"ModelingConfig.{name} must be an int >= 0; got {value!r}")
     positive_float = ("split_gap_m", "plane_dist_m", "normal_consensus_deg", "disparity_trim",
-                      "disparity_band_m", "riser_max_tilt_deg", "riser_max_yaw_deg")
+                      "disparity_band_m", "riser_max_tilt_deg", "riser_max_yaw_deg",
+                      "grow_band_m", "grow_cell_m")
     for name in positive_float:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and value > 0):
@@ -250,33 +251,22 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and 0 <= value < 1):
             raise ValueError(f"ModelingConfig.{name} must be in [0, 1); got {value!r}")
-    if not isinstance(cfg.grow_treads, bool):
-        raise ValueError(f"ModelingConfig.grow_treads must be true or false; got "
-                         f"{cfg.grow_treads!r}")
-    for name in ("grow_band_m", "grow_cell_m"):
-        value = getattr(cfg, name)
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
-            raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
-    if not isinstance(cfg.complete_treads, bool):
-        raise ValueError(f"ModelingConfig.complete_treads must be true or false; got "
-                         f"{cfg.complete_treads!r}")
-    for name in ("complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
-                 "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
-                 "complete_front_frac"):
-        value = getattr(cfg, name)
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
-            raise ValueError(f"ModelingConfig.{name} must be >= 0; got {value!r}")
+    for name in ("grow_treads", "complete_treads"):
+        if not isinstance(getattr(cfg, name), bool):
+            raise ValueError(f"ModelingConfig.{name} must be true or false; got "
+                             f"{getattr(cfg, name)!r}")
     for name in ("up_max_dev_deg", "forward_max_dev_deg"):
         dev = getattr(cfg, name)
         if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
             raise ValueError(f"ModelingConfig.{name} must be in [0, 90); got {dev!r}")
-    for name in ("grow_forward_margin_m", "grow_min_extension_m"):
-        margin = getattr(cfg, name)
-        if not (isinstance(margin, (int, float)) and margin >= 0):
-            raise ValueError(f"ModelingConfig.{name} must be >= 0; got {margin!r}")
-    margin = cfg.riser_lateral_margin_m
-    if not (isinstance(margin, (int, float)) and margin >= 0):
-        raise ValueError(f"ModelingConfig.riser_lateral_margin_m must be >= 0; got {margin!r}")
+    non_negative = ("riser_lateral_margin_m", "grow_forward_margin_m", "grow_min_extension_m",
+                    "complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
+                    "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
+                    "complete_front_frac")
+    for name in non_negative:
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
+            raise ValueError(f"ModelingConfig.{name} must be >= 0; got {value!r}")
 
 
 def as_config(cfg: object) -> ModelingConfig:

@@ -19,12 +19,10 @@ Frames: the points' frame; R is the corrected frame's rotation (rows right, down
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
+
+from .ordering import cell_labels
 
 __all__ = ["grow_treads"]
-
-#: 8-connected cells: a diagonal neighbour is a neighbour (sparse far points)
-_CONNECTIVITY = ndimage.generate_binary_structure(2, 2)
 
 
 def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
@@ -38,9 +36,10 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
     offset m) with normal . p + offset = 0. R: (3, 3) rows lateral (x), down (y), forward
     (z) axes. band_m: most point-to-plane distance. cell_m: grid cell (m) of the
     connectivity test in the (lateral, forward) plane: a free point joins when its cell
-    connects to a cell of the seed through occupied cells. forward_margin_m: how far beyond
-    the seed's extent along the forward axis (its edge_percentile and 100 - edge_percentile
-    percentiles) a point may lie. min_extension_m: a tread grows only when the joining
+    connects to a cell of the seed through occupied cells (`ordering.cell_labels`,
+    8-connected: a diagonal neighbour is a neighbour, for sparse far points).
+    forward_margin_m: how far beyond the seed's extent along the forward axis (its
+    edge_percentile and 100 - edge_percentile percentiles) a point may lie. min_extension_m: a tread grows only when the joining
     points extend its lateral extent (same percentiles) by at least this much, in all.
 
     Returns one (G_i,) int64 array per tread; a point within the band of two treads goes to
@@ -71,12 +70,7 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
         xc = q[cand_idx, 0]
         if max(0.0, xc.max() - xhi) + max(0.0, xlo - xc.min()) < min_extension_m:
             continue  # connected or not, the candidates cannot widen it enough (below)
-        xz = q[np.r_[seed, cand_idx]][:, [0, 2]]
-        cells = np.floor((xz - xz.min(axis=0)) / cell_m).astype(np.int64)
-        occupied = np.zeros(cells.max(axis=0) + 1, dtype=bool)
-        occupied[cells[:, 0], cells[:, 1]] = True
-        comp, _ = ndimage.label(occupied, structure=_CONNECTIVITY)
-        comp_of = comp[cells[:, 0], cells[:, 1]]
+        comp_of, _ = cell_labels(q[np.r_[seed, cand_idx]][:, [0, 2]], cell_m)
         joined = np.isin(comp_of[seed.size:], np.unique(comp_of[:seed.size]))
         idx = cand_idx[joined]
         if idx.size:

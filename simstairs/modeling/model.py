@@ -282,12 +282,18 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
     return out
 
 
+def _free(n: int, pieces: list[_Piece]) -> np.ndarray:
+    """(n,) bool: the points of no tread piece."""
+    free = np.ones(n, dtype=bool)
+    for p in pieces:
+        free[p.idx] = False
+    return free
+
+
 def _complete(pts, pieces, inlier_pts, R, cfg, rng, notes, cam_height_m) -> list[_Piece]:
     """pieces plus the missing treads `missing_treads` finds (label 0), renumbered so that
     a tread found before step 1 is step 1; in index order."""
-    free = np.ones(pts.shape[0], dtype=bool)
-    for p in pieces:
-        free[p.idx] = False
+    free = _free(pts.shape[0], pieces)
     lat = np.concatenate([ip @ R[0] for ip in inlier_pts])
     lo, hi = np.percentile(lat, [5.0, 95.0])
     margin = cfg.complete_lateral_margin_m
@@ -436,20 +442,20 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
 
     if cfg.complete_treads and method not in ("none", "identity") and len(pieces) >= 2:
         t = time.perf_counter()
-        pieces = _complete(pts, pieces, inlier_pts, R, cfg, rng, notes,
-                           cam_height_m if camera_frame else None)
-        centres = np.array([p.fit.center for p in pieces])
-        indices = np.array([p.index for p in pieces], dtype=np.int64)
-        inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+        completed = _complete(pts, pieces, inlier_pts, R, cfg, rng, notes,
+                              cam_height_m if camera_frame else None)
+        if completed is not pieces:  # treads were added (and maybe renumbered)
+            pieces = completed
+            centres = np.array([p.fit.center for p in pieces])
+            indices = np.array([p.index for p in pieces], dtype=np.int64)
+            inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
         timing["completion"] = time.perf_counter() - t
 
     grown = [np.empty(0, dtype=np.int64)] * len(pieces)
     if cfg.grow_treads and method not in ("none", "identity"):
         t = time.perf_counter()
-        free = np.ones(pts.shape[0], dtype=bool)
-        for p in pieces:
-            free[p.idx] = False
-        grown = grow_treads(pts, free, [p.idx[p.fit.inliers] for p in pieces],
+        grown = grow_treads(pts, _free(pts.shape[0], pieces),
+                            [p.idx[p.fit.inliers] for p in pieces],
                             [(p.normal, p.offset) for p in pieces], R,
                             band_m=cfg.grow_band_m, cell_m=cfg.grow_cell_m,
                             forward_margin_m=cfg.grow_forward_margin_m,

@@ -12,7 +12,7 @@ import numpy as np
 from simstairs.modeling.correction import CAM_UP
 from simstairs.validation import unit_vector
 
-__all__ = ["height_levels", "order_by_height", "stand_height", "surface_depth"]
+__all__ = ["cell_labels", "height_levels", "order_by_height", "stand_height", "surface_depth"]
 
 
 def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
@@ -56,16 +56,21 @@ def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
     return [np.flatnonzero((piece == j) & near) for j in range(lev.size)]
 
 
-def _components(xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
-    """Index arrays into xy (M, 2) m of the 8-connected components of the points' cells
-    (`cell_m` grid) in the horizontal plane."""
+def cell_labels(xy: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
+    """((M,) int component 1..n of each point, n): the 8-connected components of the cells
+    (`cell_m` grid, m) that points xy (M, 2) m occupy in a plane."""
     from scipy import ndimage
 
     ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
     occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
     occupied[ij[:, 0], ij[:, 1]] = True
     comp, n = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
-    of = comp[ij[:, 0], ij[:, 1]]
+    return comp[ij[:, 0], ij[:, 1]], int(n)
+
+
+def _components(xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
+    """Index arrays into xy (M, 2) m of the points of each `cell_labels` component."""
+    of, n = cell_labels(xy, cell_m)
     return [np.flatnonzero(of == j) for j in range(1, n + 1)]
 
 
@@ -438,8 +443,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             if above.any() and below.any():
                 keep = above if ascending else below
     if keep is None and ahead_only and cam_height_m is not None and h0 is not None:
-        # the stand height is known (h0 is set unless stand_tol_m = 0): a step ahead of the robot is above it
-        # (ascending) or below it (descending); a level on the other side is something else
+        # the stand height is known (h0 is set unless stand_tol_m = 0): a step ahead of
+        # the robot is above it (ascending) or below it (descending); a level on the other
+        # side is something else
         ahead = level_h > h0 + stand_tol_m if ascending else level_h < h0 - stand_tol_m
         if not ahead.all():
             keep = ahead
