@@ -115,6 +115,56 @@ def test_three_nn_exact():
     assert np.all(w2[:, 2] == 0) and np.allclose(w2.sum(1), 1.0)
 
 
+def _surface_cloud(rng, n=4096):
+    """n points on three stair-like surfaces (a floor, a riser, a tread), a few cm of
+    noise, a few far outliers: the clustered, anisotropic layout the grid kernels see."""
+    u, v = rng.random(n), rng.random(n)
+    part = rng.integers(0, 3, n)
+    pts = np.where(part[:, None] == 0, np.c_[3 * u, v * 2, np.zeros(n)],
+                   np.where(part[:, None] == 1, np.c_[np.full(n, 3.0), v * 2, 0.2 * u],
+                            np.c_[3 + 0.3 * u, v * 2, np.full(n, 0.2)]))
+    pts += rng.normal(0, 0.01, pts.shape)
+    pts[:20] += rng.normal(0, 3, (20, 3))
+    return pts.astype(np.float32)
+
+
+def test_grid_ball_query_and_three_nn_equal_brute_force_kernels():
+    # the grid kernels (used when N x M >= 2^18) must give the brute-force kernels' result
+    rng = np.random.default_rng(11)
+    for trial in range(3):
+        x = _surface_cloud(rng)
+        c = np.ascontiguousarray(x[ops.farthest_point_sample(x, 1024)])
+        for r, ns in ((0.1, 32), (0.25, 16), (0.03, 8)):
+            got = ops.ball_query(x, c, r, ns)
+            np.testing.assert_array_equal(got, ops._ball_query_kernel(x, c, r, ns))
+        idx, w = ops.three_nn(x, c)
+        bidx, bw = ops._three_nn_kernel(x, c)
+        np.testing.assert_array_equal(idx, bidx)
+        np.testing.assert_array_equal(w, bw)
+    # against float64 numpy too, on a subset of the rows
+    d2 = ((c[:50, None, :].astype(np.float64) - x[None].astype(np.float64)) ** 2).sum(-1)
+    got = ops.ball_query(x, c[:50].copy(), 0.1, 32)  # 4096 x 50: the brute-force path
+    for i in range(50):
+        inside = np.flatnonzero(d2[i] < 0.01)[:32]
+        np.testing.assert_array_equal(got[i, :len(inside)], inside)
+    # centres away from every point (nearest-point fallback) and queries outside the known
+    # points' box, through the grid path
+    far = np.concatenate([c, np.array([[50.0, 50.0, 50.0], [-9.0, 1.0, 0.1]], np.float32)])
+    np.testing.assert_array_equal(ops.ball_query(x, far, 0.1, 4),
+                                  ops._ball_query_kernel(x, far, 0.1, 4))
+    q = (rng.normal(size=(600, 3)) * 20).astype(np.float32)
+    np.testing.assert_array_equal(ops.three_nn(q, c)[0], ops._three_nn_kernel(q, c)[0])
+    # a cell table that would exceed 2^22 cells at the radius: coarser cells, same result
+    wide = x * np.float32(300.0)
+    cw = np.ascontiguousarray(wide[:1024])
+    np.testing.assert_array_equal(ops.ball_query(wide, cw, 0.05, 8),
+                                  ops._ball_query_kernel(wide, cw, 0.05, 8))
+    np.testing.assert_array_equal(ops.three_nn(wide, cw)[0], ops._three_nn_kernel(wide, cw)[0])
+    # exact ties (duplicated known points): the lower index first, as the brute force does
+    dup = np.concatenate([c, c[:300]])
+    np.testing.assert_array_equal(ops.three_nn(x, dup)[0], ops._three_nn_kernel(x, dup)[0])
+
+
 def test_compute_indices_shapes_collate_and_rotation_invariance():
     rng = np.random.default_rng(3)
     cfg = tiny_cfg()
@@ -288,6 +338,37 @@ def test_prepare_inference_and_predict_labels():
     ncfg = tiny_cfg(use_normals=True)
     assert predict_labels(PointNet2Seg(ncfg), pts, ncfg).shape == (2000,)
     assert predict_labels(model, np.zeros((0, 3)), cfg).shape == (0,)
+
+
+def test_predict_labels_threaded_equals_one_after_the_other():
+    # the normals / KD-tree thread and the reuse of its tree for the label transfer give
+    # what prepare_inference -> estimate_normals -> net -> nearest selected point gives
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(12)
+    cfg = tiny_cfg(use_normals=True)
+    model = PointNet2Seg(cfg).eval()
+    with torch.no_grad():
+        model.head[-1].bias[1:] += 0.3  # a mix of labels, not all 0
+    pts = synthetic_stairs(rng, 3000, jitter=0.005)[0]
+    sel, ci = prepare_inference(pts, cfg, np.random.default_rng(3))
+    xyz = pts[sel]
+    with torch.inference_mode():
+        logits = model(torch.from_numpy(xyz)[None], ops.collate_indices([ci]),
+                       torch.from_numpy(ops.estimate_normals(xyz))[None])
+    lab_sel = logits[0].argmax(-1).numpy().astype(np.int16)
+    want = lab_sel[cKDTree(xyz).query(pts, k=1)[1]]
+    got = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(3))
+    assert len(np.unique(want)) > 1
+    np.testing.assert_array_equal(got, want)
+    # an error in the worker thread reaches the caller
+    from simstairs.nn.pointnet2 import _in_thread
+
+    def boom():
+        raise RuntimeError("worker failed")
+
+    with pytest.raises(RuntimeError, match="worker failed"):
+        _in_thread(boom)()
 
 
 def test_predict_labels_height_order_renumbers_the_nets_treads():

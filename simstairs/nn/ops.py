@@ -18,8 +18,9 @@ or reordering points (RRS, RRNS, RBS, RRPG, Resample), and only approximately af
 (RGP: a neighbour near the radius may change sides; harmless for training).
 
 Timing on the 2-core dev VM (see PERF-NOTES.md): all levels for one 4096-point cloud with the
-default config take ~10 ms; the first call in a process loads the numba cache (or compiles
-once, a few seconds, then caches under __pycache__).
+default config take ~5 ms (~10 ms with brute-force ball query and 3-NN at level 0; large
+levels go through a cell grid, same result); the first call in a process loads the numba
+cache (or compiles once, a few seconds, then caches under __pycache__).
 """
 
 from __future__ import annotations
@@ -133,6 +134,90 @@ def _ball_query_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
 
 
 @njit(cache=True, nogil=True, fastmath=True)
+def _ball_query_grid_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
+                            nsample: int, lo: np.ndarray, cell: float,
+                            dims: np.ndarray) -> np.ndarray:
+    # _ball_query_kernel's result through a grid of cells (`cell` >= radius, dims cells per
+    # axis from `lo`): a centre's hits lie in the 27 cells around its own. Points are
+    # counting-sorted by cell (stable: index order within a cell) and the hits re-sorted by
+    # index to keep "the first nsample in index order". Cost ~ M x candidates, not M x N.
+    n = xyz.shape[0]
+    m = centers.shape[0]
+    x = np.ascontiguousarray(xyz[:, 0])
+    y = np.ascontiguousarray(xyz[:, 1])
+    z = np.ascontiguousarray(xyz[:, 2])
+    r2 = np.float32(radius * radius)
+    inv = 1.0 / cell
+    d0 = dims[0]
+    d1 = dims[1]
+    d2 = dims[2]
+    key = np.empty(n, dtype=np.int64)
+    start = np.zeros(d0 * d1 * d2 + 1, dtype=np.int32)
+    for i in range(n):
+        k = ((np.int64((x[i] - lo[0]) * inv) * d1 + np.int64((y[i] - lo[1]) * inv)) * d2
+             + np.int64((z[i] - lo[2]) * inv))
+        key[i] = k
+        start[k + 1] += 1
+    for k in range(d0 * d1 * d2):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[key[i]]] = i
+        fill[key[i]] += 1
+    out = np.zeros((m, nsample), dtype=np.int64)
+    buf = np.empty(n, dtype=np.int64)
+    for c in range(m):
+        cx = centers[c, 0]
+        cy = centers[c, 1]
+        cz = centers[c, 2]
+        ci = np.int64((cx - lo[0]) * inv)
+        cj = np.int64((cy - lo[1]) * inv)
+        ck = np.int64((cz - lo[2]) * inv)
+        cnt = 0
+        for a in range(max(ci - 1, 0), min(ci + 2, d0)):
+            for b in range(max(cj - 1, 0), min(cj + 2, d1)):
+                base = (a * d1 + b) * d2  # cells ck-1..ck+1 of this row: one run of order
+                for s in range(start[base + max(ck - 1, 0)], start[base + min(ck + 2, d2)]):
+                    i = order[s]
+                    dx = x[i] - cx
+                    dy = y[i] - cy
+                    dz = z[i] - cz
+                    if dx * dx + dy * dy + dz * dz < r2:
+                        buf[cnt] = i
+                        cnt += 1
+        if cnt == 0:  # nearest point, as _ball_query_kernel (a centre not of xyz)
+            best = _BIG
+            for i in range(n):
+                dx = x[i] - cx
+                dy = y[i] - cy
+                dz = z[i] - cz
+                dd = dx * dx + dy * dy + dz * dz
+                if dd < best:
+                    best = dd
+                    out[c, 0] = i
+            cnt = 1
+        else:
+            if cnt <= 64:  # insertion sort: a few hits, no allocation
+                for p in range(1, cnt):
+                    v = buf[p]
+                    q = p - 1
+                    while q >= 0 and buf[q] > v:
+                        buf[q + 1] = buf[q]
+                        q -= 1
+                    buf[q + 1] = v
+            else:
+                buf[:cnt] = np.sort(buf[:cnt])
+            cnt = min(cnt, nsample)
+            for k in range(cnt):
+                out[c, k] = buf[k]
+        first = out[c, 0]
+        for k in range(cnt, nsample):
+            out[c, k] = first
+    return out
+
+
+@njit(cache=True, nogil=True, fastmath=True)
 def _three_nn_kernel(unknown: np.ndarray, known: np.ndarray):
     n = unknown.shape[0]
     m = known.shape[0]
@@ -189,6 +274,124 @@ def _three_nn_kernel(unknown: np.ndarray, known: np.ndarray):
     return idx, w
 
 
+@njit(cache=True, nogil=True, fastmath=True)
+def _three_nn_grid_kernel(unknown: np.ndarray, known: np.ndarray, lo: np.ndarray,
+                          cell: float, dims: np.ndarray):
+    # _three_nn_kernel's result through a grid of `cell` cells over the known points: rings
+    # of cells (Chebyshev distance r around the query's cell) are searched outward until 3
+    # are found and the third is nearer than any point outside the rings searched can be. Ties are broken by the lower index, as the brute force does.
+    n = unknown.shape[0]
+    m = known.shape[0]
+    inv = 1.0 / cell
+    d0 = dims[0]
+    d1 = dims[1]
+    d2 = dims[2]
+    key = np.empty(m, dtype=np.int64)
+    start = np.zeros(d0 * d1 * d2 + 1, dtype=np.int32)
+    for j in range(m):
+        k = ((np.int64((known[j, 0] - lo[0]) * inv) * d1 + np.int64((known[j, 1] - lo[1]) * inv))
+             * d2 + np.int64((known[j, 2] - lo[2]) * inv))
+        key[j] = k
+        start[k + 1] += 1
+    for k in range(d0 * d1 * d2):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        order[fill[key[j]]] = j
+        fill[key[j]] += 1
+    kk = min(3, m)
+    rmax = max(d0, max(d1, d2))
+    idx = np.zeros((n, 3), dtype=np.int64)
+    w = np.zeros((n, 3), dtype=np.float32)
+    for i in range(n):
+        ux = unknown[i, 0]
+        uy = unknown[i, 1]
+        uz = unknown[i, 2]
+        ci = min(max(np.int64((ux - lo[0]) * inv), 0), d0 - 1)
+        cj = min(max(np.int64((uy - lo[1]) * inv), 0), d1 - 1)
+        ck = min(max(np.int64((uz - lo[2]) * inv), 0), d2 - 1)
+        e0 = _BIG
+        e1 = _BIG
+        e2 = _BIG
+        i0 = m
+        i1 = m
+        i2 = m
+        found = 0
+        for r in range(rmax + 1):
+            for a in range(max(ci - r, 0), min(ci + r + 1, d0)):
+                for b in range(max(cj - r, 0), min(cj + r + 1, d1)):
+                    inner = abs(a - ci) < r and abs(b - cj) < r
+                    step = 2 * r if inner and r > 0 else 1
+                    c = ck - r
+                    while c <= ck + r:
+                        if 0 <= c < d2:
+                            base = (a * d1 + b) * d2 + c
+                            for s in range(start[base], start[base + 1]):
+                                j = order[s]
+                                dx = known[j, 0] - ux
+                                dy = known[j, 1] - uy
+                                dz = known[j, 2] - uz
+                                dj = dx * dx + dy * dy + dz * dz
+                                found += 1
+                                if dj < e2 or (dj == e2 and j < i2):
+                                    if dj < e1 or (dj == e1 and j < i1):
+                                        e2 = e1
+                                        i2 = i1
+                                        if dj < e0 or (dj == e0 and j < i0):
+                                            e1 = e0
+                                            i1 = i0
+                                            e0 = dj
+                                            i0 = j
+                                        else:
+                                            e1 = dj
+                                            i1 = j
+                                    else:
+                                        e2 = dj
+                                        i2 = j
+                        c += step
+            if found >= m:
+                break
+            if found >= 3:
+                # least distance from the query to a cell outside the rings searched
+                gap = min(ux - lo[0] - (ci - r) * cell, (ci + r + 1) * cell - (ux - lo[0]),
+                          uy - lo[1] - (cj - r) * cell, (cj + r + 1) * cell - (uy - lo[1]),
+                          uz - lo[2] - (ck - r) * cell, (ck + r + 1) * cell - (uz - lo[2]))
+                if gap > 0.0 and e2 <= gap * gap:
+                    break
+        r0 = 1.0 / (np.sqrt(e0) + 1e-8)
+        r1 = 1.0 / (np.sqrt(e1) + 1e-8) if kk > 1 else 0.0
+        r2 = 1.0 / (np.sqrt(e2) + 1e-8) if kk > 2 else 0.0
+        s = r0 + r1 + r2
+        idx[i, 0] = i0
+        idx[i, 1] = i1 if kk > 1 else i0
+        idx[i, 2] = i2 if kk > 2 else i0
+        w[i, 0] = r0 / s
+        w[i, 1] = r1 / s
+        w[i, 2] = r2 / s
+    return idx, w
+
+
+def _three_nn(unknown: np.ndarray, known: np.ndarray):
+    """three_nn on checked float32 arrays: through a grid over the known points
+    (`_three_nn_grid_kernel`, the same result) when the brute-force n x m distances would
+    cost more (level 0 of the net: 4096 x 1024, ~2.5 ms -> ~1.3 ms here). Cells hold ~1
+    known point of a surface spanning the bounding box's two largest sides (the fastest of
+    0.25-4 per cell on d455 views), the table at most 2^22 cells."""
+    n, m = unknown.shape[0], known.shape[0]
+    if n * m < 1 << 18 or m < 3:
+        return _three_nn_kernel(unknown, known)
+    lo = known.min(axis=0).astype(np.float64)
+    ext = known.max(axis=0).astype(np.float64) - lo
+    area = max(float(np.sort(ext)[1:].prod()), 1e-12)
+    cell = max(np.sqrt(1.0 * area / m), float(ext.max()) / 4096.0, 1e-6)
+    while True:
+        dims = np.floor(ext / cell).astype(np.int64) + 1
+        if float(np.prod(dims.astype(np.float64))) <= 1 << 22:
+            return _three_nn_grid_kernel(unknown, known, lo, cell, dims)
+        cell *= 2.0
+
+
 # --------------------------------------------------------------------------- public numpy API
 
 
@@ -225,7 +428,26 @@ def ball_query(xyz: np.ndarray, centers: np.ndarray, radius: float, nsample: int
         raise ValueError(f"ball query needs radius > 0 and nsample >= 1, got {radius}, {nsample}")
     if a.shape[0] == 0:
         raise ValueError("ball query on an empty cloud")
-    return _ball_query_kernel(a, c, float(radius), int(nsample))
+    return _ball_query(a, c, float(radius), int(nsample))
+
+
+def _ball_query(xyz: np.ndarray, centers: np.ndarray, radius: float, nsample: int) -> np.ndarray:
+    """ball_query on checked float32 arrays: through a grid (`_ball_query_grid_kernel`, the
+    same result) when the brute-force M x N distances would cost more (level 0 of the net:
+    4096 x 1024, ~2.5 ms -> ~0.5 ms here). Cells are a hair larger than the radius (float32
+    rounding cannot put a hit two cells away), coarser when needed to keep the cell table
+    under 2^22 entries."""
+    n, m = xyz.shape[0], centers.shape[0]
+    if n * m < 1 << 18 or m == 0:
+        return _ball_query_kernel(xyz, centers, radius, nsample)
+    lo = np.minimum(xyz.min(axis=0), centers.min(axis=0)).astype(np.float64)
+    ext = np.maximum(xyz.max(axis=0), centers.max(axis=0)).astype(np.float64) - lo
+    cell = radius * (1.0 + 1e-4)
+    while True:
+        dims = np.floor(ext / cell).astype(np.int64) + 1
+        if float(np.prod(dims.astype(np.float64))) <= 1 << 22:
+            return _ball_query_grid_kernel(xyz, centers, radius, nsample, lo, cell, dims)
+        cell *= 2.0
 
 
 def three_nn(unknown: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -236,7 +458,7 @@ def three_nn(unknown: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.nda
     k = _as_xyz(known, "known")
     if k.shape[0] == 0:
         raise ValueError("three_nn needs at least one known point")
-    return _three_nn_kernel(u, k)
+    return _three_nn(u, k)
 
 
 @dataclass(frozen=True)
@@ -285,8 +507,8 @@ def compute_indices(xyz: np.ndarray, cfg: "PointNet2Config") -> CloudIndices:
     for m, r in zip(npoints, radii):
         sel = _fps_kernel(level, int(m), 0)
         centers = np.ascontiguousarray(level[sel])
-        grp = _ball_query_kernel(level, centers, float(r), int(cfg.nsample))
-        idx, w = _three_nn_kernel(level, centers)
+        grp = _ball_query(level, centers, float(r), int(cfg.nsample))
+        idx, w = _three_nn(level, centers)
         fps.append(sel)
         group.append(grp)
         iidx.append(idx)
@@ -493,13 +715,24 @@ def _pca_normals(pts: np.ndarray, idx: np.ndarray) -> np.ndarray:
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """(N, 3) float32 unit PCA normals of the k nearest neighbours (scipy cKDTree), oriented
     towards the origin (the camera): n . p <= 0. For `use_normals` nets fed raw points."""
+    return normals_and_tree(points, k)[0]
+
+
+def normals_and_tree(points: np.ndarray, k: int = 16, workers: int = -1):
+    """(`estimate_normals` (N, 3) float32, the scipy cKDTree of the points (float64) it
+    used, or None for N = 0): the tree also serves a later nearest-neighbour query.
+    k = 0: the tree only (normals None). workers: cKDTree query threads (-1: all cores;
+    the same result either way)."""
     from scipy.spatial import cKDTree
 
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     if n == 0:
-        return np.zeros((0, 3), dtype=np.float32)
+        return np.zeros((0, 3), dtype=np.float32), None
+    tree = cKDTree(pts)
+    if k == 0:
+        return None, tree
     k = max(1, min(k, n))
-    _, idx = cKDTree(pts).query(pts, k=k, workers=-1)  # workers: same result, both cores
-    return _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64)
-                        ).astype(np.float32)
+    _, idx = tree.query(pts, k=k, workers=workers)
+    nrm = _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64))
+    return nrm.astype(np.float32), tree

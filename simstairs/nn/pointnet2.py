@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import tempfile
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
-    estimate_normals, range_select, voxel_select
+    normals_and_tree, range_select, voxel_select
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
@@ -307,23 +308,56 @@ def up_alignment(up) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
+def _input_indices(pts: np.ndarray, cfg: PointNet2Config, rng: np.random.Generator) -> np.ndarray:
+    """prepare_inference's sel (checked float32 points (N, 3), N >= 1)."""
+    target = cfg.input_points
+    sel = select_input(pts, target, cfg.sampling, rng)
+    if sel.shape[0] < target:
+        sel = np.concatenate([sel, rng.choice(sel, target - sel.shape[0], replace=True)])
+    return sel
+
+
+def _checked_points(points: np.ndarray) -> np.ndarray:
+    pts = np.asarray(points, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    return pts
+
+
 def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
                       rng: np.random.Generator) -> tuple[np.ndarray, CloudIndices]:
     """Pick the net's `cfg.input_points` points of a raw cloud (N, 3) by `cfg.sampling`
     (`select_input`), or — for smaller clouds — all points padded with random repeats
     (duplicates are harmless to max-pooling). Returns sel (input_points,) int64 indices
     into `points` and the CloudIndices of points[sel]."""
-    pts = np.asarray(points, dtype=np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
-    n = pts.shape[0]
-    if n == 0:
+    pts = _checked_points(points)
+    if pts.shape[0] == 0:
         raise ValueError("prepare_inference: empty cloud")
-    target = cfg.input_points
-    sel = select_input(pts, target, cfg.sampling, rng)
-    if sel.shape[0] < target:
-        sel = np.concatenate([sel, rng.choice(sel, target - sel.shape[0], replace=True)])
+    sel = _input_indices(pts, cfg, rng)
     return sel, compute_indices(pts[sel], cfg)
+
+
+def _in_thread(fn, *args):
+    """Start fn(*args) in a new thread; returns a function that joins it and returns its
+    result (or raises its exception). A plain thread per call: fork-safe, ~0.1 ms."""
+    box: dict[str, Any] = {}
+
+    def work():
+        try:
+            box["out"] = fn(*args)
+        except BaseException as e:  # re-raised in the caller's thread
+            box["err"] = e
+
+    th = threading.Thread(target=work, daemon=True)
+    th.start()
+
+    def join():
+        th.join()
+        if "err" in box:
+            raise box["err"]
+        return box["out"]
+
+    return join
 
 
 def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
@@ -338,38 +372,44 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     `simstairs.modeling.ordering.order_by_height` with `up` (gravity up in the points'
     frame; default (0, -1, 0), which is exact for align_up nets fed aligned points) and
     `cam_height_m` (the camera's height above the robot's stand surface, if known).
-    cfg defaults to the model's; rng to default_rng(0) (a deterministic subset)."""
-    from scipy.spatial import cKDTree
+    cfg defaults to the model's; rng to default_rng(0) (a deterministic subset).
 
+    The normals and the KD-tree of the selected points (which the label transfer reuses)
+    are computed in a second thread while this one computes the net's indices: both are
+    numba / scipy code that releases the GIL, so on 2 cores they overlap (the same result
+    as one after the other)."""
     cfg = cfg if cfg is not None else model.cfg
     rng = rng if rng is not None else np.random.default_rng(0)
-    pts = np.asarray(points, dtype=np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    pts = _checked_points(points)
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.int16)
     dev = resolve_device(device) if isinstance(device, str) else device
-    sel, ci = prepare_inference(pts, cfg, rng)
-    xyz = pts[sel]
+    sel = _input_indices(pts, cfg, rng)
+    xyz = np.ascontiguousarray(pts[sel])
+    k = 16 if cfg.use_normals and normals is None else 0  # 0: the tree only
+    knn = _in_thread(normals_and_tree, xyz, k, 1)  # one query thread: this one is busy
+    ci = compute_indices(xyz, cfg)
+    nrm_sel, tree = knn()
     feats = None
     if cfg.use_normals:
-        nrm = estimate_normals(xyz) if normals is None else np.asarray(normals, np.float32)[sel]
+        nrm = nrm_sel if k else np.asarray(normals, np.float32)[sel]
         feats = torch.from_numpy(np.ascontiguousarray(nrm))[None].to(dev)
     bi = collate_indices([ci]).to(dev)
     was_training = model.training
     model.eval()
     try:
         with torch.inference_mode():
-            logits = model(torch.from_numpy(np.ascontiguousarray(xyz))[None].to(dev), bi, feats)
+            logits = model(torch.from_numpy(xyz)[None].to(dev), bi, feats)
             lab_sel = logits[0].argmax(dim=-1).to(torch.int16).cpu().numpy()
     finally:
         model.train(was_training)
-    if pts.shape[0] <= cfg.input_points:  # every point was selected (plus repeats)
-        out = np.empty(pts.shape[0], dtype=np.int16)
-        out[sel] = lab_sel
-    else:
-        _, nn_idx = cKDTree(xyz).query(pts, k=1, workers=-1)
-        out = lab_sel[nn_idx].astype(np.int16)
+    out = np.empty(pts.shape[0], dtype=np.int16)
+    out[sel] = lab_sel
+    if pts.shape[0] > cfg.input_points:  # the others: their nearest selected point's label
+        rest = np.ones(pts.shape[0], dtype=bool)
+        rest[sel] = False
+        _, nn_idx = tree.query(pts[rest].astype(np.float64), k=1, workers=-1)
+        out[rest] = lab_sel[nn_idx]
     if cfg.order == "height":
         from simstairs.modeling.ordering import order_by_height
 
