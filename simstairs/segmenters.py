@@ -57,9 +57,11 @@ def _resolve_checkpoint(path: str) -> Path:
 
 @lru_cache(maxsize=4)
 def _load(path: str, device: str):
-    from simstairs.nn.pointnet2 import load_checkpoint
+    """(net with BatchNorm folded for inference (`fuse_for_inference`), config, extra)."""
+    from simstairs.nn.pointnet2 import fuse_for_inference, load_checkpoint
 
-    return load_checkpoint(path, device)
+    model, cfg, extra = load_checkpoint(path, device)
+    return fuse_for_inference(model), cfg, extra
 
 
 def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",

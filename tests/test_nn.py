@@ -346,16 +346,18 @@ def test_predict_labels_threaded_equals_one_after_the_other():
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(12)
-    cfg = tiny_cfg(use_normals=True)
+    cfg = tiny_cfg(use_normals=True, num_steps=1)
     model = PointNet2Seg(cfg).eval()
-    with torch.no_grad():
-        model.head[-1].bias[1:] += 0.3  # a mix of labels, not all 0
     pts = synthetic_stairs(rng, 3000, jitter=0.005)[0]
     sel, ci = prepare_inference(pts, cfg, np.random.default_rng(3))
     xyz = pts[sel]
+    args = (torch.from_numpy(xyz)[None], ops.collate_indices([ci]),
+            torch.from_numpy(ops.estimate_normals(xyz))[None])
     with torch.inference_mode():
-        logits = model(torch.from_numpy(xyz)[None], ops.collate_indices([ci]),
-                       torch.from_numpy(ops.estimate_normals(xyz))[None])
+        d = model(*args)[0]
+        with torch.no_grad():  # a bias that makes about half of the points class 1
+            model.head[-1].bias[1] += float((d[:, 0] - d[:, 1]).median())
+        logits = model(*args)
     lab_sel = logits[0].argmax(-1).numpy().astype(np.int16)
     want = lab_sel[cKDTree(xyz).query(pts, k=1)[1]]
     got = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(3))
@@ -369,6 +371,38 @@ def test_predict_labels_threaded_equals_one_after_the_other():
 
     with pytest.raises(RuntimeError, match="worker failed"):
         _in_thread(boom)()
+
+
+@pytest.mark.parametrize("width,normals", [("lite", True), ("ssg", False)])
+def test_fuse_for_inference_keeps_the_logits(width, normals, tmp_path):
+    from simstairs.nn.pointnet2 import fuse_for_inference
+
+    rng = np.random.default_rng(13)
+    cfg = tiny_cfg(width=width, use_normals=normals)
+    model = PointNet2Seg(cfg)
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():  # non-trivial statistics and affine parameters in every BN
+        for mod in model.modules():
+            if isinstance(mod, torch.nn.BatchNorm1d):
+                c = mod.num_features
+                mod.running_mean.copy_(torch.randn(c, generator=gen))
+                mod.running_var.copy_(torch.rand(c, generator=gen) + 0.2)
+                mod.weight.copy_(torch.randn(c, generator=gen))
+                mod.bias.copy_(torch.randn(c, generator=gen))
+    model.train()
+    xyz, _, nrm, idx = batch(rng, b=2, cfg=cfg)
+    fused = fuse_for_inference(model)
+    assert model.training  # the original is left as it was
+    assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in fused.modules())
+    model.eval()
+    feats = nrm if normals else None
+    with torch.inference_mode():
+        want, got = model(xyz, idx, feats), fused(xyz, idx, feats)
+    scale = float(want.abs().max())
+    assert scale > 1.0
+    np.testing.assert_allclose(got.numpy(), want.numpy(), atol=1e-4 * scale)
+    with pytest.raises(ValueError, match="fuse_for_inference"):
+        save_checkpoint(tmp_path / "f.pt", fused, cfg)
 
 
 def test_predict_labels_height_order_renumbers_the_nets_treads():

@@ -17,6 +17,7 @@ _EXPORTS = {
     "select_input": "pointnet2",
     "predict_labels": "pointnet2", "save_checkpoint": "pointnet2",
     "load_checkpoint": "pointnet2", "resolve_device": "pointnet2",
+    "fuse_for_inference": "pointnet2",
     "CloudIndices": "ops", "BatchIndices": "ops", "compute_indices": "ops",
     "collate_indices": "ops", "farthest_point_sample": "ops", "ball_query": "ops",
     "three_nn": "ops", "voxel_select": "ops", "range_select": "ops", "estimate_normals": "ops",

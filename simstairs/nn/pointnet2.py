@@ -41,6 +41,7 @@ from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, comput
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
     "prepare_inference", "select_input", "predict_labels", "save_checkpoint", "load_checkpoint",
+    "fuse_for_inference",
     "resolve_device",
 ]
 
@@ -187,7 +188,7 @@ class _SetAbstraction(nn.Module):
         g = h.index_select(0, group).view(-1, nsample, c0) - hc.unsqueeze(1)
         g = F.relu(self.bn0(g.view(-1, c0)), inplace=True)
         g = self.rest(g)
-        out = g.view(-1, nsample, g.shape[1]).max(dim=1).values
+        out = g.view(-1, nsample, g.shape[1]).amax(dim=1)  # amax: no argmax indices
         return new_xyz, out
 
 
@@ -306,6 +307,69 @@ def up_alignment(up) -> np.ndarray:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
     vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def _bn_scale_shift(bn: nn.BatchNorm1d) -> tuple[torch.Tensor, torch.Tensor]:
+    """(a, b) with bn(x) = a * x + b in eval mode (running statistics)."""
+    a = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+    return a, bn.bias - bn.running_mean * a
+
+
+def _folded_linear(lin: nn.Linear, a: torch.Tensor, b: torch.Tensor | None) -> nn.Linear:
+    """Linear x -> a * lin(x) + b (b None: no bias added; lin's own bias scaled by a)."""
+    out = nn.Linear(lin.in_features, lin.out_features, bias=b is not None or lin.bias is not None)
+    with torch.no_grad():
+        out.weight.copy_(lin.weight * a[:, None])
+        if out.bias is not None:
+            bias = torch.zeros_like(a) if lin.bias is None else lin.bias * a
+            out.bias.copy_(bias + (0 if b is None else b))
+    return out
+
+
+def _fold_rows(layers: nn.Sequential) -> nn.Sequential:
+    """Linear + BatchNorm1d pairs of a Sequential folded into one Linear each."""
+    mods = list(layers)
+    out: list[nn.Module] = []
+    i = 0
+    while i < len(mods):
+        if isinstance(mods[i], nn.Linear) and i + 1 < len(mods) \
+                and isinstance(mods[i + 1], nn.BatchNorm1d):
+            out.append(_folded_linear(mods[i], *_bn_scale_shift(mods[i + 1])))
+            i += 2
+        else:
+            out.append(mods[i])
+            i += 1
+    return nn.Sequential(*out)
+
+
+def fuse_for_inference(model: PointNet2Seg) -> PointNet2Seg:
+    """An inference-only copy of `model` (eval mode) with every BatchNorm1d folded into the
+    Linear before it: the same logits up to float rounding (tests: 1e-4), ~20 % less time
+    per forward on 2 CPU cores (benchmarks/inference.py). Folding is exact because every BN
+    follows a linear map: in a set abstraction the BN acts on W x_j - W_xyz c, so the scale
+    goes into W (both terms) and the shift into the bias added before the gather; in a
+    feature propagation it acts on an interpolation (weights summing to 1) of W_c x plus
+    W_s skip, so the scale goes into both and the shift into W_c's bias. The copy has no
+    running statistics to train: `save_checkpoint` refuses it."""
+    import copy
+
+    m = copy.deepcopy(model).eval()
+    with torch.no_grad():
+        for sa in m.sa:
+            a, b = _bn_scale_shift(sa.bn0)
+            sa.lin0 = _folded_linear(sa.lin0, a, b)  # hc uses lin0.weight[:, :3], no bias
+            sa.bn0 = nn.Identity()
+            sa.rest.net = _fold_rows(sa.rest.net)
+        for fp in m.fp:
+            a, b = _bn_scale_shift(fp.bn0)
+            fp.lin_coarse = _folded_linear(fp.lin_coarse, a, b)  # interpolated: b passes
+            if fp.lin_skip is not None:
+                fp.lin_skip = _folded_linear(fp.lin_skip, a, None)
+            fp.bn0 = nn.Identity()
+            fp.rest.net = _fold_rows(fp.rest.net)
+        m.head = _fold_rows(m.head)
+    m.fused = True
+    return m
 
 
 def _input_indices(pts: np.ndarray, cfg: PointNet2Config, rng: np.random.Generator) -> np.ndarray:
@@ -470,6 +534,9 @@ def save_checkpoint(path: str | os.PathLike, model: PointNet2Seg, cfg: PointNet2
     (resolved training config, metrics, epoch, optimizer state ...) may hold tensors, numpy
     arrays/scalars (converted), dataclasses / OmegaConf containers (converted) and plain
     python values; anything else raises TypeError before writing."""
+    if getattr(model, "fused", False):
+        raise ValueError("save_checkpoint: this is a fuse_for_inference copy (no BatchNorm "
+                         "statistics); save the model it was made from")
     path = Path(path)
     payload = {
         "format": _FORMAT,
