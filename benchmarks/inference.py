@@ -3,9 +3,11 @@
     python benchmarks/inference.py [--checkpoint checkpoints/pointnet2_small.pt] [--frames 30]
 
 Prints median / p95 ms of (a) the pointnet2 segmenter as `simstairs eval` runs it (rotation to
-the IMU's up -> point selection -> normals when the net uses them -> indices -> net -> argmax
--> labels back to all points -> step order from heights for `order=height` nets), (b)
-model_stairs on those labels, (c) both, on generated d455 frames, plus the training
+the IMU's up -> point selection -> indices, with normals + KD-tree in a second thread ->
+net (BatchNorm folded) -> argmax -> labels back to all points -> step order from heights
+for `order=height` nets), (b) model_stairs on those labels, (c) both, on generated d455
+frames; the segmenter's stages, and the previous path (brute-force kernels, sequential,
+unfused net) on the same clouds in the same process with the ratio; plus the training
 throughput (samples/s) of a few steps of the `lite`, `tread` and `ssg` nets, batch 8 x 4096.
 """
 
@@ -21,42 +23,92 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def _stages(clouds, checkpoint: str) -> dict[str, list[float]]:
-    """Seconds per stage of the segmenter on each cloud (after 3 warm-up clouds)."""
+def _brute_indices(xyz, cfg):
+    """compute_indices with the brute-force ball-query and 3-NN kernels at every level
+    (the previous path; the same result)."""
+    from simstairs.nn import ops
+
+    fps, group, iidx, iw = [], [], [], []
+    level = ops._as_xyz(xyz)
+    for m, r in zip(cfg.npoints, cfg.radii):
+        sel = ops._fps_kernel(level, int(m), 0)
+        centers = np.ascontiguousarray(level[sel])
+        fps.append(sel)
+        group.append(ops._ball_query_kernel(level, centers, float(r), int(cfg.nsample)))
+        i, w = ops._three_nn_kernel(level, centers)
+        iidx.append(i)
+        iw.append(w)
+        level = centers
+    return ops.CloudIndices(tuple(fps), tuple(group), tuple(iidx), tuple(iw))
+
+
+def _stages(clouds, checkpoint: str) -> tuple[dict[str, list[float]], list[float]]:
+    """Seconds per stage of the segmenter as `predict_labels` runs it on each cloud (after
+    3 warm-up clouds), and seconds per cloud of the previous path run alongside (same
+    process, same clouds, interleaved): brute-force level-0 kernels, normals and indices
+    one after the other, the net without BatchNorm folding, a KD-tree rebuilt to send the
+    labels to all points. Both give the same labels (checked here)."""
     import torch
     from scipy.spatial import cKDTree
 
     from simstairs.modeling.ordering import order_by_height
-    from simstairs.nn.ops import collate_indices, estimate_normals
-    from simstairs.nn.pointnet2 import load_checkpoint, prepare_inference, up_alignment
+    from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, \
+        normals_and_tree_beside
+    from simstairs.nn.pointnet2 import _input_indices, fuse_for_inference, load_checkpoint, \
+        up_alignment
 
     model, cfg, _ = load_checkpoint(checkpoint)
     model.eval()
-    names = ("align + select + indices", "normals", "net", "labels to all points",
-             "height order")
+    fused = fuse_for_inference(model)
+    names = ("align + select", "indices beside normals + KD-tree (two threads)", "net (BN folded)",
+             "labels to the other points", "height order")
     out: dict[str, list[float]] = {k: [] for k in names}
+    prev: list[float] = []
     for i, c in enumerate(clouds):
         t = [time.perf_counter()]
         pts = (c.points.astype(np.float64) @ up_alignment(c.up_cam).T).astype(np.float32)
-        sel, ci = prepare_inference(pts, cfg, np.random.default_rng(i))
-        xyz = pts[sel]
+        sel = _input_indices(pts, cfg, np.random.default_rng(i))
+        xyz = np.ascontiguousarray(pts[sel])
         t.append(time.perf_counter())
-        feats = torch.from_numpy(estimate_normals(xyz))[None] if cfg.use_normals else None
+        ci, nrm, tree = normals_and_tree_beside(xyz, lambda: compute_indices(xyz, cfg),
+                                                16 if cfg.use_normals else 0)
         t.append(time.perf_counter())
+        feats = torch.from_numpy(nrm)[None] if cfg.use_normals else None
         with torch.inference_mode():
-            lab = model(torch.from_numpy(xyz)[None], collate_indices([ci]), feats)[0]
+            lab = fused(torch.from_numpy(xyz)[None], collate_indices([ci]), feats)[0]
             lab = lab.argmax(-1).numpy()
         t.append(time.perf_counter())
-        _, nn = cKDTree(xyz).query(pts, k=1, workers=-1)
-        full = lab[nn]
+        full = np.empty(len(pts), dtype=lab.dtype)
+        full[sel] = lab
+        rest = np.ones(len(pts), dtype=bool)
+        rest[sel] = False
+        full[rest] = lab[tree.query(pts[rest].astype(np.float64), k=1, workers=-1)[1]]
         t.append(time.perf_counter())
         if cfg.order == "height":
             order_by_height(pts, full > 0)
         t.append(time.perf_counter())
+        # the previous path on the same cloud
+        t0 = time.perf_counter()
+        pts = (c.points.astype(np.float64) @ up_alignment(c.up_cam).T).astype(np.float32)
+        sel = _input_indices(pts, cfg, np.random.default_rng(i))
+        xyz = pts[sel]
+        ci = _brute_indices(xyz, cfg)
+        feats = torch.from_numpy(estimate_normals(xyz))[None] if cfg.use_normals else None
+        with torch.inference_mode():
+            lab2 = model(torch.from_numpy(xyz)[None], collate_indices([ci]), feats)[0]
+            lab2 = lab2.argmax(-1).numpy()
+        full2 = lab2[cKDTree(xyz).query(pts, k=1, workers=-1)[1]]
+        if cfg.order == "height":
+            order_by_height(pts, full2 > 0)
+        t1 = time.perf_counter()
+        if not np.array_equal(full, full2):
+            print(f"note: cloud {i}: {int((full != full2).sum())} labels differ from the "
+                  "previous path (float rounding of the folded net)")
         if i >= 3:
             for k, a, b in zip(names, t, t[1:]):
                 out[k].append(b - a)
-    return out
+            prev.append(t1 - t0)
+    return out, prev
 
 
 def main() -> None:
@@ -104,8 +156,13 @@ def main() -> None:
     for name, v in (("segmentation (pointnet2)", seg), ("modeling", mod), ("total", tot)):
         print(f"| {name} | {q(v, 50):.1f} | {q(v, 95):.1f} |")
     print("\n| segmentation stage (shipped net) | median ms |\n|---|---|")
-    for name, v in _stages(clouds, a.checkpoint).items():
+    stages, prev = _stages(clouds, a.checkpoint)
+    for name, v in stages.items():
         print(f"| {name} | {q(v, 50):.1f} |")
+    now = np.sum([v for v in stages.values()], axis=0)
+    print(f"| sum of the stages | {q(now, 50):.1f} |")
+    print(f"| the previous path, same clouds, interleaved | {q(prev, 50):.1f} |")
+    print(f"| ratio (this / previous, medians) | {np.median(now) / np.median(prev):.2f} |")
     print("\n| training step, batch 8 x 4096, forward + CSCE + backward + AdamW (incl. indices) "
           "| ms / step | samples/s |\n|---|---|---|")
     rng = np.random.default_rng(0)

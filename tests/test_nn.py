@@ -363,14 +363,22 @@ def test_predict_labels_threaded_equals_one_after_the_other():
     got = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(3))
     assert len(np.unique(want)) > 1
     np.testing.assert_array_equal(got, want)
-    # an error in the worker thread reaches the caller
-    from simstairs.nn.pointnet2 import _in_thread
+
+    # the overlapped normals equal estimate_normals whatever the split between the threads
+    # (chunks of 1 to all points), with the caller's work done and its errors raised
+    for chunk in (1, 37, 4096):
+        done, nrm, tree = ops.normals_and_tree_beside(xyz, lambda: "done", 16, chunk)
+        assert done == "done" and tree.n == len(xyz)
+        np.testing.assert_array_equal(nrm, ops.estimate_normals(xyz))
+    assert ops.normals_and_tree_beside(xyz, lambda: 1, 0)[1] is None  # the tree only
 
     def boom():
-        raise RuntimeError("worker failed")
+        raise RuntimeError("work failed")
 
-    with pytest.raises(RuntimeError, match="worker failed"):
-        _in_thread(boom)()
+    with pytest.raises(RuntimeError, match="work failed"):
+        ops.normals_and_tree_beside(xyz, boom)
+    with pytest.raises(ValueError):  # an error in the second thread (a KD-tree of NaNs)
+        ops.normals_and_tree_beside(np.full((10, 3), np.nan), lambda: 1)
 
 
 @pytest.mark.parametrize("width,normals", [("lite", True), ("ssg", False)])

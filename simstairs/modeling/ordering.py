@@ -176,20 +176,23 @@ def _surface_depth(h: np.ndarray, xy: np.ndarray, level: np.ndarray, band_m: flo
     is_level = np.zeros(h.shape[0], dtype=bool)
     is_level[level] = True
     near = np.abs(hl) < wall_m
-    ij = np.floor(xy[near] / cell_m).astype(np.int64)
+    xy_near = xy[near]
+    ij = np.floor(xy_near / cell_m).astype(np.int64)
     ij -= ij.min(axis=0)
+    shape = tuple(ij.max(axis=0) + 1)
+    cell = ij[:, 0] * shape[1] + ij[:, 1]
     in_band = np.abs(hl[near]) < band_m
-    flat = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
-    flat[ij[in_band, 0], ij[in_band, 1]] = True
-    flat[ij[~in_band, 0], ij[~in_band, 1]] = False  # a cell with off-band points: vertical
-    comp, _ = ndimage.label(flat, structure=np.ones((3, 3), dtype=bool))
-    point_comp = comp[ij[:, 0], ij[:, 1]]
+    # flat cells: with in-band points and no off-band ones (those are vertical: walls)
+    flat = (np.bincount(cell[in_band], minlength=shape[0] * shape[1]) > 0) \
+        & (np.bincount(cell[~in_band], minlength=shape[0] * shape[1]) == 0)
+    comp, _ = ndimage.label(flat.reshape(shape), structure=np.ones((3, 3), dtype=bool))
+    point_comp = comp.reshape(-1)[cell]
     seeds = np.unique(point_comp[is_level[near] & (point_comp > 0)])
     if seeds.size == 0:
         return 0.0
     keep = np.zeros(int(comp.max()) + 1, dtype=bool)
     keep[seeds] = True
-    return _minor_extent_2d(xy[near][keep[point_comp] & in_band])
+    return _minor_extent_2d(xy_near[keep[point_comp] & in_band])
 
 
 def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int = 10,
@@ -208,9 +211,20 @@ def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int 
     d = np.linalg.norm(points - np.outer(h, up), axis=1)
     m = max(min_points, int(frac * len(points)))
     near = np.argpartition(d, min(m, len(points)) - 1)[:m]
-    _, nb = cKDTree(points).query(points[near], k=k)
-    x = points[nb] - points[nb].mean(axis=1, keepdims=True)
-    _, vecs = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))
+    # The k neighbours of a near point lie within its k-th neighbour distance, so
+    # horizontally within d_max + that distance of the foot: a tree over the points up to
+    # `margin` beyond the near ones finds the same neighbours whenever every k-th
+    # neighbour distance is within the margin (checked; else the whole cloud's tree).
+    margin = 0.25
+    cand = np.flatnonzero(d <= float(d[near].max()) + margin)
+    dist, nb = cKDTree(points[cand]).query(points[near], k=k)
+    if cand.size >= k and float(dist[:, -1].max()) <= margin:
+        nb = cand[nb]
+    else:
+        _, nb = cKDTree(points).query(points[near], k=k)
+    x = points[nb]
+    x = x - x.mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(x.transpose(0, 2, 1) @ x)  # batched matmul: ~5x einsum's speed
     level = np.abs(vecs[:, :, 0] @ up) >= np.cos(np.radians(max_tilt_deg))
     if level.sum() < min_points:
         return None

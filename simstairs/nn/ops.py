@@ -736,3 +736,68 @@ def normals_and_tree(points: np.ndarray, k: int = 16, workers: int = -1):
     _, idx = tree.query(pts, k=k, workers=workers)
     nrm = _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64))
     return nrm.astype(np.float32), tree
+
+
+def normals_and_tree_beside(points: np.ndarray, work, k: int = 16, chunk: int = 256):
+    """(work(), normals, tree): `normals_and_tree(points, k)`'s result, computed while the
+    calling thread runs `work()` (e.g. compute_indices): a second thread builds the KD-tree
+    and queries the neighbours of chunks of points from the front; when work() returns,
+    the calling thread takes chunks from the back until they meet, then the PCA. numba and
+    cKDTree release the GIL, so on 2 cores the two overlap, whatever their relative cost;
+    every point's neighbours are the same query, so the result is normals_and_tree's.
+    k = 0: the tree only (normals None). Errors in the second thread are raised here."""
+    import threading
+
+    from scipy.spatial import cKDTree
+
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    n = pts.shape[0]
+    if n == 0:
+        return work(), np.zeros((0, 3), dtype=np.float32), None
+    k = 0 if k == 0 else max(1, min(k, n))
+    idx = np.empty((n, max(k, 1)), dtype=np.int64)
+    span = [0, n if k else 0]  # points [span[0], span[1]) not yet taken
+    lock = threading.Lock()
+    ready = threading.Event()
+    box: dict[str, Any] = {}
+
+    def take(front: bool):
+        with lock:
+            lo, hi = span
+            if lo >= hi:
+                return None
+            if front:
+                span[0] = min(lo + chunk, hi)
+                return lo, span[0]
+            span[1] = max(hi - chunk, lo)
+            return span[1], hi
+
+    def run(front: bool) -> None:
+        tree = box["tree"]
+        while (s := take(front)) is not None:
+            idx[s[0]:s[1]] = tree.query(pts[s[0]:s[1]], k=k)[1].reshape(-1, k)
+
+    def second() -> None:
+        try:
+            box["tree"] = cKDTree(pts)
+            ready.set()
+            run(True)
+        except BaseException as e:  # re-raised in the calling thread
+            box["err"] = e
+        finally:
+            ready.set()
+
+    th = threading.Thread(target=second, daemon=True)
+    th.start()
+    try:
+        out = work()
+    finally:
+        ready.wait()
+        if "tree" in box and "err" not in box:
+            run(False)
+        th.join()
+    if "err" in box:
+        raise box["err"]
+    if k == 0:
+        return out, None, box["tree"]
+    return out, _pca_normals(pts, idx).astype(np.float32), box["tree"]

@@ -25,7 +25,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import tempfile
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,7 +35,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
-    normals_and_tree, range_select, voxel_select
+    normals_and_tree_beside, range_select, voxel_select
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
@@ -401,29 +400,6 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
     return sel, compute_indices(pts[sel], cfg)
 
 
-def _in_thread(fn, *args):
-    """Start fn(*args) in a new thread; returns a function that joins it and returns its
-    result (or raises its exception). A plain thread per call: fork-safe, ~0.1 ms."""
-    box: dict[str, Any] = {}
-
-    def work():
-        try:
-            box["out"] = fn(*args)
-        except BaseException as e:  # re-raised in the caller's thread
-            box["err"] = e
-
-    th = threading.Thread(target=work, daemon=True)
-    th.start()
-
-    def join():
-        th.join()
-        if "err" in box:
-            raise box["err"]
-        return box["out"]
-
-    return join
-
-
 def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
                    device: str | torch.device = "cpu", rng: np.random.Generator | None = None,
                    normals: np.ndarray | None = None, up: np.ndarray | None = None,
@@ -439,9 +415,8 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     cfg defaults to the model's; rng to default_rng(0) (a deterministic subset).
 
     The normals and the KD-tree of the selected points (which the label transfer reuses)
-    are computed in a second thread while this one computes the net's indices: both are
-    numba / scipy code that releases the GIL, so on 2 cores they overlap (the same result
-    as one after the other)."""
+    are computed beside the net's indices (`ops.normals_and_tree_beside`, two threads; the
+    same result as one after the other)."""
     cfg = cfg if cfg is not None else model.cfg
     rng = rng if rng is not None else np.random.default_rng(0)
     pts = _checked_points(points)
@@ -451,9 +426,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     sel = _input_indices(pts, cfg, rng)
     xyz = np.ascontiguousarray(pts[sel])
     k = 16 if cfg.use_normals and normals is None else 0  # 0: the tree only
-    knn = _in_thread(normals_and_tree, xyz, k, 1)  # one query thread: this one is busy
-    ci = compute_indices(xyz, cfg)
-    nrm_sel, tree = knn()
+    ci, nrm_sel, tree = normals_and_tree_beside(xyz, lambda: compute_indices(xyz, cfg), k)
     feats = None
     if cfg.use_normals:
         nrm = nrm_sel if k else np.asarray(normals, np.float32)[sel]
