@@ -150,6 +150,41 @@ def test_stand_height_needs_level_ground():
     assert stand_height(risers_only, up) is None
 
 
+def _stand_height_full_tree(points, up, frac=0.05, k=10, max_tilt_deg=20.0, min_points=30):
+    """stand_height as written before its KD-tree was restricted to the points near the
+    foot: the reference the restricted search must equal."""
+    from scipy.spatial import cKDTree
+
+    h = points @ up
+    d = np.linalg.norm(points - np.outer(h, up), axis=1)
+    m = max(min_points, int(frac * len(points)))
+    near = np.argpartition(d, m - 1)[:m]
+    _, nb = cKDTree(points).query(points[near], k=k)
+    x = points[nb] - points[nb].mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))
+    level = np.abs(vecs[:, :, 0] @ up) >= np.cos(np.radians(max_tilt_deg))
+    return None if level.sum() < min_points else float(np.median(h[near][level]))
+
+
+def test_stand_height_restricted_search_equals_the_full_one():
+    rng = np.random.default_rng(21)
+    c = analytic_stair_cloud(noise_m=0.004, rng=rng)
+    up = c.up / np.linalg.norm(c.up)
+    for pts in (c.points, c.points[c.labels == 0]):
+        assert stand_height(pts, up) == _stand_height_full_tree(pts, up)
+    # sparse ground (a 0.5 m grid, heights +-2 cm) that rises beyond 1.6 m from the foot:
+    # the outer near points' neighbours lie beyond the 0.25 m margin, so the whole cloud's
+    # tree is used (the rise tilts their local planes), with the same answer
+    g = np.arange(-5.0, 5.01, 0.5)
+    x, y = (a.ravel() for a in np.meshgrid(g, g))
+    r = np.hypot(x, y)
+    z = rng.uniform(-0.02, 0.02, x.size) + 0.8 * np.clip(r - 1.6, 0.0, None)
+    bowl = np.c_[x, y, z]
+    got = stand_height(bowl, np.array([0.0, 0.0, 1.0]), frac=0.1)
+    assert got is not None and got == _stand_height_full_tree(bowl, np.array([0.0, 0.0, 1.0]),
+                                                              frac=0.1)
+
+
 def test_known_camera_height_finds_the_stand_surface():
     """The floor near the robot's feet out of view, a tread-sized floor patch in front of
     the stair called tread: no level ground is left to estimate the stand height from, so
