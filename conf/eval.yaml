@@ -13,6 +13,8 @@ max_samples: 0
 min_visible_points: 30
 group_by: [approach]
 seed: 0
+repeats: 1                 # seeds seed .. seed+repeats-1, pooled, one row per seed
+passes: 1                  # pointnet2: passes on different point subsets, probabilities averaged
 out: eval
 progress: true
 checkpoint: ""

@@ -15,3 +15,4 @@ out: model.json
 png: ""
 checkpoint: ""
 device: cpu
+passes: 1          # pointnet2: passes on different point subsets, probabilities averaged

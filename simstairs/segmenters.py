@@ -65,9 +65,13 @@ def _load(path: str, device: str):
 
 
 def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
-                  device: str = "cpu") -> Segmenter:
+                  device: str = "cpu", passes: int = 1) -> Segmenter:
     """The segment function called `name`. baseline: BaselineConfig for `baseline`;
-    checkpoint, device: the PointNet++ checkpoint for `pointnet2` (default: the shipped one)."""
+    checkpoint, device: the PointNet++ checkpoint for `pointnet2` (default: the shipped one);
+    passes: its forward passes per cloud on different point subsets, probabilities averaged
+    (`predict_labels`; ignored by the other segmenters)."""
+    if not (isinstance(passes, int) and passes >= 1):
+        raise SegmenterError(f"passes must be an integer >= 1; got {passes!r}")
     if name == "oracle":
         return _oracle
     if name == "oracle_height":
@@ -103,7 +107,7 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
             up_net = None if up is None or mcfg.align_up else np.asarray(up, np.float64)
             with torch.inference_mode():
                 return predict_labels(model, pts, mcfg, device, rng, normals=nrm, up=up_net,
-                                      cam_height_m=cam_height_m)
+                                      cam_height_m=cam_height_m, passes=passes)
 
         return _net
     raise SegmenterError(f"segmenter must be one of {SEGMENTERS}, got {name!r}")

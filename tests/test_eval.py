@@ -74,3 +74,26 @@ def test_sample_height_reaches_the_segmenter(dataset, monkeypatch, height_spy):
     assert seen == [None] * len(true_h)
     with pytest.raises(ValueError, match="height_noise_m"):
         evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=-0.1))
+
+
+def test_repeats_pool_the_seeds_and_show_each(dataset):
+    base = dict(dataset=[str(dataset)], segmenter="oracle_height", progress=False)
+    one = evaluate(EvalConfig(**base))
+    two = evaluate(EvalConfig(**base, repeats=2, seed=0))
+    name = dataset.name
+    assert len(two["frames"]) == 2 * len(one["frames"])
+    assert sorted({f["seed"] for f in two["frames"]}) == [0, 1]
+    def scores(group):  # all but the timings
+        return {k: v for k, v in group.items() if not k.startswith("TC_")}
+
+    # seed 0's row is the single run; the pooled row holds both seeds' frames
+    assert scores(two["groups"][f"{name} / seed=0"]) == scores(one["groups"][name])
+    assert two["groups"]["overall"]["num_frames"] == 2 * one["groups"]["overall"]["num_frames"]
+    seed1 = evaluate(EvalConfig(**base, seed=1))
+    assert scores(two["groups"][f"{name} / seed=1"]) == scores(seed1["groups"][name])
+    # the IMU error differs between the seeds (its own stream per seed)
+    assert [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 0] != \
+        [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 1]
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="repeats"):
+            evaluate(EvalConfig(**base, repeats=bad))

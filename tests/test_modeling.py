@@ -737,3 +737,32 @@ def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
     assert abs(on.step_depth_m - GOING) < 0.005 < abs(off.step_depth_m - GOING)
     with pytest.raises(ValueError, match="forward_max_dev_deg must be in"):
         ModelingConfig(forward_max_dev_deg=-1)
+
+
+def test_nosing_edge_depth_checked_against_the_centres():
+    # Two treads; tread 2 also holds a strip of clutter 1.2 m nearer the robot at its
+    # height (4 % of its points): its 2nd-percentile edge moves 1.2 m and the one pair
+    # reads -0.9 m. The check gives that pair the centres' depth (tread 2's centre moves
+    # by ~5 cm).
+    from simstairs.modeling.params import nosing_depths
+
+    c = analytic_stair_cloud(approach="ascending", num_steps=2)
+    rng = np.random.default_rng(3)
+    t2 = c.points[c.labels == 2]
+    strip = t2[rng.choice(len(t2), 60)] - 1.2 * c.R_true[2] + rng.normal(0, 0.003, (60, 3))
+    pts = np.concatenate([c.points, strip])
+    lab = np.concatenate([c.labels, np.full(60, 2, np.int16)])
+    cfg = {"grow_treads": False, "complete_treads": False}
+    off = model_stairs(pts, lab, cfg={**cfg, "edge_check_frac": 0.0})
+    on = model_stairs(pts, lab, cfg=cfg)
+    assert off.step_depth_m < -0.5
+    assert abs(on.step_depth_m - GOING) < 0.06
+    assert abs(model_stairs(c.points, c.labels, cfg=cfg).step_depth_m - GOING) < 1e-6
+    # the unit: only the pairs off by more than the fraction of the larger depth are replaced
+    inl = [np.c_[np.zeros(3), np.zeros(3), z + np.array([0.0, 0.1, 0.2])]
+           for z in (0.0, 0.3, -0.5, 0.9)]
+    d, _ = nosing_depths(inl, np.arange(1, 5), True, 0.0, centres_z=np.array([0.1, 0.4, 0.6, 1.0]),
+                         check_frac=0.3)
+    np.testing.assert_allclose(d, [0.3, 0.2, 0.4])  # 0.3 ~ 0.3 kept; -0.8, 1.4 replaced
+    with pytest.raises(ValueError, match="edge_check_frac"):
+        ModelingConfig(edge_check_frac=-0.1)

@@ -381,6 +381,41 @@ def test_predict_labels_threaded_equals_one_after_the_other():
         ops.normals_and_tree_beside(np.full((10, 3), np.nan), lambda: 1)
 
 
+def test_predict_labels_passes_average_the_subsets_probabilities():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(14)
+    cfg = tiny_cfg(num_steps=1)
+    model = PointNet2Seg(cfg).eval()
+    pts = synthetic_stairs(rng, 3000, jitter=0.005)[0]
+
+    def pass_probs(r):  # one pass as predict_labels runs it, probabilities on all points
+        sel, ci = prepare_inference(pts, cfg, r)
+        with torch.inference_mode():
+            p = torch.softmax(model(torch.from_numpy(pts[sel])[None],
+                                    ops.collate_indices([ci]))[0], -1).numpy()
+        return p[cKDTree(pts[sel]).query(pts, k=1)[1]]
+
+    sel, ci = prepare_inference(pts, cfg, np.random.default_rng(5))
+    with torch.inference_mode():
+        lg = model(torch.from_numpy(pts[sel])[None], ops.collate_indices([ci]))[0]
+    with torch.no_grad():  # a bias that makes about half of the points class 1
+        model.head[-1].bias[1] += float((lg[:, 0] - lg[:, 1]).median())
+    r = np.random.default_rng(5)
+    p1, p2, p3 = pass_probs(r), pass_probs(r), pass_probs(r)
+    want = (p1 + p2 + p3).argmax(1)
+    got = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(5), passes=3)
+    assert 0.05 < want.mean() < 0.95
+    np.testing.assert_array_equal(got, want)
+    # one pass: the argmax of that pass alone (the default)
+    one = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(5))
+    np.testing.assert_array_equal(one, p1.argmax(1))
+    assert (one != got).any()  # the other subsets changed some labels
+    for bad in (0, 2.0):
+        with pytest.raises(ValueError, match="passes"):
+            predict_labels(model, pts, cfg, "cpu", passes=bad)
+
+
 @pytest.mark.parametrize("width,normals", [("lite", True), ("ssg", False)])
 def test_fuse_for_inference_keeps_the_logits(width, normals, tmp_path):
     from simstairs.nn.pointnet2 import fuse_for_inference
@@ -389,7 +424,9 @@ def test_fuse_for_inference_keeps_the_logits(width, normals, tmp_path):
     cfg = tiny_cfg(width=width, use_normals=normals)
     model = PointNet2Seg(cfg)
     gen = torch.Generator().manual_seed(0)
-    with torch.no_grad():  # non-trivial statistics and affine parameters in every BN
+    with torch.no_grad():  # own weights (not the global RNG's), non-trivial BN statistics
+        for prm in model.parameters():
+            prm.copy_(torch.randn(prm.shape, generator=gen) * 0.5)
         for mod in model.modules():
             if isinstance(mod, torch.nn.BatchNorm1d):
                 c = mod.num_features

@@ -394,3 +394,44 @@ def test_minor_extent_ignores_a_few_far_points():
     stray = np.c_[rng.uniform(6, 8, 10), rng.uniform(5, 7, 10)]           # 2 % far away
     assert 0.25 < _minor_extent_2d(tread) < 0.3
     assert 0.25 < _minor_extent_2d(np.concatenate([tread, stray])) < 0.35
+
+
+def test_stray_level_between_treads_is_left_out():
+    # A patch of clutter at half a rise above tread 1, called tread, 1 m beside the flight
+    # and level with tread 4 along it: the level gaps read r/2, r/2, r, r, r, so the rise
+    # read is r/2 and the treads above tread 1 were numbered 3, 5, 7, 9. Left out, the
+    # treads keep their own numbers. Without the check the half-rise numbering also put
+    # the patch 1.35 m from tread 1 per step number, beyond max_run_m, so tread 1 was
+    # dropped as a far end and the patch became step 1.
+    c = analytic_stair_cloud(noise_m=0.002, rng=np.random.default_rng(31))
+    up = c.up / np.linalg.norm(c.up)
+    t1, t4 = c.points[c.labels == 1], c.points[c.labels == 4]
+    lateral = c.R_true[0]
+    patch = t1[:300] + 0.085 * up + 1.0 * lateral + (t4.mean(0) - t1.mean(0)) @ c.R_true[2] \
+        * c.R_true[2]
+    pts = np.concatenate([c.points, patch])
+    mask = np.concatenate([c.labels > 0, np.ones(300, bool)])
+    truth = np.concatenate([c.labels, np.zeros(300, np.int16)])
+    got = order_by_height(pts, mask, c.up)
+    np.testing.assert_array_equal(got, truth)
+    off = order_by_height(pts, mask, c.up, stray_levels=False)
+    n = len(c.labels)
+    assert (off[n:] == 1).all() and not off[:n][c.labels == 1].any()
+    # a true tread beside a missed one (gaps r, r, 2r, r) is not taken for stray
+    keep = c.labels != 4
+    np.testing.assert_array_equal(order_by_height(c.points[keep], c.labels[keep] > 0, c.up),
+                                  c.labels[keep])
+
+
+def test_stray_level_unit():
+    from simstairs.modeling.ordering import _stray_level
+
+    r = 0.17
+    h = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.0]) * r  # a level at half a rise
+    on_flight = np.array([0.0, 0.15, 0.3, 0.6, 0.9, 1.2])
+    assert _stray_level(h, on_flight) == 1  # 3 numbers fewer missing without it
+    h2 = np.array([0.0, 0.5, 1.0, 2.0]) * r  # one missing number less: must be off the flight
+    assert _stray_level(h2, np.array([0.0, 0.15, 0.3, 0.6])) is None
+    assert _stray_level(h2, np.array([0.0, 1.2, 0.3, 0.6])) == 1
+    assert _stray_level(np.array([0.0, 1.0, 2.0, 4.0]) * r, np.array([0.0, 0.3, 0.6, 1.2])) is None
+    assert _stray_level(np.array([0.0, 1.0, 2.0]) * r, np.zeros(3)) is None  # too few levels

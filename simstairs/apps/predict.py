@@ -28,6 +28,8 @@ class PredictConfig:
     #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
     checkpoint: str = ""
     device: str = "cpu"
+    #: pointnet2: forward passes on different point subsets, probabilities averaged
+    passes: int = 1
     #: gravity-up in the cloud's frame, e.g. [-1, 0, 0] for the Kinect v2 sample, [0, 0, 1]
     #: for a z-up map; empty: the sample's own up for our data, else none (camera frame assumed)
     up: list[float] = field(default_factory=list)
@@ -49,12 +51,12 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   modeling: ModelingConfig | None = None, baseline: BaselineConfig | None = None,
                   rng: np.random.Generator | None = None, checkpoint: str = "",
                   device: str = "cpu", camera_frame: bool | None = None,
-                  cam_height_m: float | None = None):
+                  cam_height_m: float | None = None, passes: int = 1):
     """(labels, StairModel, segment seconds) for one cloud. camera_frame: the points are in
     the depth camera's optical frame (`model_stairs`; None: when up is None); cam_height_m:
     the camera's height above the robot's stand surface, None if unknown (segmenters, and
-    the modeling's tread completion)."""
-    seg = get_segmenter(segmenter, baseline, checkpoint, device)
+    the modeling's tread completion); passes: pointnet2's forward passes (`get_segmenter`)."""
+    seg = get_segmenter(segmenter, baseline, checkpoint, device, passes=passes)
     t0 = time.perf_counter()
     pred = seg(points, up=up, labels=labels, rng=rng, cam_height_m=cam_height_m)
     t_seg = time.perf_counter() - t0
@@ -89,7 +91,8 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
                                        modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
                                        checkpoint=cfg.checkpoint, device=cfg.device,
                                        camera_frame=cloud.frame == "camera",
-                                       cam_height_m=cfg.cam_height_m or None)
+                                       cam_height_m=cfg.cam_height_m or None,
+                                       passes=cfg.passes)
     out = model.to_json_dict()
     out["timing_s"] = {**out.get("timing_s", {}), "segment": t_seg,
                        "pipeline": t_seg + (out.get("timing_s", {}).get("total") or 0.0)}

@@ -47,6 +47,14 @@ class EvalConfig:
     #: also group rows by these manifest-like keys (approach, kind, open_risers)
     group_by: list[str] = field(default_factory=lambda: ["approach"])
     seed: int = 0
+    #: evaluate every frame this many times, with seeds seed .. seed + repeats - 1 (each
+    #: seed draws its own segmenter point subset, RANSAC samples, IMU and height errors);
+    #: the table pools them and adds one row per seed, so the spread a single seed hides
+    #: is shown
+    repeats: int = 1
+    #: pointnet2: forward passes per frame on different point subsets, their class
+    #: probabilities averaged (1: one pass, the fastest)
+    passes: int = 1
     out: str = "eval"
     progress: bool = True
     modeling: ModelingConfig = field(default_factory=ModelingConfig)
@@ -78,6 +86,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
         raise ValueError(f"height_noise_m must be a number in [0, 0.05) m; got "
                          f"{cfg.height_noise_m!r}")
 
+    if not (isinstance(cfg.repeats, int) and cfg.repeats >= 1):
+        raise ValueError(f"repeats must be an integer >= 1; got {cfg.repeats!r}")
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
     if bad:
         raise ValueError(f"group_by: unknown key(s) {bad}; known: {list(GROUP_KEYS)}")
@@ -85,7 +95,9 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     from simstairs.segmenters import get_segmenter
 
     # built once: loading a checkpoint is not part of a frame's time
-    segment = get_segmenter(cfg.segmenter, cfg.baseline, cfg.checkpoint, cfg.device)
+    segment = get_segmenter(cfg.segmenter, cfg.baseline, cfg.checkpoint, cfg.device,
+                            passes=cfg.passes)
+    seeds = [cfg.seed + r for r in range(cfg.repeats)]
     frames: list[dict[str, Any]] = []
     for path in cfg.dataset:
         ds = SimDataset(path)
@@ -94,31 +106,38 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
         for i in tqdm(range(n), desc=f"eval {name}", disable=not cfg.progress):
             s = ds[i]
             c = s.cloud
-            rng = np.random.default_rng([cfg.seed, i])
-            # its own stream, so the IMU error does not change the segmenter's or RANSAC's draws
-            up = (tilted_up(c.up_cam, cfg.up_noise_deg, np.random.default_rng([cfg.seed, i, 1]))
-                  if cfg.use_sample_up else None)
-            pts = c.points.astype(np.float64)
-            t0 = time.perf_counter()
-            cam_h = None
-            height = s.meta.get("viewpoint", {}).get("height_m")
-            if cfg.use_sample_height and height is not None:
-                cam_h = float(height) + cfg.height_noise_m * float(
-                    np.random.default_rng([cfg.seed, i, 2]).standard_normal())
-            pred = segment(pts, up=up, labels=c.label, rng=rng, cam_height_m=cam_h)
-            model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng, camera_frame=True,
-                                 cam_height_m=cam_h)
-            tc = time.perf_counter() - t0
-            fe = frame_errors(model, frame_truth(c, cfg.min_visible_points), pred, c.label)
+            truth = frame_truth(c, cfg.min_visible_points)
             spec = s.meta.get("spec", {})
-            frames.append({"dataset": name, "index": i, "approach": c.approach,
-                           "kind": spec.get("kind"), "open_risers": spec.get("open_risers"),
-                           "TC_s": tc, "reason": model.reason, "frame": fe})
+            for seed in seeds:
+                rng = np.random.default_rng([seed, i])
+                # its own stream, so the IMU error does not change the segmenter's or
+                # RANSAC's draws
+                up = (tilted_up(c.up_cam, cfg.up_noise_deg, np.random.default_rng([seed, i, 1]))
+                      if cfg.use_sample_up else None)
+                pts = c.points.astype(np.float64)
+                t0 = time.perf_counter()
+                cam_h = None
+                height = s.meta.get("viewpoint", {}).get("height_m")
+                if cfg.use_sample_height and height is not None:
+                    cam_h = float(height) + cfg.height_noise_m * float(
+                        np.random.default_rng([seed, i, 2]).standard_normal())
+                pred = segment(pts, up=up, labels=c.label, rng=rng, cam_height_m=cam_h)
+                model = model_stairs(pts, pred, up=up, cfg=cfg.modeling, rng=rng,
+                                     camera_frame=True, cam_height_m=cam_h)
+                tc = time.perf_counter() - t0
+                fe = frame_errors(model, truth, pred, c.label)
+                frames.append({"dataset": name, "index": i, "seed": seed,
+                               "approach": c.approach, "kind": spec.get("kind"),
+                               "open_risers": spec.get("open_risers"), "TC_s": tc,
+                               "reason": model.reason, "frame": fe})
     groups: dict[str, list[dict]] = {}
     for f in frames:
         groups.setdefault(f"{f['dataset']}", []).append(f)
         for key in cfg.group_by:
             groups.setdefault(f"{f['dataset']} / {key}={f[key]}", []).append(f)
+    if len(seeds) > 1:
+        for f in frames:
+            groups.setdefault(f"{f['dataset']} / seed={f['seed']}", []).append(f)
     groups["overall"] = frames
     table = {g: aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs])
              for g, fs in groups.items()}

@@ -155,6 +155,12 @@ class ModelingConfig:
         from the centres (a tread's height does not depend on what part of it is seen).
       edge_percentile: percentile (0-50) of the along-axis coordinate that marks a nosing;
         a few percent is robust to single stray points while staying on the edge.
+      edge_check_frac: with "edges", a pair whose edge depth differs from its centre depth
+        by more than this fraction of the larger of the two takes the centre depth
+        (`nosing_depths`: a tread labelled into clutter beyond its nosing moves its edge by
+        up to metres); 0 turns the check off. Over 8 point-subset draws of the shipped net
+        on the seed-200 / seed-300 d455 sets: DE 25.8 / 19.5 mm (off), 24.8 / 15.8
+        ("centers"), 24.2 / 14.0 (0.3).
       aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
         values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
         corrected centre coordinate against step index, i.e. all pairs at once).
@@ -202,6 +208,7 @@ class ModelingConfig:
     aggregate: str = "median"
     depth_from: str = "edges"
     edge_percentile: float = 2.0
+    edge_check_frac: float = 0.3
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -262,7 +269,7 @@ def validate_config(cfg: ModelingConfig) -> None:
     non_negative = ("riser_lateral_margin_m", "grow_forward_margin_m", "grow_min_extension_m",
                     "complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
                     "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
-                    "complete_front_frac")
+                    "complete_front_frac", "edge_check_frac")
     for name in non_negative:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):

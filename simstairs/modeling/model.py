@@ -499,7 +499,8 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     direction = "up" if h > 0 else "down" if h < 0 else "unknown"
     if cfg.depth_from == "edges":
         d_pairs, d = nosing_depths([ip @ R.T for ip in inlier_pts], indices, h >= 0,
-                                   cfg.edge_percentile, cfg.aggregate)
+                                   cfg.edge_percentile, cfg.aggregate, corrected[:, 2],
+                                   cfg.edge_check_frac)
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0

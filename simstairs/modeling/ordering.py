@@ -283,6 +283,42 @@ def _numbers(level_h: np.ndarray) -> np.ndarray:
     return np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
 
 
+def _stray_level(level_h: np.ndarray, level_s: np.ndarray, tol: float = 0.25,
+                 factor: float = 1.6, flight_tol: float = 0.5) -> int | None:
+    """Index of an interior level that splits a rise (a clutter patch at an in-between
+    height), or None. level_h (K,) heights, level_s (K,) positions along the going axis,
+    m, of the levels in step order, K >= 4. A stray level makes the gaps beside it
+    fractions of the rise, so `_rise` settles on a fraction of it and the treads above are
+    numbered 2 apart (a depth error of a whole going per tread). The level is a candidate
+    when without it `_rise` is at least `factor` times larger and explains every remaining
+    gap within `tol` of a whole multiple (the best fit of several). Heights alone cannot
+    tell it from a true tread next to a missed one (gaps r, r, 2r read as 2r, 2r without
+    the second level), so it is stray only when it lies off the flight: more than
+    `flight_tol` goings along the going axis from where the line through the other levels'
+    positions against their step numbers puts it."""
+    if level_h.size < 4:
+        return None
+    r = _rise(np.abs(np.diff(level_h)))
+    best, best_err = None, np.inf
+    for j in range(1, level_h.size - 1):
+        gaps = np.abs(np.diff(np.delete(level_h, j)))
+        r2 = _rise(gaps)
+        q = gaps / r2
+        err = float(np.max(np.abs(q - np.rint(q))))
+        if r2 >= factor * r and err <= tol and np.all(np.rint(q) >= 1) and err < best_err:
+            best, best_err = j, err
+    if best is None:
+        return None
+    n = _numbers(level_h)
+    # with it, the flight has this many more numbers no level holds (missed treads)
+    n2 = _numbers(np.delete(level_h, best))
+    extra_missing = (n[-1] - n[0] + 1 - n.size) - (n2[-1] - n2[0] + 1 - n2.size)
+    others = np.delete(np.arange(level_h.size), best)
+    going, s0 = np.polyfit(n[others], level_s[others], 1)
+    off = abs(level_s[best] - (s0 + going * n[best]))
+    return best if off > flight_tol * abs(going) or extra_missing >= 2 else None
+
+
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
@@ -291,7 +327,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
                     cam_height_tol_m: float = 0.08, level_cell_m: float = 0.1,
-                    flight_tol: float = 0.5, ahead_only: bool = True) -> np.ndarray:
+                    flight_tol: float = 0.5, ahead_only: bool = True,
+                    stray_levels: bool = True) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -352,7 +389,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels, so a missed tread or a mid landing uses up a number, as the
-       truth labels do.
+       truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
+       that splits a rise is left out (`_stray_level`: without it the rise read is >= 1.6x
+       larger and fits every gap, and it lies off the flight or leaves 2 or more numbers
+       unheld): a clutter patch at an in-between height had halved the rise and numbered
+       the treads 2 apart (the shipped net over 8 point-subset draws, seed-200 d455 set:
+       DE 28.0 -> 25.8 mm, HE 7.6 -> 6.4; the seed-300 set unchanged).
     4. The first or last level is dropped when its horizontal centre distance to its
        neighbour per number exceeds `max_run_m` (0 turns this off): no stair has such
        a run (goings <= 0.4 m; a mid landing, <= 1.6 m deep in the generator, uses up a
@@ -468,6 +510,11 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         if len(pieces) <= 1:
             return _one_or_none(labels, idx, pieces)
     order = np.arange(len(pieces)) if ascending else np.arange(len(pieces))[::-1]
+    if stray_levels and a is not None and len(pieces) >= 4:
+        s_lev = np.array([np.median(xy[p] @ a) for p in pieces])
+        j = _stray_level(level_h[order], s_lev[order], flight_tol=flight_tol)
+        if j is not None:
+            order = np.delete(order, j)
     numbers = _numbers(level_h[order])
     if max_run_m > 0:
         cxy = np.array([np.median(xy[pieces[j]], axis=0) for j in order])

@@ -400,10 +400,25 @@ def prepare_inference(points: np.ndarray, cfg: PointNet2Config,
     return sel, compute_indices(pts[sel], cfg)
 
 
+def _to_all_points(values: np.ndarray, sel: np.ndarray, tree, pts: np.ndarray,
+                   input_points: int) -> np.ndarray:
+    """Per-point values (N, ...) from per-selected-point values (len(sel), ...): a selected
+    point keeps its own, every other point takes its nearest selected point's (tree: the
+    KD-tree of pts[sel])."""
+    out = np.empty((pts.shape[0],) + values.shape[1:], dtype=values.dtype)
+    out[sel] = values
+    if pts.shape[0] > input_points:
+        rest = np.ones(pts.shape[0], dtype=bool)
+        rest[sel] = False
+        _, nn_idx = tree.query(pts[rest].astype(np.float64), k=1, workers=-1)
+        out[rest] = values[nn_idx]
+    return out
+
+
 def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config | None = None,
                    device: str | torch.device = "cpu", rng: np.random.Generator | None = None,
                    normals: np.ndarray | None = None, up: np.ndarray | None = None,
-                   cam_height_m: float | None = None) -> np.ndarray:
+                   cam_height_m: float | None = None, passes: int = 1) -> np.ndarray:
     """(N,) int16 predicted labels (0 non-step, k step order) of every point of a raw cloud
     (N, 3) camera-frame metres: the net runs on `prepare_inference`'s points, the argmax
     labels go back to all N points by their nearest selected point (scipy cKDTree).
@@ -413,40 +428,51 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     frame; default (0, -1, 0), which is exact for align_up nets fed aligned points) and
     `cam_height_m` (the camera's height above the robot's stand surface, if known).
     cfg defaults to the model's; rng to default_rng(0) (a deterministic subset).
+    passes > 1: the net runs on that many point subsets (drawn one after the other from
+    rng), each point's class probabilities (softmax, sent to all points as above) are
+    averaged, the label is their argmax: less dependence on which points one subset
+    happened to hold, at one more forward pass each.
 
     The normals and the KD-tree of the selected points (which the label transfer reuses)
     are computed beside the net's indices (`ops.normals_and_tree_beside`, two threads; the
     same result as one after the other)."""
     cfg = cfg if cfg is not None else model.cfg
     rng = rng if rng is not None else np.random.default_rng(0)
+    if not (isinstance(passes, int) and passes >= 1):
+        raise ValueError(f"passes must be an integer >= 1; got {passes!r}")
     pts = _checked_points(points)
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.int16)
     dev = resolve_device(device) if isinstance(device, str) else device
-    sel = _input_indices(pts, cfg, rng)
-    xyz = np.ascontiguousarray(pts[sel])
-    k = 16 if cfg.use_normals and normals is None else 0  # 0: the tree only
-    ci, nrm_sel, tree = normals_and_tree_beside(xyz, lambda: compute_indices(xyz, cfg), k)
-    feats = None
-    if cfg.use_normals:
-        nrm = nrm_sel if k else np.asarray(normals, np.float32)[sel]
-        feats = torch.from_numpy(np.ascontiguousarray(nrm))[None].to(dev)
-    bi = collate_indices([ci]).to(dev)
     was_training = model.training
     model.eval()
+    prob = None
     try:
-        with torch.inference_mode():
-            logits = model(torch.from_numpy(xyz)[None].to(dev), bi, feats)
-            lab_sel = logits[0].argmax(dim=-1).to(torch.int16).cpu().numpy()
+        for _ in range(passes):
+            sel = _input_indices(pts, cfg, rng)
+            xyz = np.ascontiguousarray(pts[sel])
+            k = 16 if cfg.use_normals and normals is None else 0  # 0: the tree only
+            ci, nrm_sel, tree = normals_and_tree_beside(xyz, lambda: compute_indices(xyz, cfg), k)
+            feats = None
+            if cfg.use_normals:
+                nrm = nrm_sel if k else np.asarray(normals, np.float32)[sel]
+                feats = torch.from_numpy(np.ascontiguousarray(nrm))[None].to(dev)
+            with torch.inference_mode():
+                logits = model(torch.from_numpy(xyz)[None].to(dev), collate_indices([ci]).to(dev),
+                               feats)[0]
+                if passes == 1:
+                    lab_sel = logits.argmax(dim=-1).to(torch.int16).cpu().numpy()
+                else:
+                    p_sel = torch.softmax(logits, dim=-1).cpu().numpy()
+            if passes == 1:
+                out = _to_all_points(lab_sel, sel, tree, pts, cfg.input_points)
+            else:
+                p_all = _to_all_points(p_sel, sel, tree, pts, cfg.input_points)
+                prob = p_all if prob is None else prob + p_all
     finally:
         model.train(was_training)
-    out = np.empty(pts.shape[0], dtype=np.int16)
-    out[sel] = lab_sel
-    if pts.shape[0] > cfg.input_points:  # the others: their nearest selected point's label
-        rest = np.ones(pts.shape[0], dtype=bool)
-        rest[sel] = False
-        _, nn_idx = tree.query(pts[rest].astype(np.float64), k=1, workers=-1)
-        out[rest] = lab_sel[nn_idx]
+    if passes > 1:
+        out = prob.argmax(axis=1).astype(np.int16)
     if cfg.order == "height":
         from simstairs.modeling.ordering import order_by_height
 
