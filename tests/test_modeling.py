@@ -766,3 +766,28 @@ def test_nosing_edge_depth_checked_against_the_centres():
     np.testing.assert_allclose(d, [0.3, 0.2, 0.4])  # 0.3 ~ 0.3 kept; -0.8, 1.4 replaced
     with pytest.raises(ValueError, match="edge_check_frac"):
         ModelingConfig(edge_check_frac=-0.1)
+
+
+def test_two_disagreeing_depth_pairs_the_better_supported_decides():
+    # Three treads; tread 3 (the far one) is labelled only over 200 of its points, moved
+    # 0.8 m further (a patch of clutter beyond the flight at its height): its pair reads
+    # ~1.1 m, the mean of the two pairs ~0.7. The pair of treads 1 and 2 (more inliers in
+    # its weaker tread) gives the going.
+    c = analytic_stair_cloud(approach="ascending", num_steps=3)
+    t3 = np.flatnonzero(c.labels == 3)
+    moved = c.points.copy()
+    moved[t3[:200]] += 0.8 * c.R_true[2]
+    keep = (c.labels != 3) | np.isin(np.arange(len(c.labels)), t3[:200])
+    pts, lab = moved[keep], c.labels[keep]
+    cfg = {"grow_treads": False, "complete_treads": False, "depth_from": "centers"}
+    off = model_stairs(pts, lab, cfg={**cfg, "pair_check_frac": 0.0})
+    on = model_stairs(pts, lab, cfg=cfg)
+    assert abs(off.step_depth_m - GOING) > 0.3
+    assert abs(on.step_depth_m - GOING) < 1e-6
+    assert any("disagree" in n for n in on.notes)
+    # agreeing pairs (the clean stair) keep their median
+    clean = model_stairs(c.points, c.labels, cfg=cfg)
+    assert abs(clean.step_depth_m - GOING) < 1e-6
+    assert not any("disagree" in n for n in clean.notes)
+    with pytest.raises(ValueError, match="pair_check_frac"):
+        ModelingConfig(pair_check_frac=-1)

@@ -435,3 +435,23 @@ def test_stray_level_unit():
     assert _stray_level(h2, np.array([0.0, 1.2, 0.3, 0.6])) == 1
     assert _stray_level(np.array([0.0, 1.0, 2.0, 4.0]) * r, np.array([0.0, 0.3, 0.6, 1.2])) is None
     assert _stray_level(np.array([0.0, 1.0, 2.0]) * r, np.zeros(3)) is None  # too few levels
+
+
+def test_rise_is_never_under_the_minimum():
+    from simstairs.modeling.ordering import _numbers, _rise
+
+    # a far flight whose levels noise split: near gaps the rise (0.13), far ones ~0.09.
+    # A third of the rise explained them all, so the treads were numbered 3 apart; with
+    # candidates under 8 cm refused, none explains 75 % of the gaps and the one that
+    # explains the most (0.104, 9 of 13) numbers every level one on from the last
+    gaps = np.array([0.143, 0.131, 0.127, 0.13, 0.151, 0.093, 0.104, 0.082, 0.088, 0.095,
+                     0.097, 0.098, 0.07])
+    assert _rise(gaps, min_rise_m=0.0) < 0.05
+    assert _rise(gaps) == 0.104
+    h = np.concatenate([[0.0], np.cumsum(gaps)])
+    np.testing.assert_array_equal(_numbers(h), np.arange(1, 15))
+    # a regular flight with one missed tread: the rise and the skipped number as before
+    assert _rise(np.array([0.17, 0.34, 0.17])) == 0.17
+    np.testing.assert_array_equal(_numbers(np.array([0.0, 0.17, 0.51, 0.68])), [1, 2, 4, 5])
+    # all gaps under the minimum (not a stair): their median
+    assert _rise(np.array([0.03, 0.05, 0.04])) == 0.04

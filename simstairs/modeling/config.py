@@ -161,6 +161,12 @@ class ModelingConfig:
         up to metres); 0 turns the check off. Over 8 point-subset draws of the shipped net
         on the seed-200 / seed-300 d455 sets: DE 25.8 / 19.5 mm (off), 24.8 / 15.8
         ("centers"), 24.2 / 14.0 (0.3).
+      pair_check_frac: with `aggregate` "median" and exactly two pairs (three treads),
+        whose median is their mean: when the two pairs' depths differ by more than this
+        fraction of the larger, the depth is the pair's whose weaker tread has more RANSAC
+        inliers (one bad tread, e.g. a far one labelled into clutter, had moved the mean by
+        half its error); 0 turns this off. Same 8 draws: DE 23.2 / 14.0 (off), 21.4 / 13.9
+        (0.5), 21.9 / 15.5 (0.25).
       aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
         values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
         corrected centre coordinate against step index, i.e. all pairs at once).
@@ -209,6 +215,7 @@ class ModelingConfig:
     depth_from: str = "edges"
     edge_percentile: float = 2.0
     edge_check_frac: float = 0.3
+    pair_check_frac: float = 0.5
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -269,7 +276,7 @@ def validate_config(cfg: ModelingConfig) -> None:
     non_negative = ("riser_lateral_margin_m", "grow_forward_margin_m", "grow_min_extension_m",
                     "complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
                     "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
-                    "complete_front_frac", "edge_check_frac")
+                    "complete_front_frac", "edge_check_frac", "pair_check_frac")
     for name in non_negative:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):

@@ -501,6 +501,16 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         d_pairs, d = nosing_depths([ip @ R.T for ip in inlier_pts], indices, h >= 0,
                                    cfg.edge_percentile, cfg.aggregate, corrected[:, 2],
                                    cfg.edge_check_frac)
+    if cfg.aggregate == "median" and len(d_pairs) == 2 and cfg.pair_check_frac > 0:
+        # two pairs: their median is their mean, one bad tread moves it by half its error;
+        # when they disagree, the pair of the better-supported treads (more inliers in the
+        # weaker of its two) decides
+        a, b = (float(v) for v in d_pairs)
+        if abs(a - b) > cfg.pair_check_frac * max(abs(a), abs(b)):
+            n_in = [p.fit.num_inliers for p in pieces]
+            d = a if min(n_in[0], n_in[1]) >= min(n_in[1], n_in[2]) else b
+            notes.append(f"depth pairs {a:.3f} and {b:.3f} m disagree: the better-supported "
+                         f"pair's {d:.3f} m is used")
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0

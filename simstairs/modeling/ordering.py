@@ -231,17 +231,31 @@ def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int 
     return float(np.median(h[near][level]))
 
 
-def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75) -> float:
+MIN_RISE_M = 0.08  # no stair rises less (building codes and the generator: >= 0.10 m)
+
+
+def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75,
+          min_rise_m: float = MIN_RISE_M) -> float:
     """The rise that explains consecutive level gaps (m) as whole multiples: the largest
     candidate (each gap and its half) that puts at least `share` of the gaps within `tol`
     of a multiple >= 1. A missed tread or a landing doubles a gap, which a median of two
-    gaps cannot tell; a stray level splitting a rise leaves a minority of half gaps."""
-    for r in sorted(set(gaps.tolist()) | set((gaps / 2).tolist()), reverse=True):
+    gaps cannot tell; a stray level splitting a rise leaves a minority of half gaps.
+    Candidates under `min_rise_m` are not rises (levels split by noise on a far flight
+    left a third of the rise explaining every gap, and the treads numbered 3 apart); when
+    no candidate at or above it reaches the share, the one that explains the most gaps
+    (the larger of equals). Gaps all under min_rise_m: their median."""
+    cands = sorted(set(gaps.tolist()) | set((gaps / 2).tolist()), reverse=True)
+    best, best_share = None, -1.0
+    for r in cands:
+        if r < min_rise_m:
+            break
         q = gaps / r
-        fits = (np.abs(q - np.rint(q)) <= tol) & (np.rint(q) >= 1)
-        if fits.mean() >= share:
+        fits = float(((np.abs(q - np.rint(q)) <= tol) & (np.rint(q) >= 1)).mean())
+        if fits >= share:
             return float(r)
-    return float(np.median(gaps))
+        if fits > best_share:
+            best, best_share = r, fits
+    return float(best) if best is not None else float(np.median(gaps))
 
 
 def _level_share(h_all: np.ndarray, h_level: np.ndarray, hm: float,
@@ -388,8 +402,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        FN 12 -> 19, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
-       consecutive levels, so a missed tread or a mid landing uses up a number, as the
-       truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
+       consecutive levels (never under `MIN_RISE_M`, 8 cm), so a missed tread or a mid
+       landing uses up a number, as the truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
        that splits a rise is left out (`_stray_level`: without it the rise read is >= 1.6x
        larger and fits every gap, and it lies off the flight or leaves 2 or more numbers
        unheld): a clutter patch at an in-between height had halved the rise and numbered
