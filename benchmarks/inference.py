@@ -54,8 +54,8 @@ def _stages(clouds, checkpoint: str) -> tuple[dict[str, list[float]], list[float
     from simstairs.modeling.ordering import order_by_height
     from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, \
         normals_and_tree_beside
-    from simstairs.nn.pointnet2 import _input_indices, fuse_for_inference, load_checkpoint, \
-        up_alignment
+    from simstairs.nn.pointnet2 import _input_indices, _to_all_points, fuse_for_inference, \
+        load_checkpoint, up_alignment
 
     model, cfg, _ = load_checkpoint(checkpoint)
     model.eval()
@@ -78,11 +78,7 @@ def _stages(clouds, checkpoint: str) -> tuple[dict[str, list[float]], list[float
             lab = fused(torch.from_numpy(xyz)[None], collate_indices([ci]), feats)[0]
             lab = lab.argmax(-1).numpy()
         t.append(time.perf_counter())
-        full = np.empty(len(pts), dtype=lab.dtype)
-        full[sel] = lab
-        rest = np.ones(len(pts), dtype=bool)
-        rest[sel] = False
-        full[rest] = lab[tree.query(pts[rest].astype(np.float64), k=1, workers=-1)[1]]
+        full = _to_all_points(lab, sel, tree, pts, cfg.input_points)
         t.append(time.perf_counter())
         if cfg.order == "height":
             order_by_height(pts, full > 0)

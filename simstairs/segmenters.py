@@ -22,6 +22,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from simstairs.validation import count_at_least_one
+
 SEGMENTERS = ("oracle", "oracle_height", "baseline", "pointnet2")
 #: the checkpoint shipped with the repository (see README: regenerating it is one command)
 SHIPPED_CHECKPOINT = "checkpoints/pointnet2_small.pt"
@@ -70,8 +72,13 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     checkpoint, device: the PointNet++ checkpoint for `pointnet2` (default: the shipped one);
     passes: its forward passes per cloud on different point subsets, probabilities averaged
     (`predict_labels`; ignored by the other segmenters)."""
-    if not (isinstance(passes, int) and passes >= 1):
-        raise SegmenterError(f"passes must be an integer >= 1; got {passes!r}")
+    try:
+        count_at_least_one(passes, "passes")
+    except ValueError as e:
+        raise SegmenterError(str(e)) from None
+    if passes > 1 and name != "pointnet2":
+        raise SegmenterError(f"passes={passes}: only segmenter=pointnet2 runs several "
+                             f"passes, not {name!r}")
     if name == "oracle":
         return _oracle
     if name == "oracle_height":

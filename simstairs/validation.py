@@ -27,6 +27,13 @@ def unit_vector(v: Any, name: str = "up") -> np.ndarray | None:
     return u / norm
 
 
+def count_at_least_one(value: Any, name: str) -> int:
+    """`value` as an int >= 1 (not a bool); ValueError naming `name` otherwise."""
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
+    return value
+
+
 def coerce_config(schema: type[T], cfg: Any, validate: Callable[[T], None]) -> T:
     """Accept a `schema` instance (re-validated: plain dataclasses can be mutated), None
     (defaults) or any mapping such as an OmegaConf DictConfig (unknown keys are errors)."""

@@ -94,6 +94,6 @@ def test_repeats_pool_the_seeds_and_show_each(dataset):
     # the IMU error differs between the seeds (its own stream per seed)
     assert [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 0] != \
         [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 1]
-    for bad in (0, -1, 1.5):
+    for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="repeats"):
             evaluate(EvalConfig(**base, repeats=bad))

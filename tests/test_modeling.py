@@ -764,8 +764,9 @@ def test_nosing_edge_depth_checked_against_the_centres():
     d, _ = nosing_depths(inl, np.arange(1, 5), True, 0.0, centres_z=np.array([0.1, 0.4, 0.6, 1.0]),
                          check_frac=0.3)
     np.testing.assert_allclose(d, [0.3, 0.2, 0.4])  # 0.3 ~ 0.3 kept; -0.8, 1.4 replaced
-    with pytest.raises(ValueError, match="edge_check_frac"):
-        ModelingConfig(edge_check_frac=-0.1)
+    for bad in (-0.1, 1.5, True):
+        with pytest.raises(ValueError, match="edge_check_frac"):
+            ModelingConfig(edge_check_frac=bad)
 
 
 def test_two_disagreeing_depth_pairs_the_better_supported_decides():
@@ -789,5 +790,6 @@ def test_two_disagreeing_depth_pairs_the_better_supported_decides():
     clean = model_stairs(c.points, c.labels, cfg=cfg)
     assert abs(clean.step_depth_m - GOING) < 1e-6
     assert not any("disagree" in n for n in clean.notes)
-    with pytest.raises(ValueError, match="pair_check_frac"):
-        ModelingConfig(pair_check_frac=-1)
+    for bad in (-1, 2.0):
+        with pytest.raises(ValueError, match="pair_check_frac"):
+            ModelingConfig(pair_check_frac=bad)

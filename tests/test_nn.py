@@ -371,6 +371,7 @@ def test_predict_labels_threaded_equals_one_after_the_other():
         assert done == "done" and tree.n == len(xyz)
         np.testing.assert_array_equal(nrm, ops.estimate_normals(xyz))
     assert ops.normals_and_tree_beside(xyz, lambda: 1, 0)[1] is None  # the tree only
+    assert ops.normals_and_tree_beside(np.zeros((0, 3)), lambda: 1, 0)[1:] == (None, None)
 
     def boom():
         raise RuntimeError("work failed")
@@ -411,9 +412,15 @@ def test_predict_labels_passes_average_the_subsets_probabilities():
     one = predict_labels(model, pts, cfg, "cpu", np.random.default_rng(5))
     np.testing.assert_array_equal(one, p1.argmax(1))
     assert (one != got).any()  # the other subsets changed some labels
-    for bad in (0, 2.0):
+    for bad in (0, 2.0, True):
         with pytest.raises(ValueError, match="passes"):
             predict_labels(model, pts, cfg, "cpu", passes=bad)
+    from simstairs.segmenters import SegmenterError, get_segmenter
+
+    with pytest.raises(SegmenterError, match="only segmenter=pointnet2"):
+        get_segmenter("oracle", passes=2)
+    with pytest.raises(SegmenterError, match="passes"):
+        get_segmenter("pointnet2", passes=0)
 
 
 @pytest.mark.parametrize("width,normals", [("lite", True), ("ssg", False)])
@@ -448,6 +455,9 @@ def test_fuse_for_inference_keeps_the_logits(width, normals, tmp_path):
     np.testing.assert_allclose(got.numpy(), want.numpy(), atol=1e-4 * scale)
     with pytest.raises(ValueError, match="fuse_for_inference"):
         save_checkpoint(tmp_path / "f.pt", fused, cfg)
+    # the folded layers keep the model's dtype (and device)
+    f64 = fuse_for_inference(model.double())
+    assert all(p.dtype == torch.float64 for p in f64.parameters())
 
 
 def test_predict_labels_height_order_renumbers_the_nets_treads():

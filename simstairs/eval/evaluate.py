@@ -18,6 +18,7 @@ from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig
+from simstairs.validation import count_at_least_one
 
 
 @dataclass
@@ -86,8 +87,7 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
         raise ValueError(f"height_noise_m must be a number in [0, 0.05) m; got "
                          f"{cfg.height_noise_m!r}")
 
-    if not (isinstance(cfg.repeats, int) and cfg.repeats >= 1):
-        raise ValueError(f"repeats must be an integer >= 1; got {cfg.repeats!r}")
+    count_at_least_one(cfg.repeats, "repeats")
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
     if bad:
         raise ValueError(f"group_by: unknown key(s) {bad}; known: {list(GROUP_KEYS)}")

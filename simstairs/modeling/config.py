@@ -158,14 +158,15 @@ class ModelingConfig:
       edge_check_frac: with "edges", a pair whose edge depth differs from its centre depth
         by more than this fraction of the larger of the two takes the centre depth
         (`nosing_depths`: a tread labelled into clutter beyond its nosing moves its edge by
-        up to metres); 0 turns the check off. Over 8 point-subset draws of the shipped net
+        up to metres); in [0, 1], 0 turns the check off. With `aggregate` "lstsq" the
+        overall depth is the edges' line fit and only the per-pair values are checked. Over 8 point-subset draws of the shipped net
         on the seed-200 / seed-300 d455 sets: DE 25.8 / 19.5 mm (off), 24.8 / 15.8
         ("centers"), 24.2 / 14.0 (0.3).
       pair_check_frac: with `aggregate` "median" and exactly two pairs (three treads),
         whose median is their mean: when the two pairs' depths differ by more than this
         fraction of the larger, the depth is the pair's whose weaker tread has more RANSAC
         inliers (one bad tread, e.g. a far one labelled into clutter, had moved the mean by
-        half its error); 0 turns this off. Same 8 draws: DE 23.2 / 14.0 (off), 21.4 / 13.9
+        half its error); in [0, 1], 0 turns this off. Same 8 draws: DE 23.2 / 14.0 (off), 21.4 / 13.9
         (0.5), 21.9 / 15.5 (0.25).
       aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
         values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
@@ -260,6 +261,11 @@ def validate_config(cfg: ModelingConfig) -> None:
     if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
         raise ValueError(
             f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")
+    for name in ("edge_check_frac", "pair_check_frac"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                and 0 <= value <= 1):
+            raise ValueError(f"ModelingConfig.{name} must be in [0, 1]; got {value!r}")
     for name in ("split_sparse_frac", "split_min_frac", "riser_margin_frac",
                  "riser_min_inlier_ratio"):
         value = getattr(cfg, name)
@@ -276,7 +282,7 @@ def validate_config(cfg: ModelingConfig) -> None:
     non_negative = ("riser_lateral_margin_m", "grow_forward_margin_m", "grow_min_extension_m",
                     "complete_band_frac", "complete_band_max_m", "complete_min_depth_frac",
                     "complete_lateral_margin_m", "complete_max_surface_m", "complete_front_m",
-                    "complete_front_frac", "edge_check_frac", "pair_check_frac")
+                    "complete_front_frac")
     for name in non_negative:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):

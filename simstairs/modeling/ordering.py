@@ -308,8 +308,10 @@ def _stray_level(level_h: np.ndarray, level_s: np.ndarray, tol: float = 0.25,
     gap within `tol` of a whole multiple (the best fit of several). Heights alone cannot
     tell it from a true tread next to a missed one (gaps r, r, 2r read as 2r, 2r without
     the second level), so it is stray only when it lies off the flight: more than
-    `flight_tol` goings along the going axis from where the line through the other levels'
-    positions against their step numbers puts it."""
+    `flight_tol` of the spacing per step number (the line through the other levels'
+    positions against their numbers with it kept, i.e. half a going where the rise read
+    was halved) from where that line puts it; or when it leaves 2 or more numbers that no
+    level holds."""
     if level_h.size < 4:
         return None
     r = _rise(np.abs(np.diff(level_h)))
@@ -402,8 +404,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        FN 12 -> 19, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
-       consecutive levels (never under `MIN_RISE_M`, 8 cm), so a missed tread or a mid
-       landing uses up a number, as the truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
+       consecutive levels (not under `MIN_RISE_M`, 8 cm, when any gap reaches it), so a
+       missed tread or a mid landing uses up a number, as the truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
        that splits a rise is left out (`_stray_level`: without it the rise read is >= 1.6x
        larger and fits every gap, and it lies off the flight or leaves 2 or more numbers
        unheld): a clutter patch at an in-between height had halved the rise and numbered

@@ -133,6 +133,36 @@ def _ball_query_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
     return out
 
 
+@njit(cache=True, nogil=True)
+def _cell_sort(pts: np.ndarray, lo: np.ndarray, cell: float, dims: np.ndarray):
+    # (start, order): points pts (n, 3) counting-sorted into the cells (`cell` m, dims per
+    # axis from lo) of a grid; the points of cell k are order[start[k]:start[k + 1]], in
+    # index order (stable). Cell coordinates are clamped to the grid (a point on the box's
+    # far face may round to one past it).
+    n = pts.shape[0]
+    inv = 1.0 / cell
+    d0 = dims[0]
+    d1 = dims[1]
+    d2 = dims[2]
+    key = np.empty(n, dtype=np.int64)
+    start = np.zeros(d0 * d1 * d2 + 1, dtype=np.int32)
+    for i in range(n):
+        a = min(max(np.int64((pts[i, 0] - lo[0]) * inv), 0), d0 - 1)
+        b = min(max(np.int64((pts[i, 1] - lo[1]) * inv), 0), d1 - 1)
+        c = min(max(np.int64((pts[i, 2] - lo[2]) * inv), 0), d2 - 1)
+        k = (a * d1 + b) * d2 + c
+        key[i] = k
+        start[k + 1] += 1
+    for k in range(d0 * d1 * d2):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[key[i]]] = i
+        fill[key[i]] += 1
+    return start, order
+
+
 @njit(cache=True, nogil=True, fastmath=True)
 def _ball_query_grid_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
                             nsample: int, lo: np.ndarray, cell: float,
@@ -151,20 +181,7 @@ def _ball_query_grid_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
     d0 = dims[0]
     d1 = dims[1]
     d2 = dims[2]
-    key = np.empty(n, dtype=np.int64)
-    start = np.zeros(d0 * d1 * d2 + 1, dtype=np.int32)
-    for i in range(n):
-        k = ((np.int64((x[i] - lo[0]) * inv) * d1 + np.int64((y[i] - lo[1]) * inv)) * d2
-             + np.int64((z[i] - lo[2]) * inv))
-        key[i] = k
-        start[k + 1] += 1
-    for k in range(d0 * d1 * d2):
-        start[k + 1] += start[k]
-    fill = start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[key[i]]] = i
-        fill[key[i]] += 1
+    start, order = _cell_sort(xyz, lo, cell, dims)
     out = np.zeros((m, nsample), dtype=np.int64)
     buf = np.empty(n, dtype=np.int64)
     for c in range(m):
@@ -279,27 +296,15 @@ def _three_nn_grid_kernel(unknown: np.ndarray, known: np.ndarray, lo: np.ndarray
                           cell: float, dims: np.ndarray):
     # _three_nn_kernel's result through a grid of `cell` cells over the known points: rings
     # of cells (Chebyshev distance r around the query's cell) are searched outward until 3
-    # are found and the third is nearer than any point outside the rings searched can be. Ties are broken by the lower index, as the brute force does.
+    # are found and the third is nearer than any point outside the rings searched can be.
+    # Ties are broken by the lower index, as the brute force does.
     n = unknown.shape[0]
     m = known.shape[0]
     inv = 1.0 / cell
     d0 = dims[0]
     d1 = dims[1]
     d2 = dims[2]
-    key = np.empty(m, dtype=np.int64)
-    start = np.zeros(d0 * d1 * d2 + 1, dtype=np.int32)
-    for j in range(m):
-        k = ((np.int64((known[j, 0] - lo[0]) * inv) * d1 + np.int64((known[j, 1] - lo[1]) * inv))
-             * d2 + np.int64((known[j, 2] - lo[2]) * inv))
-        key[j] = k
-        start[k + 1] += 1
-    for k in range(d0 * d1 * d2):
-        start[k + 1] += start[k]
-    fill = start[:-1].copy()
-    order = np.empty(m, dtype=np.int64)
-    for j in range(m):
-        order[fill[key[j]]] = j
-        fill[key[j]] += 1
+    start, order = _cell_sort(known, lo, cell, dims)
     kk = min(3, m)
     rmax = max(d0, max(d1, d2))
     idx = np.zeros((n, 3), dtype=np.int64)
@@ -384,12 +389,8 @@ def _three_nn(unknown: np.ndarray, known: np.ndarray):
     lo = known.min(axis=0).astype(np.float64)
     ext = known.max(axis=0).astype(np.float64) - lo
     area = max(float(np.sort(ext)[1:].prod()), 1e-12)
-    cell = max(np.sqrt(1.0 * area / m), float(ext.max()) / 4096.0, 1e-6)
-    while True:
-        dims = np.floor(ext / cell).astype(np.int64) + 1
-        if float(np.prod(dims.astype(np.float64))) <= 1 << 22:
-            return _three_nn_grid_kernel(unknown, known, lo, cell, dims)
-        cell *= 2.0
+    cell, dims = _grid(ext, max(np.sqrt(area / m), float(ext.max()) / 4096.0, 1e-6))
+    return _three_nn_grid_kernel(unknown, known, lo, cell, dims)
 
 
 # --------------------------------------------------------------------------- public numpy API
@@ -442,11 +443,17 @@ def _ball_query(xyz: np.ndarray, centers: np.ndarray, radius: float, nsample: in
         return _ball_query_kernel(xyz, centers, radius, nsample)
     lo = np.minimum(xyz.min(axis=0), centers.min(axis=0)).astype(np.float64)
     ext = np.maximum(xyz.max(axis=0), centers.max(axis=0)).astype(np.float64) - lo
-    cell = radius * (1.0 + 1e-4)
+    cell, dims = _grid(ext, radius * (1.0 + 1e-4))
+    return _ball_query_grid_kernel(xyz, centers, radius, nsample, lo, cell, dims)
+
+
+def _grid(ext: np.ndarray, cell: float) -> tuple[float, np.ndarray]:
+    """(cell, cells per axis) of a grid over a box of extent ext (3,) m: `cell`, doubled
+    until the table holds at most 2^22 cells."""
     while True:
         dims = np.floor(ext / cell).astype(np.int64) + 1
         if float(np.prod(dims.astype(np.float64))) <= 1 << 22:
-            return _ball_query_grid_kernel(xyz, centers, radius, nsample, lo, cell, dims)
+            return cell, dims
         cell *= 2.0
 
 
@@ -753,7 +760,7 @@ def normals_and_tree_beside(points: np.ndarray, work, k: int = 16, chunk: int = 
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     if n == 0:
-        return work(), np.zeros((0, 3), dtype=np.float32), None
+        return work(), None if k == 0 else np.zeros((0, 3), dtype=np.float32), None
     k = 0 if k == 0 else max(1, min(k, n))
     idx = np.empty((n, max(k, 1)), dtype=np.int64)
     span = [0, n if k else 0]  # points [span[0], span[1]) not yet taken
@@ -789,13 +796,23 @@ def normals_and_tree_beside(points: np.ndarray, work, k: int = 16, chunk: int = 
 
     th = threading.Thread(target=second, daemon=True)
     th.start()
+    err: BaseException | None = None
+    out = None
     try:
         out = work()
-    finally:
-        ready.wait()
-        if "tree" in box and "err" not in box:
+    except BaseException as e:  # raised below, once the second thread has stopped
+        err = e
+    ready.wait()
+    if err is None and "tree" in box and "err" not in box:
+        try:
             run(False)
-        th.join()
+        except BaseException as e:
+            err = e
+    th.join()
+    if err is not None:
+        if "err" in box:
+            err.add_note(f"the second thread failed too: {box['err']!r}")
+        raise err
     if "err" in box:
         raise box["err"]
     if k == 0:

@@ -36,6 +36,7 @@ from torch import nn
 
 from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
     normals_and_tree_beside, range_select, voxel_select
+from simstairs.validation import count_at_least_one
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
@@ -316,7 +317,8 @@ def _bn_scale_shift(bn: nn.BatchNorm1d) -> tuple[torch.Tensor, torch.Tensor]:
 
 def _folded_linear(lin: nn.Linear, a: torch.Tensor, b: torch.Tensor | None) -> nn.Linear:
     """Linear x -> a * lin(x) + b (b None: no bias added; lin's own bias scaled by a)."""
-    out = nn.Linear(lin.in_features, lin.out_features, bias=b is not None or lin.bias is not None)
+    out = nn.Linear(lin.in_features, lin.out_features, bias=b is not None or lin.bias is not None,
+                    device=lin.weight.device, dtype=lin.weight.dtype)
     with torch.no_grad():
         out.weight.copy_(lin.weight * a[:, None])
         if out.bias is not None:
@@ -438,8 +440,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     same result as one after the other)."""
     cfg = cfg if cfg is not None else model.cfg
     rng = rng if rng is not None else np.random.default_rng(0)
-    if not (isinstance(passes, int) and passes >= 1):
-        raise ValueError(f"passes must be an integer >= 1; got {passes!r}")
+    count_at_least_one(passes, "passes")
     pts = _checked_points(points)
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.int16)
