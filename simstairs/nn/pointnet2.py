@@ -188,7 +188,11 @@ class _SetAbstraction(nn.Module):
         g = h.index_select(0, group).view(-1, nsample, c0) - hc.unsqueeze(1)
         g = F.relu(self.bn0(g.view(-1, c0)), inplace=True)
         g = self.rest(g)
-        out = g.view(-1, nsample, g.shape[1]).amax(dim=1)  # amax: no argmax indices
+        g = g.view(-1, nsample, g.shape[1])
+        # inference: amax (no argmax indices, ~30 % of the net's time); training: max, whose
+        # backward sends a padded group's gradient to one copy where amax's splits it (the
+        # same sum, other float rounding: training stays bit-identical to earlier commits)
+        out = g.amax(dim=1) if not torch.is_grad_enabled() else g.max(dim=1).values
         return new_xyz, out
 
 
