@@ -108,16 +108,16 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
             c = s.cloud
             truth = frame_truth(c, cfg.min_visible_points)
             spec = s.meta.get("spec", {})
+            pts = c.points.astype(np.float64)
+            height = s.meta.get("viewpoint", {}).get("height_m")
             for seed in seeds:
                 rng = np.random.default_rng([seed, i])
                 # its own stream, so the IMU error does not change the segmenter's or
                 # RANSAC's draws
                 up = (tilted_up(c.up_cam, cfg.up_noise_deg, np.random.default_rng([seed, i, 1]))
                       if cfg.use_sample_up else None)
-                pts = c.points.astype(np.float64)
                 t0 = time.perf_counter()
                 cam_h = None
-                height = s.meta.get("viewpoint", {}).get("height_m")
                 if cfg.use_sample_height and height is not None:
                     cam_h = float(height) + cfg.height_noise_m * float(
                         np.random.default_rng([seed, i, 2]).standard_normal())

@@ -171,6 +171,7 @@ def _ball_query_grid_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
     # axis from `lo`): a centre's hits lie in the 27 cells around its own. Points are
     # counting-sorted by cell (stable: index order within a cell) and the hits re-sorted by
     # index to keep "the first nsample in index order". Cost ~ M x candidates, not M x N.
+    # A row without hits is marked out[c, 0] = -1 (`_ball_query` fills it).
     n = xyz.shape[0]
     m = centers.shape[0]
     x = np.ascontiguousarray(xyz[:, 0])
@@ -203,31 +204,22 @@ def _ball_query_grid_kernel(xyz: np.ndarray, centers: np.ndarray, radius: float,
                     if dx * dx + dy * dy + dz * dz < r2:
                         buf[cnt] = i
                         cnt += 1
-        if cnt == 0:  # nearest point, as _ball_query_kernel (a centre not of xyz)
-            best = _BIG
-            for i in range(n):
-                dx = x[i] - cx
-                dy = y[i] - cy
-                dz = z[i] - cz
-                dd = dx * dx + dy * dy + dz * dz
-                if dd < best:
-                    best = dd
-                    out[c, 0] = i
-            cnt = 1
+        if cnt == 0:  # no hit (a centre not of xyz): the caller fills the row
+            out[c, 0] = -1
+            continue
+        if cnt <= 64:  # insertion sort: a few hits, no allocation
+            for p in range(1, cnt):
+                v = buf[p]
+                q = p - 1
+                while q >= 0 and buf[q] > v:
+                    buf[q + 1] = buf[q]
+                    q -= 1
+                buf[q + 1] = v
         else:
-            if cnt <= 64:  # insertion sort: a few hits, no allocation
-                for p in range(1, cnt):
-                    v = buf[p]
-                    q = p - 1
-                    while q >= 0 and buf[q] > v:
-                        buf[q + 1] = buf[q]
-                        q -= 1
-                    buf[q + 1] = v
-            else:
-                buf[:cnt] = np.sort(buf[:cnt])
-            cnt = min(cnt, nsample)
-            for k in range(cnt):
-                out[c, k] = buf[k]
+            buf[:cnt] = np.sort(buf[:cnt])
+        cnt = min(cnt, nsample)
+        for k in range(cnt):
+            out[c, k] = buf[k]
         first = out[c, 0]
         for k in range(cnt, nsample):
             out[c, k] = first
@@ -444,7 +436,12 @@ def _ball_query(xyz: np.ndarray, centers: np.ndarray, radius: float, nsample: in
     lo = np.minimum(xyz.min(axis=0), centers.min(axis=0)).astype(np.float64)
     ext = np.maximum(xyz.max(axis=0), centers.max(axis=0)).astype(np.float64) - lo
     cell, dims = _grid(ext, radius * (1.0 + 1e-4))
-    return _ball_query_grid_kernel(xyz, centers, radius, nsample, lo, cell, dims)
+    out = _ball_query_grid_kernel(xyz, centers, radius, nsample, lo, cell, dims)
+    empty = out[:, 0] < 0  # centres with no point in range get their nearest, as brute force
+    if empty.any():
+        out[empty] = _ball_query_kernel(xyz, np.ascontiguousarray(centers[empty]), radius,
+                                        nsample)
+    return out
 
 
 def _grid(ext: np.ndarray, cell: float) -> tuple[float, np.ndarray]:
@@ -722,36 +719,26 @@ def _pca_normals(pts: np.ndarray, idx: np.ndarray) -> np.ndarray:
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """(N, 3) float32 unit PCA normals of the k nearest neighbours (scipy cKDTree), oriented
     towards the origin (the camera): n . p <= 0. For `use_normals` nets fed raw points."""
-    return normals_and_tree(points, k)[0]
-
-
-def normals_and_tree(points: np.ndarray, k: int = 16, workers: int = -1):
-    """(`estimate_normals` (N, 3) float32, the scipy cKDTree of the points (float64) it
-    used, or None for N = 0): the tree also serves a later nearest-neighbour query.
-    k = 0: the tree only (normals None). workers: cKDTree query threads (-1: all cores;
-    the same result either way)."""
     from scipy.spatial import cKDTree
 
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     if n == 0:
-        return np.zeros((0, 3), dtype=np.float32), None
-    tree = cKDTree(pts)
-    if k == 0:
-        return None, tree
+        return np.zeros((0, 3), dtype=np.float32)
     k = max(1, min(k, n))
-    _, idx = tree.query(pts, k=k, workers=workers)
-    nrm = _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64))
-    return nrm.astype(np.float32), tree
+    _, idx = cKDTree(pts).query(pts, k=k, workers=-1)  # workers: same result, both cores
+    return _pca_normals(pts, np.ascontiguousarray(idx.reshape(n, k), dtype=np.int64)
+                        ).astype(np.float32)
 
 
 def normals_and_tree_beside(points: np.ndarray, work, k: int = 16, chunk: int = 256):
-    """(work(), normals, tree): `normals_and_tree(points, k)`'s result, computed while the
+    """(work(), normals, tree): `estimate_normals(points, k)` and the KD-tree of the points
+    (float64; it also serves a later nearest-neighbour query), computed while the
     calling thread runs `work()` (e.g. compute_indices): a second thread builds the KD-tree
     and queries the neighbours of chunks of points from the front; when work() returns,
     the calling thread takes chunks from the back until they meet, then the PCA. numba and
     cKDTree release the GIL, so on 2 cores the two overlap, whatever their relative cost;
-    every point's neighbours are the same query, so the result is normals_and_tree's.
+    every point's neighbours are the same query, so the normals are estimate_normals'.
     k = 0: the tree only (normals None). Errors in the second thread are raised here."""
     import threading
 
