@@ -86,12 +86,18 @@ def test_floor_called_tread_is_not_a_step():
     mask = treads | _floor_patch(c, -10, 10)
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
-    assert order_by_height(c.points, mask, c.up, max_tread_depth_m=0)[treads].min() == 2
+    # without the depth check the surface check (lowest level, 0.8 m > 0.6 m) drops it
+    alone = order_by_height(c.points, mask, c.up, max_tread_depth_m=0)
+    assert np.array_equal(alone[treads], c.labels[treads]) and not alone[~treads].any()
+    off = order_by_height(c.points, mask, c.up, max_tread_depth_m=0, max_surface_depth_m=0)
+    assert off[treads].min() == 2
     # a tread-sized floor patch at the stand surface's height: step 0, not step 1
     mask = treads | _floor_patch(c, -0.45, -0.15)
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
-    assert order_by_height(c.points, mask, c.up, stand_tol_m=0)[treads].min() == 2
+    # the stand check alone: the surface check (the patch's floor is 0.8 m deep) off
+    assert order_by_height(c.points, mask, c.up, stand_tol_m=0,
+                           max_surface_depth_m=0)[treads].min() == 2
 
 
 def test_top_floor_strip_called_tread_is_not_a_step():
@@ -213,7 +219,8 @@ def test_known_camera_height_finds_the_stand_surface():
     mask = treads_full | _floor_patch(c, -0.45, -0.15)
     got = order_by_height(c.points, mask, c.up, cam_height_m=1.25)
     assert np.array_equal(got[treads_full], c.labels[treads_full]) and not got[~treads_full].any()
-    off = order_by_height(c.points, mask, c.up, cam_height_m=1.25, cam_height_tol_m=0.001)
+    off = order_by_height(c.points, mask, c.up, cam_height_m=1.25, cam_height_tol_m=0.001,
+                          max_surface_depth_m=0)  # (the surface check would drop the patch)
     assert off[~treads_full].max() == 1
     with pytest.raises(ValueError, match="cam_height_tol_m"):
         order_by_height(c.points, mask, c.up, cam_height_m=1.2, cam_height_tol_m=-0.1)
