@@ -376,7 +376,9 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          14 %; on the test set the modeling's completion finds those treads too);
        - the lowest or highest level when its flat surface, all points at its height
          joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
-         whose near strip was called tread (0 turns this off).
+         or landing whose near strip was called tread (0 turns this off; 0.6 m: goings
+         <= 0.40 m plus a nosing, top landings >= 0.8 m; the shipped net, five eval seeds
+         of the seed-200 d455 set, 1 m -> 0.6 m: FP 27.0 -> 21.6 %, DE 20.3 -> 19.5 mm).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance from the camera along
