@@ -191,6 +191,28 @@ def test_stand_height_restricted_search_equals_the_full_one():
                                                               frac=0.1)
 
 
+def test_top_landing_strip_called_tread_is_not_a_step():
+    """A top landing 1 m deep (the generator's are 0.8-2 m), one rise above tread 5, with its
+    0.3 m near strip called tread: its surface reads 0.8-0.9 m (5-95 % extent), deeper than
+    any tread (goings <= 0.40 m + nosing) but not than the 1 m the check used before, which
+    took the strip as step 6."""
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
+                             rng=np.random.default_rng(8))
+    rng = np.random.default_rng(10)
+    top = np.stack([rng.uniform(1.5, 2.5, 2000), rng.uniform(-0.5, 0.5, 2000),
+                    np.full(2000, 6 * 0.17)], axis=1)
+    pts = np.concatenate([c.points, _to_cam(c, top)])
+    lab = np.concatenate([c.labels, np.zeros(2000, np.int64)])
+    strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
+    treads = lab > 0
+    up = c.up / np.linalg.norm(c.up)
+    assert 0.7 < surface_depth(pts, np.flatnonzero(strip), up) < 1.0
+    got = order_by_height(pts, treads | strip, up)
+    assert np.array_equal(got[treads], lab[treads]) and not got[strip].any()
+    before = order_by_height(pts, treads | strip, up, max_surface_depth_m=1.0)
+    assert np.array_equal(before[treads], lab[treads]) and (before[strip] == 6).all()
+
+
 def test_known_camera_height_finds_the_stand_surface():
     """The floor near the robot's feet out of view, a tread-sized floor patch in front of
     the stair called tread: no level ground is left to estimate the stand height from, so
