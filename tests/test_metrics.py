@@ -73,6 +73,9 @@ def test_exact_aggregate():
     agg = aggregate(frames, timings=[0.1, 0.2, 0.3, 0.4, 0.5])
     assert agg["num_frames"] == 5
     assert agg["FP_pct"] == pytest.approx(40.0) and agg["FN_pct"] == pytest.approx(40.0)
+    # d predicts one tread too many; c as many as visible, one of them where none is
+    assert agg["FP_count_pct"] == pytest.approx(20.0)
+    assert agg["FP_misplaced_pct"] == pytest.approx(20.0)
     assert agg["n_height"] == 4 and agg["n_depth"] == 4
     assert agg["HE_m"] == pytest.approx((0.01 + 0.0 + 0.01 + 0.0) / 4, abs=1e-12)
     assert agg["DE_m"] == pytest.approx((0.02 + 0.0 + 0.01 + 0.0) / 4, abs=1e-12)
@@ -86,6 +89,11 @@ def test_exact_aggregate():
     json.dumps(agg, allow_nan=False)
     empty = aggregate([])
     assert empty["num_frames"] == 0 and empty["DE_m"] is None and empty["FP_pct"] is None
+    assert empty["FP_count_pct"] is None and empty["FP_misplaced_pct"] is None
+    # fewer treads than visible, one of them misplaced: FN and (misplaced) FP at once
+    g = aggregate([frame_errors(_model(np.vstack([VIS[0], [1.0, 0.0, 1.0]])), TRUTH)])
+    assert g["FN_pct"] == 100.0 and g["FP_pct"] == 100.0
+    assert g["FP_count_pct"] == 0.0 and g["FP_misplaced_pct"] == 100.0
     assert empty["TC_median_s"] is None
 
 

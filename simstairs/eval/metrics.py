@@ -215,6 +215,9 @@ def aggregate(frames: Sequence[dict], timings: Sequence[float] | None = None) ->
 
     DE_m, HE_m: mean absolute depth / height error over frames where both are defined
       (n_depth, n_height say how many). FP_pct, FN_pct: percentage of frames flagged fp / fn.
+      FP_pct splits into FP_count_pct (more treads predicted than visible) and
+      FP_misplaced_pct (not more, but a predicted tread matches no visible step: a tread
+      in the wrong place, e.g. one labelled over part of its width, its centre off).
     CPE_visible_m, CPE_full_m: mean over frames where defined. NE: mean cosine similarity
       over all matched treads of all frames (pooled). precision = matched / predicted
       treads, recall = matched / visible true treads (pooled over frames).
@@ -260,6 +263,10 @@ def aggregate(frames: Sequence[dict], timings: Sequence[float] | None = None) ->
         "HE_m": he, "n_height": n_he,
         "FP_pct": _num(100.0 * sum(bool(f["fp"]) for f in frames) / n) if n else None,
         "FN_pct": _num(100.0 * sum(bool(f["fn"]) for f in frames) / n) if n else None,
+        "FP_count_pct": _num(100.0 * sum(f["count_outcome"] == "fp" for f in frames) / n)
+        if n else None,
+        "FP_misplaced_pct": _num(100.0 * sum(bool(f["fp"]) and f["count_outcome"] != "fp"
+                                             for f in frames) / n) if n else None,
         "CPE_visible_m": cpe_v,
         "CPE_full_m": cpe_f,
         "NE": _num(np.mean(cos)) if cos else None,
