@@ -97,3 +97,19 @@ def test_repeats_pool_the_seeds_and_show_each(dataset):
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="repeats"):
             evaluate(EvalConfig(**base, repeats=bad))
+
+
+def test_causes_account_for_every_unmatched_tread(dataset):
+    from simstairs.eval.evaluate import format_causes
+
+    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle_height", progress=False,
+                              repeats=2))
+    for f in res["frames"]:
+        assert len(f["causes"]["unmatched_pred"]) == f["frame"]["misplaced"]
+        assert len(f["causes"]["missed"]) == len(f["frame"]["unmatched_true"])
+    agg = res["groups"]["overall"]["causes"]
+    assert sum(agg["unmatched_pred"].values()) == sum(f["frame"]["misplaced"] for f in res["frames"])
+    assert sum(agg["missed"].values()) == sum(len(f["frame"]["unmatched_true"])
+                                              for f in res["frames"])
+    text = format_causes(agg)
+    assert text.count("\n- ") == 2 and "by truth class" in text

@@ -14,6 +14,7 @@ import numpy as np
 from simstairs.augment import tilted_up
 from simstairs.baselines import BaselineConfig
 from simstairs.dataset.store import SimDataset
+from simstairs.eval.causes import aggregate_causes, frame_causes
 from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
@@ -126,10 +127,12 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                                      camera_frame=True, cam_height_m=cam_h)
                 tc = time.perf_counter() - t0
                 fe = frame_errors(model, truth, pred, c.label)
+                causes = frame_causes(model, fe, pred, c.cls, c.step, c.visible_count,
+                                      cfg.min_visible_points)
                 frames.append({"dataset": name, "index": i, "seed": seed,
                                "approach": c.approach, "kind": spec.get("kind"),
                                "open_risers": spec.get("open_risers"), "TC_s": tc,
-                               "reason": model.reason, "frame": fe})
+                               "reason": model.reason, "frame": fe, "causes": causes})
     groups: dict[str, list[dict]] = {}
     for f in frames:
         groups.setdefault(f"{f['dataset']}", []).append(f)
@@ -139,7 +142,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
         for f in frames:
             groups.setdefault(f"{f['dataset']} / seed={f['seed']}", []).append(f)
     groups["overall"] = frames
-    table = {g: aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs])
+    table = {g: {**aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs]),
+                 "causes": aggregate_causes([f["causes"] for f in fs])}
              for g, fs in groups.items()}
     return {"segmenter": cfg.segmenter, "groups": table, "frames": frames}
 
@@ -153,10 +157,22 @@ def format_table(res: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+def format_causes(causes: dict[str, Any]) -> str:
+    """Markdown lines of one group's `causes` (simstairs.eval.causes.aggregate_causes)."""
+    def line(title, counts):
+        items = ", ".join(f"{k} {v}" for k, v in counts.items()) or "none"
+        return f"- {title}: {items}"
+    return "\n".join([line("predicted treads matching no visible step, by truth class",
+                            causes["unmatched_pred"]),
+                       line("visible steps missed, by position", causes["missed_by_position"]),
+                       line("visible steps missed, by share labelled", causes["missed_by_labelled"])])
+
+
 def run(cfg: EvalConfig) -> dict[str, Any]:
     out = ensure_out_dir(cfg.out)
     res = evaluate(cfg)
-    md = format_table(res)
+    md = format_table(res) + "\n\nWhy (overall, from the truth):\n\n" + \
+        format_causes(res["groups"]["overall"]["causes"])
     print(f"segmenter={cfg.segmenter}\n\n{md}\n")
     write_json(out / "eval.json", res)
     buf = io.StringIO()
