@@ -108,7 +108,8 @@ def test_causes_account_for_every_unmatched_tread(dataset):
         assert len(f["causes"]["unmatched_pred"]) == f["frame"]["misplaced"]
         assert len(f["causes"]["missed"]) == len(f["frame"]["unmatched_true"])
     agg = res["groups"]["overall"]["causes"]
-    assert sum(agg["unmatched_pred"].values()) == sum(f["frame"]["misplaced"] for f in res["frames"])
+    assert sum(agg["unmatched_pred"].values()) == sum(f["frame"]["misplaced"]
+                                                      for f in res["frames"])
     assert sum(agg["missed"].values()) == sum(len(f["frame"]["unmatched_true"])
                                               for f in res["frames"])
     text = format_causes(agg)

@@ -31,9 +31,11 @@ def frame_causes(model, fe: dict, pred_labels: np.ndarray, cls: np.ndarray, step
     """Causes of one frame's unmatched predicted treads and unmatched visible steps.
 
     model: the StairModel scored by `fe` (= frame_errors(model, truth, ...)); pred_labels:
-    (N,) the segmenter's labels (0 non-step), the points' order as cls: (N,) truth class and
-    step: (N,) truth step index (the sample's per-point truth); visible_count: (S,) points per
-    step in the cloud; min_points: the visible-tread count (frame_truth's min_points).
+    (N,) the labels the modeling received (0 non-step; for a `model.order=height` net, after
+    its height ordering, so a level the ordering dropped counts as unlabelled); cls, step:
+    (N,) the sample's per-point truth class and step index, same point order; visible_count:
+    (S,) points per step in the cloud; min_points: frame_truth's visible-tread count. A tread
+    split off a label shares that label's points.
     Returns {"unmatched_pred": [class, ...], "missed": [{"position", "labelled"}, ...]}.
     """
     labels = np.asarray(pred_labels)

@@ -162,10 +162,10 @@ def format_causes(causes: dict[str, Any]) -> str:
     def line(title, counts):
         items = ", ".join(f"{k} {v}" for k, v in counts.items()) or "none"
         return f"- {title}: {items}"
-    return "\n".join([line("predicted treads matching no visible step, by truth class",
-                            causes["unmatched_pred"]),
-                       line("visible steps missed, by position", causes["missed_by_position"]),
-                       line("visible steps missed, by share labelled", causes["missed_by_labelled"])])
+    return "\n".join([
+        line("predicted treads matching no visible step, by truth class", causes["unmatched_pred"]),
+        line("visible steps missed, by position", causes["missed_by_position"]),
+        line("visible steps missed, by share labelled", causes["missed_by_labelled"])])
 
 
 def run(cfg: EvalConfig) -> dict[str, Any]:
