@@ -100,20 +100,27 @@ def test_floor_called_tread_is_not_a_step():
                            max_surface_depth_m=0)[treads].min() == 2
 
 
+def _stair_with_top(x_hi: float, half_width: float, height: float, n: int, seed: int):
+    """The 5-step analytic stair (walls, going 0.3 m, tread 5 over x in [1.2, 1.5]) plus a
+    flat top (label 0) over x in [1.5, x_hi], |y| <= half_width at `height`, n points.
+    Returns the cloud, points, labels, its near strip (x < 1.8: 0.3 m, called tread),
+    the tread mask and the unit up."""
+    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
+                             rng=np.random.default_rng(8))
+    rng = np.random.default_rng(seed)
+    top = np.stack([rng.uniform(1.5, x_hi, n), rng.uniform(-half_width, half_width, n),
+                    np.full(n, height)], axis=1)
+    pts = np.concatenate([c.points, _to_cam(c, top)])
+    lab = np.concatenate([c.labels, np.zeros(n, np.int64)])
+    strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
+    return c, pts, lab, strip, lab > 0, c.up / np.linalg.norm(c.up)
+
+
 def test_top_floor_strip_called_tread_is_not_a_step():
     # the floor beyond the top step (1.5 m deep, 3 m wide, at tread 5's height, label 0)
     # with only its 0.3 m near strip called tread: as shallow as a tread, but its surface
     # (with tread 5, the same height) is 1.8 m deep
-    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
-                             rng=np.random.default_rng(8))
-    rng = np.random.default_rng(9)
-    top = np.stack([rng.uniform(1.5, 3.0, 3000), rng.uniform(-1.5, 1.5, 3000),
-                    np.full(3000, 5 * 0.17)], axis=1)
-    pts = np.concatenate([c.points, _to_cam(c, top)])
-    lab = np.concatenate([c.labels, np.zeros(3000, np.int64)])
-    strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
-    treads = lab > 0
-    up = c.up / np.linalg.norm(c.up)
+    c, pts, lab, strip, treads, up = _stair_with_top(3.0, 1.5, 5 * 0.17, 3000, 9)
     # tread 4 (walls on both sides, up to 0.9 m above the stair): its surface is at most its
     # going (0.3 m; 5-95 % extent, the cells its risers share are left out), the wall
     # strips at its height do not join it
@@ -196,16 +203,7 @@ def test_top_landing_strip_called_tread_is_not_a_step():
     0.3 m near strip called tread: its surface reads 0.8-0.9 m (5-95 % extent), deeper than
     any tread (goings <= 0.40 m + nosing) but not than the 1 m the check used before, which
     took the strip as step 6."""
-    c = analytic_stair_cloud(num_steps=5, noise_m=0.003, walls=True,
-                             rng=np.random.default_rng(8))
-    rng = np.random.default_rng(10)
-    top = np.stack([rng.uniform(1.5, 2.5, 2000), rng.uniform(-0.5, 0.5, 2000),
-                    np.full(2000, 6 * 0.17)], axis=1)
-    pts = np.concatenate([c.points, _to_cam(c, top)])
-    lab = np.concatenate([c.labels, np.zeros(2000, np.int64)])
-    strip = np.r_[np.zeros(len(c.points), bool), top[:, 0] < 1.8]
-    treads = lab > 0
-    up = c.up / np.linalg.norm(c.up)
+    _, pts, lab, strip, treads, up = _stair_with_top(2.5, 0.5, 6 * 0.17, 2000, 10)
     assert 0.7 < surface_depth(pts, np.flatnonzero(strip), up) < 1.0
     got = order_by_height(pts, treads | strip, up)
     assert np.array_equal(got[treads], lab[treads]) and not got[strip].any()
