@@ -102,8 +102,12 @@ def test_repeats_pool_the_seeds_and_show_each(dataset):
 def test_causes_account_for_every_unmatched_tread(dataset):
     from simstairs.eval.evaluate import format_causes
 
-    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle_height", progress=False,
+    # the baseline, not an oracle: on these frames it misplaces and misses treads (an oracle
+    # has none here, and the counts below would be 0 == 0)
+    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="baseline", progress=False,
                               repeats=2))
+    assert sum(f["frame"]["misplaced"] for f in res["frames"]) > 0
+    assert sum(len(f["frame"]["unmatched_true"]) for f in res["frames"]) > 0
     for f in res["frames"]:
         assert len(f["causes"]["unmatched_pred"]) == f["frame"]["misplaced"]
         assert len(f["causes"]["missed"]) == len(f["frame"]["unmatched_true"])
