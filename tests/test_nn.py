@@ -598,6 +598,37 @@ def test_csce_point_weights():
         csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, point_weight=w[:, :10])
 
 
+def test_csce_focal_factor():
+    lab, nrm, _ = _riser_tread_batch()
+    logits = torch.randn(1, lab.shape[1], 5, dtype=torch.float64,
+                         generator=torch.Generator().manual_seed(1))
+    cw = torch.tensor([1.0, 2.0, 2.0, 3.0, 3.0], dtype=torch.float64)
+    w = torch.rand(lab.shape, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    plain, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw)
+    g0, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw, focal_gamma=0.0)
+    assert torch.equal(plain, g0)
+    # sum w c_y (1 - q)^gamma ce / sum w c_y, q = softmax probability of the true class
+    got, _ = csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, class_weight=cw,
+                       point_weight=w, focal_gamma=2.0)
+    logq = logits[0].log_softmax(-1)[torch.arange(lab.shape[1]), lab[0]]
+    cy = cw[lab[0]]
+    want = (w[0] * cy * (1 - logq.exp()) ** 2 * -logq).sum() / (w[0] * cy).sum()
+    assert math.isclose(float(got), float(want), rel_tol=1e-12)
+    # an easy point (its class at q ~ 1) costs ~nothing, a wrong one nearly its full CE
+    easy = torch.zeros(1, 2, 2, dtype=torch.float64)
+    easy[0, 0, 0], easy[0, 1, 1] = 8.0, 8.0           # true class 0: point 0 right, 1 wrong
+    y2, n2 = torch.zeros(1, 2, dtype=torch.long), torch.zeros(1, 2, 3, dtype=torch.float64)
+    for i, frac in ((0, 1e-6), (1, 0.99)):
+        one = torch.zeros(1, 2, dtype=torch.float64)
+        one[0, i] = 1.0
+        f, _ = csce_loss(easy, y2, n2, 0, 5, point_weight=one, focal_gamma=2.0)
+        c, _ = csce_loss(easy, y2, n2, 0, 5, point_weight=one)
+        assert (f / c < frac) if i == 0 else (f / c > frac)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(ValueError, match="focal_gamma"):
+            csce_loss(logits, lab, nrm, epoch=0, switch_epoch=5, focal_gamma=bad)
+
+
 def test_csce_matches_formula():
     lab, nrm, _ = _riser_tread_batch()
     logits = torch.randn(1, lab.shape[1], 5, dtype=torch.float64)

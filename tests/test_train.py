@@ -217,6 +217,10 @@ def test_bad_training_config(sources, tmp_path):
     with pytest.raises(ValueError, match="train.loss"):
         train(cfg)
     cfg = _cfg(tmp_path, sim, real)
+    cfg.train.focal_gamma = -2.0
+    with pytest.raises(ValueError, match="train.focal_gamma must be a finite number >= 0, got -2.0"):
+        train(cfg)
+    cfg = _cfg(tmp_path, sim, real)
     cfg.augment = [{"name": "flip"}]
     with pytest.raises(ValueError, match="unknown augmentation 'flip'"):
         train(cfg)

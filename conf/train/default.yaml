@@ -13,3 +13,4 @@ val_every: 1
 class_weighting: sqrt_inverse
 small_tread_boost: 1.0
 small_tread_points: 200
+focal_gamma: 0.0

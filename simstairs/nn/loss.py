@@ -3,6 +3,11 @@
     L_csce = (1 - k) L_ce + k (lambda_cs L_cs + L_ce),   k = 0 if epoch < n else 1
 
 L_ce: mean cross-entropy over all labelled points of the batch (labels != ignore_index).
+Optionally focal (Lin et al. 2017; not in the paper): with gamma > 0 each point's CE is scaled
+by (1 - q_bj)^gamma, q_bj the softmax probability of its true class, so the points the net
+already gets right (most of the floor, near treads) weigh little and the hard ones on both
+sides (far sparse treads, and the landing strips and stair sides it calls tread) weigh most;
+gamma = 0 is exactly L_ce.
 
 L_cs (the differentiable form of Eq. 3): for cloud b, point j (unit normal N_bj), step
 class i (1..K) and softmax probability p_bji of class i at point j,
@@ -24,6 +29,8 @@ does not cancel; Nbar is computed without gradient (it depends on labels and nor
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 import torch.nn.functional as F
@@ -57,8 +64,8 @@ def curvature_suppression(probs: torch.Tensor, labels: torch.Tensor, normals: to
 
 def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor, epoch: int,
               switch_epoch: int, lambda_cs: float = 1.0, ignore_index: int = -1,
-              class_weight: torch.Tensor | None = None, point_weight: torch.Tensor | None = None
-              ) -> tuple[torch.Tensor, dict[str, float]]:
+              class_weight: torch.Tensor | None = None, point_weight: torch.Tensor | None = None,
+              focal_gamma: float = 0.0) -> tuple[torch.Tensor, dict[str, float]]:
     """The CSCE loss of the module docstring.
 
     logits (B, N, C = K+1); labels (B, N) long in 0..K (ignore_index = unlabelled/padding);
@@ -68,8 +75,10 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     the weighted mean, as torch's cross_entropy defines it). point_weight: optional (B, N)
     per-point CE weights w_bj >= 0 on top: L_ce = sum w_bj c_y ce_bj / sum w_bj c_y over the
     labelled points (c_y the class weight, 1 without class_weight), so all-ones point weights
-    give exactly the L_ce without them. Returns (loss, parts) with parts = {"ce", "cs", "k",
-    "loss"} as python floats (cs is computed, without gradient, before the switch too, for
+    give exactly the L_ce without them. focal_gamma: gamma >= 0 of the focal factor
+    (1 - q_bj)^gamma on each point's CE (q_bj its true class's probability); the normaliser
+    stays sum w_bj c_y, so gamma = 0 is the plain (weighted) L_ce. Returns (loss, parts)
+    with parts = {"ce", "cs", "k", "loss"} as python floats (cs is computed, without gradient, before the switch too, for
     logging). Before epoch n the loss is exactly L_ce.
     """
     if logits.dim() != 3 or labels.shape != logits.shape[:2] or normals.shape != (*logits.shape[:2], 3):
@@ -78,10 +87,14 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     c = logits.shape[-1]
     labels = labels.long()
     valid = labels != ignore_index
-    if point_weight is None:
+    if not (focal_gamma >= 0.0 and math.isfinite(focal_gamma)):
+        raise ValueError(f"csce_loss: focal_gamma must be a finite number >= 0, got {focal_gamma!r}")
+    if point_weight is None and focal_gamma == 0.0:
         ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
                              ignore_index=ignore_index)
     else:
+        if point_weight is None:
+            point_weight = torch.ones_like(labels, dtype=logits.dtype)
         if point_weight.shape != labels.shape:
             raise ValueError(f"csce_loss: point_weight {tuple(point_weight.shape)} does not "
                              f"match labels {tuple(labels.shape)}")
@@ -90,7 +103,11 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
         y = labels.reshape(-1).clamp(0, c - 1)
         cy = class_weight[y] if class_weight is not None else torch.ones_like(per)
         w = point_weight.reshape(-1).to(per.dtype) * valid.reshape(-1)
-        ce = (per * w).sum() / (cy * w).sum().clamp_min(1e-12)
+        den = (cy * w).sum().clamp_min(1e-12)
+        if focal_gamma > 0.0:
+            q = torch.gather(logits.reshape(-1, c).softmax(dim=-1), 1, y[:, None])[:, 0]
+            per = per * (1.0 - q).clamp_min(0.0) ** focal_gamma
+        ce = (per * w).sum() / den
     k = 1 if epoch >= switch_epoch else 0
     if k:
         cs = curvature_suppression(logits.float().softmax(dim=-1), labels, normals, valid)

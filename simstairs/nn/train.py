@@ -92,6 +92,10 @@ class OptimConfig:
     #: 4096 points and are most of what the net misses (README, "where it fails").
     small_tread_boost: float = 1.0
     small_tread_points: int = 200
+    #: gamma of a focal factor (1 - q)^gamma on each point's CE, q the probability of its true
+    #: class (simstairs.nn.loss; 0: plain CE): weighs the points the net gets wrong, on both
+    #: sides (missed far treads, and landing strips or stair sides called tread)
+    focal_gamma: float = 0.0
 
 
 @dataclass
@@ -398,6 +402,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.train.loss not in ("ce", "csce"):
         raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
     _check_small_tread(cfg.train.small_tread_boost, cfg.train.small_tread_points)
+    if not (cfg.train.focal_gamma >= 0.0 and math.isfinite(cfg.train.focal_gamma)):
+        raise ValueError(f"train.focal_gamma must be a finite number >= 0, got {cfg.train.focal_gamma!r}")
     if cfg.data.tread_labels == "class" and cfg.model.order != "height":
         # a net that learns the order would be taught the robot's own tread as a step
         raise ValueError("data.tread_labels=class needs model.order=height, got "
@@ -469,7 +475,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             logits = model(xyz, idx, feats)
             switch = cfg.train.csce_switch_epoch if cfg.train.loss == "csce" else 10**9
             loss, parts = csce_loss(logits, lab, nrm, epoch, switch, cfg.train.csce_lambda,
-                                    class_weight=cw_t, point_weight=pw)
+                                    class_weight=cw_t, point_weight=pw,
+                                    focal_gamma=cfg.train.focal_gamma)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
