@@ -793,3 +793,37 @@ def test_two_disagreeing_depth_pairs_the_better_supported_decides():
     for bad in (-1, 2.0):
         with pytest.raises(ValueError, match="pair_check_frac"):
             ModelingConfig(pair_check_frac=bad)
+
+
+def test_gap_pair_check_leaves_out_a_pair_across_a_landing():
+    # Treads 1, 2 and 4 seen; number 3 is a 0.8 m mid landing (no tread label), which
+    # pushes tread 4 0.5 m further than a going would. The pair (2, 4) reads
+    # (0.3 + 0.8) / 2 = 0.55 m per step, the median of the two pairs their mean 0.425;
+    # with the check the consecutive pair (1, 2) alone gives the going.
+    landing_m = 0.8
+    c = analytic_stair_cloud(approach="ascending", num_steps=4)
+    keep = c.labels != 3
+    pts, lab = c.points.copy(), c.labels.copy()
+    pts[lab == 4] += (landing_m - GOING) * c.R_true[2]
+    pts, lab = pts[keep], lab[keep]
+    cfg = {"grow_treads": False, "complete_treads": False, "depth_from": "centers"}
+    off = model_stairs(pts, lab, cfg=cfg)  # the default: every pair
+    on = model_stairs(pts, lab, cfg={**cfg, "gap_pair_check_frac": 0.3})
+    assert abs(off.step_depth_m - (GOING + (GOING + landing_m) / 2) / 2) < 1e-6
+    assert abs(on.step_depth_m - GOING) < 1e-6
+    assert any("a landing" in n for n in on.notes)
+    np.testing.assert_allclose(on.step_depths_m, [GOING, (GOING + landing_m) / 2], atol=1e-6)
+    assert abs(on.step_height_m - RISE) < 1e-6  # heights keep the gap pair
+    # the nosing-edge depth (depth_from's default) too
+    edges = model_stairs(pts, lab, cfg={"grow_treads": False, "complete_treads": False,
+                                        "gap_pair_check_frac": 0.3})
+    assert abs(edges.step_depth_m - GOING) < 0.01
+    # a gap that only hides a tread (no landing) reads a going per step: kept
+    h = analytic_stair_cloud(approach="ascending", num_steps=4)
+    m = h.labels != 3
+    hidden = model_stairs(h.points[m], h.labels[m], cfg={**cfg, "gap_pair_check_frac": 0.3})
+    assert abs(hidden.step_depth_m - GOING) < 1e-6
+    assert not any("a landing" in n for n in hidden.notes)
+    for bad in (-0.1, 1.5, True):
+        with pytest.raises(ValueError, match="gap_pair_check_frac"):
+            ModelingConfig(gap_pair_check_frac=bad)

@@ -168,6 +168,16 @@ class ModelingConfig:
         inliers (one bad tread, e.g. a far one labelled into clutter, had moved the mean by
         half its error); in [0, 1], 0 turns this off. Same 8 draws: DE 23.2 / 14.0 (off), 21.4 / 13.9
         (0.5), 21.9 / 15.5 (0.25).
+      gap_pair_check_frac: with `aggregate` "median", a pair across a gap (index step > 1)
+        whose depth per step exceeds the consecutive pairs' median by more than this fraction
+        is left out of the depth (a gap may hold a mid landing, which uses up a number and is
+        far deeper than a going; heights keep every pair: a landing rises one rise); 0 (the
+        default) keeps every pair. Five eval seeds, seed-200 / seed-300 d455 sets, 0.3
+        against 0: oracle labels DE 16.2 / 10.4 -> 14.9 / 10.4 mm (a straight_landing frame
+        0.17 -> 0.02 m); the shipped net 21.9 / 16.2 -> 21.9 / 16.6 (an L-turn frame seen
+        across both flights 0.16 -> 0.26 m), so it stays off. Dropping every gap pair when a
+        consecutive one exists: oracle 14.9 / 10.3, the net 22.2 / 16.5 (the net's gaps are
+        mostly missed treads, whose pairs are good).
       aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
         values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
         corrected centre coordinate against step index, i.e. all pairs at once).
@@ -217,6 +227,7 @@ class ModelingConfig:
     edge_percentile: float = 2.0
     edge_check_frac: float = 0.3
     pair_check_frac: float = 0.5
+    gap_pair_check_frac: float = 0.0
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -261,7 +272,7 @@ def validate_config(cfg: ModelingConfig) -> None:
     if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
         raise ValueError(
             f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")
-    for name in ("edge_check_frac", "pair_check_frac"):
+    for name in ("edge_check_frac", "pair_check_frac", "gap_pair_check_frac"):
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and not isinstance(value, bool)
                 and 0 <= value <= 1):
