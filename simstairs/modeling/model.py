@@ -501,12 +501,12 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         d_pairs, d = nosing_depths([ip @ R.T for ip in inlier_pts], indices, h >= 0,
                                    cfg.edge_percentile, cfg.aggregate, corrected[:, 2],
                                    cfg.edge_check_frac)
+    landing = np.zeros(len(d_pairs), dtype=bool)
     one = np.diff(indices) == 1
-    landing = np.zeros_like(one)
     if cfg.gap_pair_check_frac > 0 and cfg.aggregate == "median" and one.any():
         # a gap holding a mid landing reads far more than a going per step
-        d_one = float(np.median(d_pairs[one]))
-        landing = ~one & (np.abs(d_pairs) > (1 + cfg.gap_pair_check_frac) * abs(d_one))
+        limit = (1 + cfg.gap_pair_check_frac) * abs(float(np.median(d_pairs[one])))
+        landing = ~one & (np.abs(d_pairs) > limit)
     if landing.any():
         d = float(np.median(d_pairs[~landing]))
         notes.append(f"{int(landing.sum())} pair(s) across a gap read over "
