@@ -263,6 +263,47 @@ def _choice(rng: np.random.Generator, name: str, weights: dict[str, float], allo
     return keys[int(rng.choice(len(keys), p=w / w.sum()))]
 
 
+def _check_weights(name: str, weights: Any, allowed) -> None:
+    if not hasattr(weights, "items"):
+        raise SpecError(f"StairRanges.{name} must be a mapping of weights, got {weights!r}")
+    for k, v in weights.items():
+        if k not in allowed:
+            raise SpecError(f"StairRanges.{name}: unknown key {k!r} (allowed {tuple(allowed)})")
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
+            raise SpecError(f"StairRanges.{name}[{k!r}] must be a finite weight >= 0, got {v!r}")
+    if sum(float(v) for v in weights.values()) <= 0:
+        raise SpecError(f"StairRanges.{name} weights must not all be 0, got {dict(weights)!r}")
+
+
+def validate_ranges(ranges: StairRanges) -> None:
+    """Check every field of `ranges` up front (what `sample_spec` would only find on the
+    branch that uses it): SpecError naming the field and the value."""
+    for name, lb in (("num_steps", 1), ("rise_m", 0.0), ("going_m", 0.0), ("width_m", 0.0),
+                     ("nosing_m", 0.0), ("tread_thickness_m", 0.0), ("top_landing_depth_m", 0.0),
+                     ("mid_landing_depth_m", 0.0), ("yaw_deg", None), ("offset_m", None)):
+        _check_range(name, getattr(ranges, name), lb)
+    for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
+        v = getattr(ranges, name)
+        if (not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v)
+                or not 0.0 <= v <= 1.0):
+            raise SpecError(f"StairRanges.{name} is a probability and must be in [0, 1], "
+                            f"got {v!r}")
+    for name in ("rise_jitter_m", "going_jitter_m", "tread_slope_deg"):
+        v = getattr(ranges, name)
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
+            raise SpecError(f"StairRanges.{name} must be a finite number >= 0, got {v!r}")
+    if not isinstance(ranges.clutter_max_boxes, int) or ranges.clutter_max_boxes < 1:
+        raise SpecError(f"StairRanges.clutter_max_boxes must be an integer >= 1, got "
+                        f"{ranges.clutter_max_boxes!r}")
+    _check_weights("kind_weights", ranges.kind_weights, KINDS)
+    _check_weights("side_wall_weights", ranges.side_wall_weights, SIDES)
+    _check_weights("handrail_weights", ranges.handrail_weights, SIDES)
+    mats = list(ranges.tread_materials)
+    if not mats or any(m not in MATERIALS for m in mats):
+        raise SpecError(f"StairRanges.tread_materials must be a non-empty list of {MATERIALS}, "
+                        f"got {mats!r}")
+
+
 def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     """Draw one valid `StairSpec` from `ranges` using only `rng`."""
     if not isinstance(rng, np.random.Generator):

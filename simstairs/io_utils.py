@@ -22,12 +22,84 @@ def _default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename inside `folder` durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # e.g. Windows: folders cannot be opened, renames are durable there
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def temp_path(path: str | os.PathLike) -> Path:
+    """The temporary name `atomic_write_bytes` writes `path` under (`.NAME.tmpPID`)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    return path.with_name(f".{path.name}.tmp{os.getpid()}")
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, durable: bool = True) -> Path:
+    """Write `data` to `path` so that `path` is never seen half-written: write a temporary
+    file beside it, fsync it, rename it to `path`, then fsync the folder (so a power loss
+    after the rename cannot leave a renamed, empty file). On any error the temporary file
+    is removed and `path` is untouched. durable=False skips the two fsyncs."""
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(21, "is a folder, not a file", str(path))
+    tmp = temp_path(path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            if durable:
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    if durable:
+        _fsync_dir(path.parent)
     return path
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):  # exists (another user's), or cannot tell
+        return True
+    return True
+
+
+def remove_stale_temps(folder: str | os.PathLike, pattern: str = ".*.tmp*", *,
+                       only_dead: bool = True) -> list[Path]:
+    """Remove the temporary files (`atomic_write_bytes`' `.NAME.tmpPID`) matching `pattern`
+    in `folder`; returns the paths removed. only_dead: keep those whose process is alive
+    (this one, or a writer still running); False: remove all but this process's own (for a
+    folder only one command writes, where a killed writer's pid may have been reused)."""
+    removed = []
+    for p in Path(folder).glob(pattern):
+        _, _, pid = p.name.rpartition(".tmp")
+        if not p.is_file() or not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        if only_dead and _pid_alive(int(pid)):
+            continue
+        try:
+            p.unlink()
+            removed.append(p)
+        except OSError:
+            pass
+    return removed
 
 
 def write_json(path: str | os.PathLike, obj: Any) -> Path:

@@ -111,8 +111,10 @@ def test_bad_inputs(tmp_path, capsys):
     f.write_text("")
     with pytest.raises(ValueError, match="out=.*not a writable folder"):
         run(_cfg(f / "sub"))
-    with pytest.raises(GenerationError, match="kept n_points=500000 valid pixels"):
+    with pytest.raises(ValueError, match="n_points=500000 is more than the 848x480"):
         run(_cfg(tmp_path / "big", n=1, n_points=500000))
+    with pytest.raises(GenerationError, match="kept n_points=400000 valid pixels"):
+        run(_cfg(tmp_path / "big", n=1, n_points=400000))
     with pytest.raises(ValueError, match="backend must be one of"):
         run(_cfg(tmp_path / "b", backend="vulkan"))
     assert main(["generate", f"out={f}/x", "n=1"]) == 2

@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from procgen.geometry import build_geometry
 from procgen.mesh import export_mesh
 from procgen.mjcf import compile_model, write_mjcf
-from procgen.spec import sample_spec
+from procgen.spec import sample_spec, validate_ranges
 from procgen.truth import stair_truth
 from simstairs.config import SceneConfig
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
@@ -20,10 +20,15 @@ from simstairs.versions import package_versions
 def run(cfg: SceneConfig) -> dict[str, Path]:
     """Write scene.xml, geom_labels.json, mesh.<fmt> (+ labels), spec.json, truth.json,
     config.yaml and scene.png into `cfg.out`; returns the written paths by role."""
-    out = ensure_out_dir(cfg.out)
     for fmt in cfg.mesh_formats:
         if fmt not in ("ply", "obj", "glb"):
             raise ValueError(f"mesh_formats: unknown format {fmt!r} (use ply, obj, glb)")
+    validate_ranges(cfg.stairs)
+    for name in ("render_width", "render_height"):
+        v = getattr(cfg, name)
+        if not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    out = ensure_out_dir(cfg.out)  # after every check: a rejected config creates nothing
     rng = np.random.default_rng(cfg.seed)
     spec = sample_spec(cfg.stairs, rng)
     geom = build_geometry(spec)

@@ -13,6 +13,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import signal
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -21,15 +22,16 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from procgen.geometry import build_geometry
-from procgen.spec import StairRanges, sample_spec
+from procgen.spec import StairRanges, sample_spec, validate_ranges
 from procgen.truth import stair_truth
 from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
-from simstairs.io_utils import atomic_write_bytes, ensure_out_dir
+from simstairs.io_utils import (atomic_write_bytes, ensure_out_dir, remove_stale_temps,
+                                temp_path)
 from simstairs.sensor.camera import Intrinsics, intrinsics
 from simstairs.sensor.cloud import CloudError, ahead_tread_pixels, make_cloud
 from simstairs.sensor.config import SensorConfig
 from simstairs.sensor.render import BACKENDS, MultiRayRenderer, make_renderer, scene_model
-from simstairs.sensor.viewpoint import ViewpointConfig, sample_viewpoint
+from simstairs.sensor.viewpoint import APPROACHES, ViewpointConfig, sample_viewpoint
 from simstairs.versions import package_versions
 
 
@@ -69,7 +71,38 @@ class GenerationError(RuntimeError):
     """A sample that could not be produced (e.g. no view sees a tread)."""
 
 
+def _validate_viewpoint(v: ViewpointConfig) -> None:
+    for name in ("height_m", "pitch_deg", "roll_deg", "yaw_deg", "distance_m", "lateral_frac"):
+        r = getattr(v, name)
+        ok = hasattr(r, "__len__") and len(r) == 2
+        if ok:
+            lo, hi = float(r[0]), float(r[1])
+            ok = math.isfinite(lo) and math.isfinite(hi) and lo <= hi
+        if not ok:
+            raise ValueError(f"viewpoint.{name} must be [lo, hi] with lo <= hi, got {r!r}")
+    w = dict(v.approach_weights)
+    for k, x in w.items():
+        if k not in APPROACHES:
+            raise ValueError(f"viewpoint.approach_weights: unknown approach {k!r} "
+                             f"(allowed {APPROACHES})")
+        if not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
+            raise ValueError(f"viewpoint.approach_weights[{k!r}] must be a weight >= 0, got {x!r}")
+    if sum(w.values()) <= 0:
+        raise ValueError(f"viewpoint.approach_weights must not all be 0, got {w!r}")
+    for name in ("aim_steps", "max_tries"):
+        x = getattr(v, name)
+        if not isinstance(x, int) or x < 1:
+            raise ValueError(f"viewpoint.{name} must be an integer >= 1, got {x!r}")
+    if not isinstance(v.min_tread_pixels, int) or v.min_tread_pixels < 0:
+        raise ValueError(f"viewpoint.min_tread_pixels must be an integer >= 0, got "
+                         f"{v.min_tread_pixels!r}")
+    if not math.isfinite(v.aim_jitter_deg) or v.aim_jitter_deg < 0:
+        raise ValueError(f"viewpoint.aim_jitter_deg must be >= 0, got {v.aim_jitter_deg!r}")
+
+
 def validate(cfg: GenerateConfig) -> None:
+    """Every check of the config, run before anything is written (ValueError naming the
+    field and the value)."""
     for name in ("n", "workers", "shard_size", "n_points", "views_per_scene", "max_scene_tries"):
         v = getattr(cfg, name)
         if not isinstance(v, int) or v < 1:
@@ -78,6 +111,16 @@ def validate(cfg: GenerateConfig) -> None:
         raise ValueError(f"GenerateConfig.executor must be one of {EXECUTORS}, got {cfg.executor!r}")
     if cfg.backend not in BACKENDS:
         raise ValueError(f"GenerateConfig.backend must be one of {BACKENDS}, got {cfg.backend!r}")
+    if not cfg.out:
+        raise ValueError("GenerateConfig.out must name a folder, got ''")
+    validate_ranges(cfg.stairs)
+    cfg.sensor.camera.validate()
+    cfg.sensor.noise.validate()
+    intr = intrinsics(cfg.sensor.camera)
+    if cfg.n_points > intr.width * intr.height:
+        raise ValueError(f"GenerateConfig.n_points={cfg.n_points} is more than the "
+                         f"{intr.width}x{intr.height} camera's {intr.width * intr.height} pixels")
+    _validate_viewpoint(cfg.viewpoint)
 
 
 class SampleMaker:
@@ -171,10 +214,17 @@ def _shard_ranges(cfg: GenerateConfig) -> list[range]:
 
 
 _WORKER: SampleMaker | None = None
+_IN_POOL = False
+
+#: testing only: "K" or "K:ONCE_FILE" makes the pool worker that takes shard K write part of
+#: the shard's temporary file and then kill itself with SIGKILL (as the kernel's OOM killer
+#: would); with ONCE_FILE only the first time (the file marks it done)
+FAULT_KILL_ENV = "SIMSTAIRS_FAULT_KILL_SHARD"
 
 
-def _init_worker(cfg_yaml: str, single_thread_gl: bool = False) -> None:
-    global _WORKER
+def _init_worker(cfg_yaml: str, single_thread_gl: bool = False, in_pool: bool = False) -> None:
+    global _WORKER, _IN_POOL
+    _IN_POOL = in_pool
     if single_thread_gl:
         # one llvmpipe thread per worker process: the workers already fill the cores
         os.environ["LP_NUM_THREADS"] = "1"
@@ -183,12 +233,89 @@ def _init_worker(cfg_yaml: str, single_thread_gl: bool = False) -> None:
     _WORKER = SampleMaker(cfg)  # type: ignore[arg-type]
 
 
+def _fault_hook(shard: int, out: Path) -> None:
+    spec = os.environ.get(FAULT_KILL_ENV, "")
+    if not spec or not _IN_POOL:
+        return
+    k, _, once = spec.partition(":")
+    if int(k) != shard:
+        return
+    if once:
+        try:
+            os.close(os.open(once, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return
+    temp_path(shard_path(out, shard)).write_bytes(b"PK\x03\x04 half a shard")
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 def _make_shard(args: tuple[int, int, int, str]) -> int:
     shard, start, stop, out = args
     assert _WORKER is not None
+    _fault_hook(shard, Path(out))
     samples = [_WORKER.make(i) for i in range(start, stop)]
     write_shard(shard_path(Path(out), shard), samples)
     return stop - start
+
+
+def _shard_name(task) -> str:
+    shard, start, stop, out = task
+    return f"{shard_path(Path(out), shard)} (samples {start}-{stop - 1})"
+
+
+def _run_pool(cfg: GenerateConfig, cfg_yaml: str, tasks: list, bar) -> None:
+    """The shards on a pool of `cfg.workers` spawned processes, at most one shard per worker
+    in flight, so that when a worker dies (kill -9, the OOM killer, a crash in a native
+    library) the pool breaks with the shards it was running known. Those shards are retried
+    once each, alone in a fresh one-worker pool, after the others are done; a shard whose
+    worker dies again fails the run with a GenerationError naming it. The shards written
+    stay, so a re-run resumes."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = mp.get_context("spawn")  # each worker starts clean and creates its own GL context
+
+    def pool(k: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(k, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(cfg_yaml, True, True))
+
+    todo = list(tasks)
+    suspects: list = []
+    while todo:
+        k = min(cfg.workers, len(todo))
+        ex = pool(k)
+        try:
+            running: dict = {}
+            broken = False
+            while (todo and not broken) or running:
+                while todo and not broken and len(running) < k:
+                    t = todo.pop(0)
+                    running[ex.submit(_make_shard, t)] = t
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for f in done:
+                    t = running.pop(f)
+                    try:
+                        bar.update(f.result())
+                    except BrokenProcessPool:
+                        broken = True  # every shard in flight fails with it: retry each later
+                        suspects.append(t)
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+    failed = []
+    for t in sorted(suspects):
+        ex = pool(1)
+        try:
+            bar.update(ex.submit(_make_shard, t).result())
+        except BrokenProcessPool:
+            failed.append(t)
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+    if failed:
+        names = "; ".join(_shard_name(t) for t in failed)
+        raise GenerationError(
+            f"the worker process making shard {names} died twice (killed, e.g. by the "
+            f"out-of-memory killer, or crashed); the other shards are written: re-run the same "
+            f"command to resume (with fewer workers if memory is short)")
 
 
 def _complete(path: Path, expected: int) -> bool:
@@ -267,53 +394,103 @@ def _run_ray(cfg: GenerateConfig, cfg_yaml: str, tasks, out: Path, bar) -> None:
             ray.shutdown()
 
 
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, dict):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out if out else {prefix[:-1]: d}
+    return {prefix[:-1]: d}
+
+
+#: config keys that do not change the samples: a resume may change them
+RESUME_FREE_KEYS = ("workers", "progress", "out", "executor", "ray_address")
+
+
+def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """`key: old -> new` for every (dotted) config key whose value differs, keys that do
+    not change the samples (`RESUME_FREE_KEYS`) left out."""
+    a = {k: v for k, v in _flat(old).items() if k.split(".")[0] not in RESUME_FREE_KEYS}
+    b = {k: v for k, v in _flat(new).items() if k.split(".")[0] not in RESUME_FREE_KEYS}
+    missing = object()
+    return [f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
+            for k in sorted(set(a) | set(b)) if a.get(k, missing) != b.get(k, missing)]
+
+
+def _remove_temps(out: Path) -> list[Path]:
+    """Temporary files of shards, the manifest and dataset.yaml that a killed run left (only
+    one command writes a dataset folder, so any pid but ours is gone or reused)."""
+    return [p for pat in (".shard-*.npz.tmp*", ".manifest.csv.tmp*", ".dataset.yaml.tmp*")
+            for p in remove_stale_temps(out, pat, only_dead=False)]
+
+
 def run(cfg: GenerateConfig) -> dict[str, Any]:
-    """Generate (or resume) the dataset; returns counts and paths."""
+    """Generate (or resume) the dataset; returns counts and paths.
+
+    Every config check runs before anything is written; a run that fails before any shard
+    is complete removes the dataset.yaml (and the folder) it created, so the folder does
+    not then refuse another config."""
     from tqdm import tqdm
 
     validate(cfg)
-    out = ensure_out_dir(cfg.out)
     cfg_yaml = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     info = {"format": "simstairs-shards", "format_version": 1, "seed": cfg.seed, "n": cfg.n,
             "versions": package_versions(), "config": OmegaConf.to_container(OmegaConf.create(cfg_yaml))}
-    prev = out / "dataset.yaml"
+    out_given = Path(cfg.out)
+    prev = out_given / "dataset.yaml"
     if prev.is_file():
-        old = OmegaConf.to_container(OmegaConf.load(prev))
-        keep = ("workers", "progress", "out", "executor", "ray_address")
-        a = {k: v for k, v in old.get("config", {}).items() if k not in keep}
-        b = {k: v for k, v in info["config"].items() if k not in keep}
-        if a != b:
-            raise ValueError(f"out={cfg.out!r} holds a dataset made with another config; "
-                             f"use a new folder to generate with this one")
-    atomic_write_bytes(prev, OmegaConf.to_yaml(OmegaConf.create(info)).encode())
-    ranges = _shard_ranges(cfg)
-    todo = [(i, r) for i, r in enumerate(ranges) if not _complete(shard_path(out, i), len(r))]
-    skipped = len(ranges) - len(todo)
-    tasks = [(i, r.start, r.stop, str(out)) for i, r in todo]
-    bar = tqdm(total=sum(len(r) for _, r in todo), desc="generate", unit="cloud",
-               disable=not cfg.progress)
-    if cfg.executor == "ray" and tasks:
-        _run_ray(cfg, cfg_yaml, tasks, out, bar)
-    elif cfg.workers == 1 or len(tasks) <= 1:
-        _init_worker(cfg_yaml)
         try:
-            for t in tasks:
-                bar.update(_make_shard(t))
-        finally:
-            _WORKER.close()  # type: ignore[union-attr]
-    else:
-        # spawn: each worker starts clean and creates its own GL context
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(cfg.workers, len(tasks)), initializer=_init_worker,
-                      initargs=(cfg_yaml, True)) as pool:
-            for done in pool.imap_unordered(_make_shard, tasks):
-                bar.update(done)
-    bar.close()
+            old = OmegaConf.to_container(OmegaConf.load(prev))
+        except Exception as e:
+            raise ValueError(f"out={cfg.out!r}: its dataset.yaml is unreadable ({e}); remove it "
+                             f"or use a new folder") from e
+        diff = config_differences(old.get("config", {}) if isinstance(old, dict) else {},
+                                  info["config"])
+        if diff:
+            shown = "; ".join(diff[:8]) + (f"; and {len(diff) - 8} more" if len(diff) > 8 else "")
+            raise ValueError(f"out={cfg.out!r} holds a dataset made with another config "
+                             f"(dataset.yaml differs in {shown}); use a new folder to generate "
+                             f"with this one, or the same values to resume")
+    created_dir = not out_given.exists()
+    created_yaml = not prev.is_file()
+    out = ensure_out_dir(cfg.out)
+    _remove_temps(out)
+    ranges = _shard_ranges(cfg)
+    try:
+        atomic_write_bytes(prev, OmegaConf.to_yaml(OmegaConf.create(info)).encode())
+        todo = [(i, r) for i, r in enumerate(ranges) if not _complete(shard_path(out, i), len(r))]
+        skipped = len(ranges) - len(todo)
+        tasks = [(i, r.start, r.stop, str(out)) for i, r in todo]
+        bar = tqdm(total=sum(len(r) for _, r in todo), desc="generate", unit="cloud",
+                   disable=not cfg.progress)
+        if cfg.executor == "ray" and tasks:
+            _run_ray(cfg, cfg_yaml, tasks, out, bar)
+        elif cfg.workers == 1 or len(tasks) <= 1:
+            _init_worker(cfg_yaml)
+            try:
+                for t in tasks:
+                    bar.update(_make_shard(t))
+            finally:
+                _WORKER.close()  # type: ignore[union-attr]
+        else:
+            _run_pool(cfg, cfg_yaml, tasks, bar)
+        bar.close()
+    except BaseException:
+        _remove_temps(out)
+        if created_yaml and not any(shard_path(out, i).is_file() for i in range(len(ranges))):
+            prev.unlink(missing_ok=True)
+            if created_dir:
+                try:
+                    out.rmdir()  # only when empty
+                except OSError:
+                    pass
+        raise
     rows = [_manifest_row(i, s) for i in range(len(ranges)) for s in read_shard(shard_path(out, i))]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=MANIFEST_FIELDS, lineterminator="\n")
     w.writeheader()
     w.writerows(rows)
     atomic_write_bytes(out / "manifest.csv", buf.getvalue().encode())
+    _remove_temps(out)
     return {"out": str(out), "samples": len(rows), "shards": len(ranges),
             "shards_skipped": skipped}
