@@ -16,10 +16,9 @@ from .planes import PLANE_SPACES
 PLANE_METHODS = ("numpy", "open3d")
 CORRECTIONS = ("auto", "tread_riser", "pca", "gravity", "none")
 UP_SOURCES = ("pooled", "nearest")
-DEPTH_FROM = ("centers", "edges")
+ESTIMATORS = ("lattice", "paper")
 TREAD_NORMALS = ("shared", "fit")
 PLANE_SPACES_CFG = ("auto",) + PLANE_SPACES
-AGGREGATES = ("median", "lstsq")
 
 
 @dataclass
@@ -145,42 +144,15 @@ class ModelingConfig:
         least this much (a tread labelled across gains only its risers' and side faces'
         stray points; with the sample's own labels growing anyway took test FP 1 -> 6 %).
 
-    Parameters
-      depth_from: "centers" (the paper's Eq. 5 over the visible centres) or "edges" (the
-        distance between successive nosing edges along the corrected ascent axis, each edge
-        the `edge_percentile` of the tread's inliers on the side facing the lower steps).
-        Visible centres move with what is seen of a tread (image border, the nosing above
-        hiding the near part of each tread on descending views); nosing edges are seen from
-        both approaches, so "edges" is unbiased where "centers" is not. Heights always come
-        from the centres (a tread's height does not depend on what part of it is seen).
-      edge_percentile: percentile (0-50) of the along-axis coordinate that marks a nosing;
-        a few percent is robust to single stray points while staying on the edge.
-      edge_check_frac: with "edges", a pair whose edge depth differs from its centre depth
-        by more than this fraction of the larger of the two takes the centre depth
-        (`nosing_depths`: a tread labelled into clutter beyond its nosing moves its edge by
-        up to metres); in [0, 1], 0 turns the check off. With `aggregate` "lstsq" the
-        overall depth is the edges' line fit and only the per-pair values are checked. Over 8 point-subset draws of the shipped net
-        on the seed-200 / seed-300 d455 sets: DE 25.8 / 19.5 mm (off), 24.8 / 15.8
-        ("centers"), 24.2 / 14.0 (0.3).
-      pair_check_frac: with `aggregate` "median" and exactly two pairs (three treads),
-        whose median is their mean: when the two pairs' depths differ by more than this
-        fraction of the larger, the depth is the pair's whose weaker tread has more RANSAC
-        inliers (one bad tread, e.g. a far one labelled into clutter, had moved the mean by
-        half its error); in [0, 1], 0 turns this off. Same 8 draws: DE 23.2 / 14.0 (off), 21.4 / 13.9
-        (0.5), 21.9 / 15.5 (0.25).
-      gap_pair_check_frac: with `aggregate` "median", a pair across a gap (index step > 1)
-        whose depth per step exceeds the consecutive pairs' median by more than this fraction
-        is left out of the depth (a gap may hold a mid landing, which uses up a number and is
-        far deeper than a going; heights keep every pair: a landing rises one rise); 0 (the
-        default) keeps every pair. Five eval seeds, seed-200 / seed-300 d455 sets, 0.3
-        against 0: oracle labels DE 16.2 / 10.4 -> 14.9 / 10.4 mm (a straight_landing frame
-        0.17 -> 0.02 m); the shipped net 21.9 / 16.2 -> 21.9 / 16.6 (an L-turn frame seen
-        across both flights 0.16 -> 0.26 m), so it stays off. Dropping every gap pair when a
-        consecutive one exists: oracle 14.9 / 10.3, the net 22.2 / 16.5 (the net's gaps are
-        mostly missed treads, whose pairs are good).
-      aggregate: overall h and d from the per-pair values: "median" of the consecutive-pair
-        values (robust to one bad tread) or "lstsq" (slope of a least-squares line of the
-        corrected centre coordinate against step index, i.e. all pairs at once).
+    Parameters (simstairs.modeling.lattice)
+      estimator: "lattice" (the global staircase fit: h and d as the spacing of the lattice
+        of tread heights, nosing edges and risers, with the integers the fit assigns; treads
+        off the lattice are left out) or "paper" (the median of the paper's Eq. 5/6 over
+        consecutive pairs of centres, the labels' indices as they are). The per-pair values
+        of the paper (centres) and of the edge method are reported either way.
+      edge_percentile: percentile (0-50) of a tread's points along the flight that marks its
+        nosing (the side facing the lower steps); a few percent is robust to single stray
+        points while staying on the edge.
     """
 
     min_points: int = 30
@@ -222,12 +194,8 @@ class ModelingConfig:
     grow_cell_m: float = 0.08
     grow_forward_margin_m: float = 0.0
     grow_min_extension_m: float = 0.15
-    aggregate: str = "median"
-    depth_from: str = "edges"
+    estimator: str = "lattice"
     edge_percentile: float = 2.0
-    edge_check_frac: float = 0.3
-    pair_check_frac: float = 0.5
-    gap_pair_check_frac: float = 0.0
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -239,8 +207,7 @@ def validate_config(cfg: ModelingConfig) -> None:
         "plane_method": PLANE_METHODS,
         "correction": CORRECTIONS,
         "up_source": UP_SOURCES,
-        "aggregate": AGGREGATES,
-        "depth_from": DEPTH_FROM,
+        "estimator": ESTIMATORS,
         "tread_normals": TREAD_NORMALS,
         "plane_space": PLANE_SPACES_CFG,
     }
@@ -272,11 +239,6 @@ def validate_config(cfg: ModelingConfig) -> None:
     if not (isinstance(cfg.ransac_confidence, (int, float)) and 0 < cfg.ransac_confidence < 1):
         raise ValueError(
             f"ModelingConfig.ransac_confidence must be in (0, 1); got {cfg.ransac_confidence!r}")
-    for name in ("edge_check_frac", "pair_check_frac", "gap_pair_check_frac"):
-        value = getattr(cfg, name)
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-                and 0 <= value <= 1):
-            raise ValueError(f"ModelingConfig.{name} must be in [0, 1]; got {value!r}")
     for name in ("split_sparse_frac", "split_min_frac", "riser_margin_frac",
                  "riser_min_inlier_ratio"):
         value = getattr(cfg, name)

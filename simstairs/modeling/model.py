@@ -24,10 +24,13 @@ from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_fro
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
-from .params import nosing_depths, step_parameters
+from .lattice import LatticeFit, fit_lattice
+from .params import step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
+
+RISER_SPREAD_M = 0.04  # a riser's points (a vertical face) spread along the flight within this
 
 
 def _frozen(a) -> np.ndarray:
@@ -76,9 +79,14 @@ class StairModel:
 
     num_treads, treads: ordered by index (nearest step first).
     step_height_m, step_depth_m: overall rise (positive magnitude) and going, m; None when
-      undefined (fewer than two treads). step_heights_m, step_depths_m: per consecutive pair
-      `pairs` (p, n), divided by n - p; heights are signed along `direction` (positive when
-      the pair agrees with the overall direction).
+      undefined (fewer than two treads): the global fit's (`fit`, ModelingConfig.estimator
+      "lattice") or the median of the paper's pair values ("paper").
+    step_height_se_m, step_depth_se_m: the global fit's standard errors (m) or None.
+    step_heights_m, step_depths_m: the paper's Eq. 6 / Eq. 5 per consecutive pair `pairs`
+      (p, n) of centres, divided by n - p; heights are signed along `direction` (positive
+      when the pair agrees with the overall direction). step_depths_edge_m: the same pairs'
+      nosing-edge distance per step (the edge method).
+    fit: the LatticeFit (integers, rejected treads, the depth cue), or None ("paper").
     direction: "up" (step 2 above step 1), "down", or "unknown" (fewer than two treads).
     correction_method: what was applied: "tread_riser", "tread" (tread normal only),
       "pca", "gravity", "none", or "identity" (nothing to correct from).
@@ -110,6 +118,10 @@ class StairModel:
     timing_s: dict[str, float] = field(default_factory=dict)
     reason: str = ""
     notes: tuple[str, ...] = ()
+    step_depths_edge_m: tuple[float, ...] = ()
+    step_height_se_m: float | None = None
+    step_depth_se_m: float | None = None
+    fit: LatticeFit | None = None
 
     def to_json_dict(self) -> dict:
         """Plain-JSON view (lists, floats, None where undefined; never NaN)."""
@@ -119,6 +131,10 @@ class StairModel:
             "step_depth_m": _num(self.step_depth_m),
             "step_heights_m": [_num(v) for v in self.step_heights_m],
             "step_depths_m": [_num(v) for v in self.step_depths_m],
+            "step_depths_edge_m": [_num(v) for v in self.step_depths_edge_m],
+            "step_height_se_m": _num(self.step_height_se_m),
+            "step_depth_se_m": _num(self.step_depth_se_m),
+            "fit": None if self.fit is None else self.fit.to_json_dict(),
             "pairs": [list(p) for p in self.pairs],
             "direction": self.direction,
             "treads": [
@@ -495,33 +511,39 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                          notes, treads=treads, R=R, method=method)
 
     corrected = centres @ R.T
-    pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices, cfg.aggregate)
+    fit, keep = None, np.ones(len(treads), dtype=bool)
+    if cfg.estimator == "lattice":
+        fit = _lattice(pts, _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces]),
+                       inlier_pts, corrected, indices, R, [p.fit.num_inliers for p in pieces],
+                       cfg)
+        keep = fit.height_inlier
+        if fit.h_m is not None:
+            for q, why in fit.rejected:
+                notes.append(f"global fit: tread {int(indices[q])} left out: {why}")
+            # the lattice integers are the step indices (the first kept tread keeps its own)
+            first = int(np.flatnonzero(keep)[0])
+            indices = np.where(keep, fit.n - fit.n[first] + indices[first], -1)
+            treads = tuple(dataclasses.replace(tr, index=int(i))
+                           for tr, i, k in zip(treads, indices, keep) if k)
+            corrected, indices = corrected[keep], indices[keep]
+            inlier_pts = [ip for ip, k in zip(inlier_pts, keep) if k]
+            pieces = [p for p, k in zip(pieces, keep) if k]
+        else:
+            notes.append("global fit: no two treads a plausible rise apart: the paper's "
+                         "pair values are used")
+    pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices)
+    d_edges = (np.diff(_nosings([ip @ R.T for ip in inlier_pts], h >= 0, cfg.edge_percentile))
+               / np.diff(indices))
     direction = "up" if h > 0 else "down" if h < 0 else "unknown"
-    if cfg.depth_from == "edges":
-        d_pairs, d = nosing_depths([ip @ R.T for ip in inlier_pts], indices, h >= 0,
-                                   cfg.edge_percentile, cfg.aggregate, corrected[:, 2],
-                                   cfg.edge_check_frac)
-    landing = np.zeros(len(d_pairs), dtype=bool)
-    one = np.diff(indices) == 1
-    if cfg.gap_pair_check_frac > 0 and cfg.aggregate == "median" and one.any():
-        # a gap holding a mid landing reads far more than a going per step
-        limit = (1 + cfg.gap_pair_check_frac) * abs(float(np.median(d_pairs[one])))
-        landing = ~one & (np.abs(d_pairs) > limit)
-    if landing.any():
-        d = float(np.median(d_pairs[~landing]))
-        notes.append(f"{int(landing.sum())} pair(s) across a gap read over "
-                     f"{1 + cfg.gap_pair_check_frac:g}x the consecutive pairs' depth (a "
-                     f"landing): depth {d:.3f} m from the other pairs")
-    elif cfg.aggregate == "median" and len(d_pairs) == 2 and cfg.pair_check_frac > 0:
-        # two pairs: their median is their mean, one bad tread moves it by half its error;
-        # when they disagree, the pair of the better-supported treads (more inliers in the
-        # weaker of its two) decides
-        a, b = (float(v) for v in d_pairs)
-        if abs(a - b) > cfg.pair_check_frac * max(abs(a), abs(b)):
-            n_in = [p.fit.num_inliers for p in pieces]
-            d = a if min(n_in[0], n_in[1]) >= min(n_in[1], n_in[2]) else b
-            notes.append(f"depth pairs {a:.3f} and {b:.3f} m disagree: the better-supported "
-                         f"pair's {d:.3f} m is used")
+    h_se = d_se = None
+    if fit is not None and fit.h_m is not None:
+        h = math.copysign(fit.h_m, h)
+        h_se = fit.h_se_m
+        if fit.d_m is not None:
+            d, d_se = fit.d_m, fit.d_se_m
+        else:
+            notes.append("global fit: no nosing or riser on the lattice: depth from the "
+                         "centres (Eq. 5)")
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0
@@ -529,11 +551,77 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         num_treads=len(treads), treads=treads, step_height_m=abs(h), step_depth_m=d,
         step_heights_m=tuple(float(v) for v in sign * h_pairs),
         step_depths_m=tuple(float(v) for v in d_pairs), pairs=tuple(pairs),
+        step_depths_edge_m=tuple(float(v) for v in d_edges),
+        step_height_se_m=h_se, step_depth_se_m=d_se, fit=fit,
         direction=direction, correction_method=method, R=_frozen(R), up=_frozen(-R[1]),
         riser_normal=None if riser is None else _frozen(riser.normal),
         centers_corrected=_frozen(corrected),
         navigation=tuple((tr.center, tr.normal) for tr in treads),
         timing_s=timing, reason="", notes=tuple(notes))
+
+
+def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
+    """(n,) bool: the points in none of the index arrays `used`."""
+    free = np.ones(n, dtype=bool)
+    for u in used:
+        free[u] = False
+    return free
+
+
+def _nosings(inliers_corrected: list[np.ndarray], ascending: bool,
+             percentile: float) -> np.ndarray:
+    """(K,) nosing-edge position of each tread along the corrected +z: the `percentile` of
+    its points' z on the side facing the lower steps (low z ascending, high descending)."""
+    q = percentile if ascending else 100.0 - percentile
+    return np.array([np.percentile(p[:, 2], q) for p in inliers_corrected])
+
+
+def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, a_n: float, d: float,
+                n_hi: int, lateral: tuple[float, float], min_points: int) -> np.ndarray:
+    """(R, 2) (signed height, z) of the risers seen among free points (corrected frame,
+    (M, 3)): for each level v in 0 .. n_hi, the points between the levels v - 1 and v (the
+    middle half of the rise), within the treads' lateral extent and within half a going of
+    the nosing above them (a_n + v d ascending, a_n + (v - 1) d descending), form a riser
+    when at least `min_points` of them lie within RISER_SPREAD_M (interquartile range of z)
+    of one vertical plane across the flight."""
+    hs = -sign * free_c[:, 1]
+    lat = (free_c[:, 0] >= lateral[0]) & (free_c[:, 0] <= lateral[1])
+    out = []
+    for v in range(0, n_hi + 1):
+        lo, hi = t0 + (v - 0.75) * h, t0 + (v - 0.25) * h
+        zc = a_n + (v if sign > 0 else v - 1) * d
+        z = free_c[lat & (hs > lo) & (hs < hi), 2]
+        z = z[np.abs(z - zc) <= 0.5 * d]
+        if z.size < min_points:
+            continue
+        q1, med, q3 = np.percentile(z, [25.0, 50.0, 75.0])
+        if q3 - q1 <= RISER_SPREAD_M:
+            out.append((t0 + (v - 0.5) * h, med))
+    return np.array(out).reshape(-1, 2)
+
+
+def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg):
+    """The global fit (`lattice`) of the treads, with the risers seen between its levels."""
+    # heights signed to grow in step order (labels' order decides the direction)
+    x = indices - indices.mean()
+    sign = -1.0 if float(x @ -corrected[:, 1]) < 0 else 1.0
+    t = -sign * corrected[:, 1]
+    inl_c = [ip @ R.T for ip in inlier_pts]
+    nos = _nosings(inl_c, sign > 0, cfg.edge_percentile)
+    fit = fit_lattice(t, nos, weights=weights)
+    if fit.h_m is None or fit.d_m is None or not fit.depth_inlier.any():
+        return fit
+    keep, dep = fit.height_inlier, fit.depth_inlier
+    t0 = float(np.median(t[keep] - fit.n[keep] * fit.h_m))
+    d = float(np.sign(np.median(np.diff(nos[keep])) or 1.0)) * fit.d_m
+    a_n = float(np.median(nos[dep] - fit.n[dep] * d))
+    lat = np.concatenate([p[:, 0] for p in inl_c])
+    lateral = tuple(np.percentile(lat, [5.0, 95.0]))
+    risers = _riser_cues(pts[free] @ R.T, sign, t0, fit.h_m, a_n, d, int(fit.n.max()) + 1,
+                         lateral, cfg.min_points)
+    if len(risers) == 0:
+        return fit
+    return fit_lattice(t, nos, risers=risers, weights=weights)
 
 
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,

@@ -1,0 +1,255 @@
+"""Global staircase fit: step height and depth as the spacing of a lattice (design §6.7).
+
+A straight flight is a lattice. In the corrected frame (`correction`: -y is up, +z runs
+from step 1 towards step 2) tread k lies at the height
+
+    t_k = t_0 + n_k h                                         (1)
+
+and its nosing edge at the position
+
+    s_k = a_N + n_k d                                         (2)
+
+along the ascent axis, with integers n_k. A riser seen between the levels n_j - 1 and n_j
+lies at
+
+    r_j = a_R + n_j d                                         (3)
+
+(its own offset: a riser stands a nosing behind the nosing above it). Gaps in the n_k are
+missed treads or a mid landing; the paper's Eq. 5/6 divide by the index difference
+N(n, p) and are exact on such a lattice once the integers are right. The integers are
+what the labels cannot be trusted with: a missed tread makes two consecutive labels one
+step apart that are two apart, a merged pair one tread, a floor strip an extra one.
+
+The fit (`fit_lattice`):
+
+1. Candidate rises: every |t_i - t_j| / m, m = 1 .. MAX_MULTIPLE, within the rise prior
+   (`StairPriors.rise_m`).
+2. For a candidate h: t_0 from the weighted circular mean of the phases 2 pi t_k / h,
+   n_k = round((t_k - t_0) / h), e_k = t_k - t_0 - n_k h, and the score
+
+       S(h) = sum_k w_k max(0, 1 - (e_k / tau_h)^2) - GAP_COST * G(h),  tau_h = TOL_FRAC h,
+
+   with w_k = 1 (a sparse far tread is as good a lattice point as a near one) and G(h) the
+   lattice positions left empty between the lowest and the highest inlier. Every divisor
+   h / m fits every tread as well; it leaves (m - 1) empty positions per step and loses.
+3. Candidates in decreasing score: the first whose going (Theil-Sen slope of s_k over n_k
+   of its height inliers) lies in the going prior decides; without nosings, the best.
+   This breaks the one ambiguity heights alone leave (two treads two rises apart read as
+   one rise of 2h when 2h is a plausible rise; 2d rarely is a plausible going).
+4. Least squares with those integers. h: slope of (1) over the height inliers. d: the
+   common slope of (2) and (3), one offset per series, over the depth observations within
+   tau_d = TOL_FRAC d of the line (re-selected twice; a partly seen tread's edge, a
+   landing's far edge, leave). Standard errors sigma / sqrt(sum (n - n_mean)^2), sigma from
+   the residuals, None without a residual degree of freedom.
+
+A tread off the height lattice (|e_k| > tau_h) is rejected, as is the lighter of two treads
+on one lattice position; a nosing off the depth line is left out of d only (the tread's
+height still counts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from simstairs.geometry import PRIORS, StairPriors
+
+__all__ = ["LatticeFit", "fit_lattice", "MAX_MULTIPLE", "TOL_FRAC", "GAP_COST"]
+
+MAX_MULTIPLE = 4   # the most rises one height difference is read as (three missed treads)
+TOL_FRAC = 0.2     # lattice tolerance, fraction of the spacing (half-way would be 0.5)
+GAP_COST = 0.5     # score of an empty lattice position, in treads
+
+
+@dataclass(frozen=True, eq=False)
+class LatticeFit:
+    """Result of `fit_lattice`.
+
+    h_m, d_m: rise and going (m, > 0), or None (d: no usable nosing or riser).
+    h_se_m, d_se_m: their standard errors (m), None without a residual degree of freedom.
+    n: (K,) int, lattice integer of each input tread (0 for the lowest kept tread), -1 where
+      rejected. height_inlier, depth_inlier: (K,) bool, the treads (1) and the nosings (2)
+      used. riser_n: (R,) int lattice integer of each riser cue, riser_inlier: (R,) bool.
+    rejected: ((tread position, reason), ...). cue: what decided d ("nosing+riser",
+      "nosing", "riser", "none").
+    """
+
+    h_m: float | None
+    d_m: float | None
+    h_se_m: float | None
+    d_se_m: float | None
+    n: np.ndarray
+    height_inlier: np.ndarray
+    depth_inlier: np.ndarray
+    riser_n: np.ndarray
+    riser_inlier: np.ndarray
+    rejected: tuple[tuple[int, str], ...]
+    cue: str
+
+    def to_json_dict(self) -> dict:
+        f = lambda v: None if v is None else float(v)  # noqa: E731
+        return {"h_m": f(self.h_m), "d_m": f(self.d_m), "h_se_m": f(self.h_se_m),
+                "d_se_m": f(self.d_se_m), "n": [int(v) for v in self.n],
+                "depth_inlier": [bool(v) for v in self.depth_inlier],
+                "risers": int(self.riser_inlier.sum()), "cue": self.cue,
+                "rejected": [{"tread": int(k), "why": w} for k, w in self.rejected]}
+
+
+def _assign(t: np.ndarray, w: np.ndarray, h: np.ndarray):
+    """For candidates h (C,): integers (C, K), residuals (C, K) of heights t (K,)."""
+    phase = 2 * np.pi * t[None, :] / h[:, None]
+    c = (w * np.cos(phase)).sum(axis=1)
+    s = (w * np.sin(phase)).sum(axis=1)
+    t0 = np.arctan2(s, c) / (2 * np.pi) * h
+    n = np.rint((t[None, :] - t0[:, None]) / h[:, None])
+    return n, t[None, :] - t0[:, None] - n * h[:, None]
+
+
+def _theil_sen(n: np.ndarray, s: np.ndarray) -> float | None:
+    i, j = np.triu_indices(n.size, 1)
+    dn = n[j] - n[i]
+    ok = dn != 0
+    if not ok.any():
+        return None
+    return float(np.median((s[j] - s[i])[ok] / dn[ok]))
+
+
+def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):
+    """Least squares y = a_series + slope n; returns (slope, se or None, residuals)."""
+    ids = np.unique(series)
+    A = np.column_stack([n] + [(series == k).astype(np.float64) for k in ids])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ coef
+    dof = y.size - A.shape[1]
+    se = None
+    if dof > 0:
+        # the slope's variance: sigma^2 (A^T A)^-1 [0, 0]
+        cov = np.linalg.pinv(A.T @ A)
+        se = float(np.sqrt(res @ res / dof * cov[0, 0]))
+    return float(coef[0]), se, res
+
+
+def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
+                priors: StairPriors = PRIORS) -> LatticeFit:
+    """Fit the lattice (1)-(3) of the module docstring.
+
+    heights: (K,) m, tread heights along the stair's up axis, signed so that they grow in
+      step order (ascending: -y corrected; descending: +y).
+    nosings: (K,) m, nosing-edge positions along the corrected forward axis (+z, step 1
+      towards step 2), NaN where unknown; None: no depth cue from the treads.
+    risers: (R, 2) rows (height of the riser's middle, position along +z), m, signed as
+      heights and nosings; their integer is the upper level they lead to.
+    weights: (K,) > 0, ties between treads on one lattice position go to the heavier
+      (e.g. inlier counts); None: all 1.
+    Returns a LatticeFit; h_m None when fewer than two treads fit a rise in the prior.
+    """
+    t = np.asarray(heights, dtype=np.float64).reshape(-1)
+    k = t.size
+    s = (np.full(k, np.nan) if nosings is None
+         else np.asarray(nosings, dtype=np.float64).reshape(-1))
+    w = np.ones(k) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    r = (np.empty((0, 2)) if risers is None
+         else np.asarray(risers, dtype=np.float64).reshape(-1, 2))
+    if s.shape != (k,) or w.shape != (k,):
+        raise ValueError(f"nosings and weights must have one entry per height ({k}); got "
+                         f"shapes {s.shape} and {w.shape}")
+    none = LatticeFit(None, None, None, None, np.full(k, -1), np.zeros(k, bool),
+                      np.zeros(k, bool), np.full(len(r), -1), np.zeros(len(r), bool),
+                      tuple((i, "fewer than two treads on a lattice") for i in range(k)),
+                      "none")
+    if k < 2 or not np.isfinite(t).all():
+        return none
+    lo, hi = priors.rise_m
+    i, j = np.triu_indices(k, 1)
+    diff = np.abs(t[j] - t[i])
+    cand = (diff[:, None] / np.arange(1, MAX_MULTIPLE + 1)[None, :]).ravel()
+    cand = np.unique(np.round(cand[(cand >= lo) & (cand <= hi)], 4))
+    if cand.size == 0:
+        return none
+    n_all, e_all = _assign(t, np.ones(k), cand)
+    tau = TOL_FRAC * cand[:, None]
+    inl = np.abs(e_all) <= tau
+    fit_score = np.where(inl, 1.0 - (e_all / tau) ** 2, 0.0).sum(axis=1)
+    gaps = np.zeros(cand.size)
+    for c in range(cand.size):
+        nn = np.unique(n_all[c, inl[c]])
+        gaps[c] = (nn[-1] - nn[0] + 1 - nn.size) if nn.size else 0
+    score = fit_score - GAP_COST * gaps
+    order = np.argsort(-score, kind="stable")
+    glo, ghi = priors.going_m
+    has_s = np.isfinite(s)
+    chosen = None
+    for c in order:
+        if inl[c].sum() < 2:
+            break
+        m = inl[c] & has_s
+        if m.sum() < 2 or np.unique(n_all[c, m]).size < 2:
+            chosen = c if chosen is None else chosen
+            continue  # no depth to check it by; a later candidate may have one
+        d0 = _theil_sen(n_all[c, m], s[m])
+        if d0 is not None and glo <= abs(d0) <= ghi:
+            chosen = c
+            break
+    if chosen is None:
+        chosen = order[0] if inl[order[0]].sum() >= 2 else None
+    if chosen is None:
+        return none
+    n = n_all[chosen].astype(np.int64)
+    h_in = inl[chosen].copy()
+    rejected = [(q, f"height {t[q]:.3f} m is off the lattice of rise {cand[chosen]:.3f} m")
+                for q in np.flatnonzero(~h_in)]
+    for v in np.unique(n[h_in]):  # one tread per lattice position: the heavier stays
+        same = np.flatnonzero(h_in & (n == v))
+        if same.size > 1:
+            keep = same[np.argmax(w[same])]
+            for q in same[same != keep]:
+                h_in[q] = False
+                rejected.append((int(q), f"same lattice step as tread {int(keep)}"))
+    if h_in.sum() < 2:
+        return none
+    n = n - n[h_in].min()
+    h, h_se, _ = _line(n[h_in].astype(np.float64), t[h_in], np.zeros(int(h_in.sum())))
+
+    # depth: nosings (series 0) of the kept treads and risers (series 1)
+    r_n = np.full(len(r), -1, dtype=np.int64)
+    if len(r):
+        t0 = float(np.median(t[h_in] - n[h_in] * h))
+        r_n = np.ceil((r[:, 0] - t0) / h).astype(np.int64)  # the level each riser leads to
+    s_in = h_in & has_s
+    obs_n = np.concatenate([n[s_in], r_n]).astype(np.float64)
+    obs_y = np.concatenate([s[s_in], r[:, 1]])
+    obs_k = np.concatenate([np.zeros(int(s_in.sum())), np.ones(len(r))])
+    use = np.ones(obs_y.size, dtype=bool)
+    d, d_se = None, None
+    d0 = _theil_sen(obs_n[obs_k == 0], obs_y[obs_k == 0]) if s_in.sum() >= 2 else None
+    if d0 is None and len(r) >= 2:
+        d0 = _theil_sen(obs_n[obs_k == 1], obs_y[obs_k == 1])
+    if d0 is not None and d0 != 0:
+        for _ in range(3):
+            # offsets of each series at the current slope, then the observations on the line
+            res = np.empty_like(obs_y)
+            for kk in (0, 1):
+                sel = obs_k == kk
+                if sel.any():
+                    off = np.median((obs_y - d0 * obs_n)[sel & use] if (sel & use).any()
+                                    else (obs_y - d0 * obs_n)[sel])
+                    res[sel] = obs_y[sel] - off - d0 * obs_n[sel]
+            use = np.abs(res) <= TOL_FRAC * abs(d0)
+            if use.sum() < 2 or np.unique(obs_n[use]).size < 2:
+                break
+            d0, d_se, _ = _line(obs_n[use], obs_y[use], obs_k[use])
+        if use.sum() >= 2 and np.unique(obs_n[use]).size >= 2:
+            d = d0
+        else:
+            use[:] = False
+    depth_in = np.zeros(k, dtype=bool)
+    depth_in[np.flatnonzero(s_in)] = use[: int(s_in.sum())]
+    riser_in = use[int(s_in.sum()):] if d is not None else np.zeros(len(r), bool)
+    cue = ("none" if d is None else "+".join(
+        name for name, on in (("nosing", depth_in.any()), ("riser", riser_in.any())) if on))
+    n_out = np.where(h_in, n, -1)
+    return LatticeFit(h_m=abs(h), d_m=None if d is None else abs(d), h_se_m=h_se,
+                      d_se_m=d_se if d is not None else None, n=n_out, height_inlier=h_in,
+                      depth_inlier=depth_in, riser_n=r_n, riser_inlier=riser_in,
+                      rejected=tuple(sorted(rejected)), cue=cue)
