@@ -245,34 +245,30 @@ def test_lzf_known_stream_and_round_trips():
     # literal run "abc", then a back reference of 3 bytes, 3 back; then an overlapping
     # reference (offset 1, length 9) that repeats the last byte
     stream = bytes([2]) + b"abc" + bytes([1 << 5, 2]) + bytes([(7 << 5), 0, 0])
-    for nb in (True, False):
-        assert lzf_decompress(stream, 15, use_numba=nb) == b"abcabc" + b"c" * 9
-        with pytest.raises(ValueError, match="expands to 15 bytes, expected 16"):
-            lzf_decompress(stream, 16, use_numba=nb)
-        with pytest.raises(ValueError, match="overflows"):
-            lzf_decompress(stream, 10, use_numba=nb)
-        with pytest.raises(ValueError, match="before the start"):
-            lzf_decompress(bytes([1 << 5, 5]), 10, use_numba=nb)
-        with pytest.raises(ValueError, match="ends inside a token"):
-            lzf_decompress(bytes([5]) + b"ab", 6, use_numba=nb)
+    assert lzf_decompress(stream, 15) == b"abcabc" + b"c" * 9
+    with pytest.raises(ValueError, match="expands to 15 bytes, expected 16"):
+        lzf_decompress(stream, 16)
+    with pytest.raises(ValueError, match="overflows"):
+        lzf_decompress(stream, 10)
+    with pytest.raises(ValueError, match="corrupt LZF data"):
+        lzf_decompress(bytes([1 << 5, 5]), 10)
+    with pytest.raises(ValueError, match="corrupt LZF data"):
+        lzf_decompress(bytes([5]) + b"ab", 6)
     rng = np.random.default_rng(0)
     blobs = [b"", b"x", b"ab" * 3000, rng.integers(0, 256, 5000, dtype=np.uint8).tobytes(),
              np.repeat(rng.integers(0, 4, 3000, dtype=np.uint8), 7).tobytes(),
              np.arange(20000, dtype=np.float32).tobytes()]
     for blob in blobs:
-        for nb in (True, False):
-            z = lzf_compress(blob, use_numba=nb)
-            for nb2 in (True, False):
-                assert lzf_decompress(z, len(blob), use_numba=nb2) == blob
+        assert lzf_decompress(lzf_compress(blob), len(blob)) == blob
     assert len(lzf_compress(b"ab" * 3000)) < 100  # it really compresses
 
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.sampled_from([b"a", b"b", b"ab", b"\x00" * 5, b"xyz" * 30, b"\xff"]),
-                max_size=400), st.booleans())
-def test_lzf_round_trip_property(chunks, nb):
+                max_size=400))
+def test_lzf_round_trip_property(chunks):
     blob = b"".join(chunks)
-    assert lzf_decompress(lzf_compress(blob, use_numba=nb), len(blob), use_numba=not nb) == blob
+    assert lzf_decompress(lzf_compress(blob), len(blob)) == blob
 
 
 # ---------------------------------------------------------------------------------------------
@@ -285,16 +281,13 @@ def test_real_anymal_binary_compressed():
     assert c.num_points == 107772 and c.num_invalid_dropped == 0 and c.organized_shape is None
     o = np.asarray(o3d.io.read_point_cloud(str(f)).points)
     np.testing.assert_allclose(c.points, o, atol=1e-6)
-    # both LZF paths agree (speed is a benchmark matter, not asserted here)
+    # pypcd4's decoding agrees with the raw LZF stream
     buf = f.read_bytes()
     start = buf.index(b"DATA binary_compressed\n") + 23
     csize, usize = struct.unpack_from("<II", buf, start)
     assert usize == 107772 * 16
-    raw = {}
-    for nb in (True, False):
-        raw[nb] = lzf_decompress(buf[start + 8:start + 8 + csize], usize, use_numba=nb)
-    assert raw[True] == raw[False]
-    np.testing.assert_array_equal(np.frombuffer(raw[True], "<f4", 107772), c.points[:, 0])
+    raw = lzf_decompress(buf[start + 8:start + 8 + csize], usize)
+    np.testing.assert_array_equal(np.frombuffer(raw, "<f4", 107772), c.points[:, 0])
     # an elevation map, z up, the stair ascending along +x (README): z spans its risers
     assert 1.0 < np.ptp(c.points[:, 2]) < 2.0 and np.ptp(c.points[:, 0]) > 3.0
 

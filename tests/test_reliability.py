@@ -239,3 +239,77 @@ def test_scene_rejected_config_creates_no_folder(tmp_path):
         with pytest.raises(ValueError, match=msg):
             scene(cfg)
         assert not (tmp_path / "a").exists()
+
+
+# --- 2. readers never read garbage ------------------------------------------------------------
+
+
+def _pcd_header(n, data):
+    return (f"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {n}\n"
+            f"HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {data}\n").encode()
+
+
+def test_pcd_binary_header_over_ascii_body_is_an_error(tmp_path):
+    from simstairs.dataset.readers import ReadError, read_cloud
+
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-2, 2, (2000, 3)) + [0, 0, 3]
+    body = "".join(f"{x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in pts).encode()
+    f = tmp_path / "mislabelled.pcd"
+    f.write_bytes(_pcd_header(2000, "binary") + body)
+    with pytest.raises(ReadError, match=r"mislabelled.pcd: corrupt: DATA binary body has \d+ "
+                                        r"bytes, but the header's 2000 points of 12 bytes .* need "
+                                        r"24000.*the body is ascii text"):
+        read_cloud(f)
+    # the same body under the right line reads
+    f.write_bytes(_pcd_header(2000, "ascii") + body)
+    np.testing.assert_allclose(read_cloud(f).points, pts, atol=1e-6)
+    # zero padding past a binary body (up to a page) is a note, not an error
+    f.write_bytes(_pcd_header(2000, "binary") + pts.astype("<f4").tobytes() + bytes(100))
+    c = read_cloud(f)
+    assert c.num_points == 2000 and "100 zero bytes of padding" in c.notes[0]
+    f.write_bytes(_pcd_header(2000, "binary") + pts.astype("<f4").tobytes() + b"junk" * 10)
+    with pytest.raises(ReadError, match="40 bytes too many, and not zero padding"):
+        read_cloud(f)
+
+
+def test_implausible_values_are_an_error_naming_the_file(tmp_path):
+    from simstairs.dataset.pcd import write_pcd
+    from simstairs.dataset.readers import ReadError, read_cloud
+
+    rng = np.random.default_rng(1)
+    tiny = rng.uniform(1, 2, (500, 3)) * 1e-30  # as bytes of another type read as float32
+    f = write_pcd(tmp_path / "tiny.pcd", tiny, data="binary")
+    with pytest.raises(ReadError, match=r"tiny.pcd: implausible coordinates: every \|value\| of "
+                                        r"the 500 points is below 1e-20"):
+        read_cloud(f)
+    huge = rng.uniform(-2, 2, (500, 3))
+    huge[17] = [3e7, 0, 1]
+    f = write_pcd(tmp_path / "huge.pcd", huge, data="binary_compressed")
+    with pytest.raises(ReadError, match=r"huge.pcd: implausible coordinates: \|value\| up to 3e\+07 "
+                                        r"\(point 17"):
+        read_cloud(f)
+    (tmp_path / "huge.txt").write_text("1 2 3\n4 5 2e6\n")
+    with pytest.raises(ReadError, match="huge.txt: implausible coordinates"):
+        read_cloud(tmp_path / "huge.txt")
+
+
+def test_ascii_ply_with_more_vertex_lines_than_its_header_is_an_error(tmp_path):
+    from simstairs.dataset.readers import ReadError, read_cloud
+
+    head = ("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+            "property float z\nend_header\n")
+    f = tmp_path / "extra.ply"
+    f.write_text(head + "1 2 3\n4 5 6\n")
+    np.testing.assert_array_equal(read_cloud(f).points, [[1, 2, 3], [4, 5, 6]])
+    f.write_text(head + "1 2 3\n4 5 6\n7 8 9\n1 1 1\n")
+    with pytest.raises(ReadError, match=r"extra.ply: corrupt: 4 data lines, but the header "
+                                        r"declares 2 \(vertex 2\): line 10 and the 1 after it"):
+        read_cloud(f)
+    f.write_text(head + "1 2 3\n4 x 6\n")
+    with pytest.raises(ReadError, match=r"extra.ply: line 9: property 'y': unreadable"):
+        read_cloud(f)
+    binary = head.replace("ascii", "binary_little_endian").encode()
+    f.write_bytes(binary + np.arange(6, dtype="<f4").tobytes() + np.ones(300, "<f4").tobytes())
+    with pytest.raises(ReadError, match="extra.ply: corrupt: 1200 bytes after the last element"):
+        read_cloud(f)

@@ -1,4 +1,12 @@
-"""PCD v0.7 (Point Cloud Library) reader and writer, numpy only (numba optional, for LZF).
+"""PCD v0.7 (Point Cloud Library) reader and writer.
+
+The header is parsed and checked here (clear messages naming the file); the binary and
+binary_compressed bodies are decoded by `pypcd4` (LZF in C through python-lzf), after the
+byte counts are checked against the header (a binary_compressed body with a COUNT > 1 field
+is split here: pypcd4 lays such a field out as k separate fields, not as PCL writes it);
+ascii bodies are parsed here, because PCL
+prints a TYPE F `rgb` as its unsigned integer bits, which pypcd4's `np.loadtxt` would read
+as a float value (wrong colours), and it splits on single spaces only.
 
 Header lines, in this order in files PCL writes (we accept any order):
 
@@ -6,10 +14,13 @@ Header lines, in this order in files PCL writes (we accept any order):
     WIDTH w / HEIGHT h / VIEWPOINT tx ty tz qw qx qy qz / POINTS w*h / DATA ascii|binary|binary_compressed
 
 - ascii: one point a line, the fields' values in order (a COUNT-k field gives k values).
-- binary: WIDTH*HEIGHT packed little-endian records (array of structs); PCL pads some files
-  past the data (to a page), so trailing bytes are allowed, missing ones are not.
+- binary: WIDTH*HEIGHT packed little-endian records (array of structs). The body must have
+  exactly that many bytes: missing ones are "truncated"; extra ones are an error (e.g. an
+  ascii body under a `DATA binary` line, read as floats, would be garbage), except zero
+  bytes up to a page (4096) past the data, a known padding, which gives a note.
 - binary_compressed: uint32 compressed size, uint32 uncompressed size, then LZF data that
-  decompresses to the fields laid out one after another (struct of arrays: all x, all y ...).
+  decompresses to the fields laid out one after another (struct of arrays: all x, all y ...);
+  bytes past the compressed data follow the same rule.
 
 Fields named `_` are PCL's padding and are skipped. `rgb` / `rgba` hold colour packed in a
 32-bit word 0xAARRGGBB (TYPE F or U: the same bits) and become InputCloud.colors (alpha goes
@@ -33,6 +44,10 @@ from simstairs.dataset.readers import InputCloud, ReadError, as_label, finish, r
 
 __all__ = ["lzf_compress", "lzf_decompress", "read_pcd", "write_pcd"]
 
+#: zero bytes past the data up to this many are padding (a note), not an error
+PAD_MAX = 4096
+_TEXT = frozenset(b"0123456789+-.eEnaifNAIF \t\r\n")
+
 _KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS",
          "DATA")
 _DATA_KINDS = ("ascii", "binary", "binary_compressed")
@@ -42,258 +57,40 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _RESERVED = ("x", "y", "z", "rgb", "rgba", "normal_x", "normal_y", "normal_z")
 
 # ---------------------------------------------------------------------------------------------
-# LZF (liblzf's format, as PCL uses it). A stream of tokens, each starting with a byte c:
-#   c < 32:  a literal run of c+1 bytes follows;
-#   c >= 32: a back reference: length L = c >> 5 (L == 7: add the next byte), offset
-#            o = ((c & 31) << 8 | next byte) + 1; copy L + 2 bytes from `o` bytes back
-#            (byte by byte: the source may overlap what is being written, repeating it).
-
-_LZF_ERRORS = {-1: "output overflows the uncompressed size", -2: "input ends inside a token",
-               -3: "back reference before the start of the output"}
+# LZF (liblzf's format, as PCL uses it): python-lzf's C codec (pypcd4's dependency), with
+# our checks and messages.
 
 
-def _lzf_decompress_kernel(src, out):
-    """numba kernel: decompress `src` (uint8) into `out` (uint8); bytes written, or < 0."""
-    ip = 0
-    op = 0
-    n = src.shape[0]
-    m = out.shape[0]
-    while ip < n:
-        ctrl = np.int64(src[ip])
-        ip += 1
-        if ctrl < 32:
-            length = ctrl + 1
-            if op + length > m:
-                return -1
-            if ip + length > n:
-                return -2
-            for k in range(length):
-                out[op + k] = src[ip + k]
-            op += length
-            ip += length
-        else:
-            length = ctrl >> 5
-            if length == 7:
-                if ip >= n:
-                    return -2
-                length += np.int64(src[ip])
-                ip += 1
-            if ip >= n:
-                return -2
-            ref = op - ((ctrl & 31) << 8) - np.int64(src[ip]) - 1
-            ip += 1
-            length += 2
-            if op + length > m:
-                return -1
-            if ref < 0:
-                return -3
-            for k in range(length):  # byte by byte: overlapping references repeat
-                out[op + k] = out[ref + k]
-            op += length
-    return op
-
-
-def _lzf_decompress_py(src: bytes, size: int) -> tuple[bytes, int]:
-    """Pure-python fallback: one slice operation per token (not per byte)."""
-    out = bytearray()
-    ip, n = 0, len(src)
-    while ip < n:
-        ctrl = src[ip]
-        ip += 1
-        if ctrl < 32:
-            length = ctrl + 1
-            if ip + length > n:
-                return bytes(out), -2
-            out += src[ip:ip + length]
-            ip += length
-        else:
-            length = ctrl >> 5
-            if length == 7:
-                if ip >= n:
-                    return bytes(out), -2
-                length += src[ip]
-                ip += 1
-            if ip >= n:
-                return bytes(out), -2
-            ref = len(out) - ((ctrl & 31) << 8) - src[ip] - 1
-            ip += 1
-            length += 2
-            if ref < 0:
-                return bytes(out), -3
-            if ref + length <= len(out):
-                out += out[ref:ref + length]
-            else:  # overlapping: the last (len - ref) bytes repeated
-                pat = out[ref:]
-                out += (pat * (length // len(pat) + 1))[:length]
-        if len(out) > size:
-            return bytes(out), -1
-    return bytes(out), len(out)
-
-
-_KERNELS: dict[str, object] = {}
-# Below these sizes the pure-python paths (~0.05 s/MB decompressing real clouds, ~0.13 s/MB
-# worst case) beat numba's one-off start (import + cached compile, ~0.5 s; ~1 s uncached).
-_NUMBA_MIN_BYTES = {"_lzf_decompress_kernel": 8 << 20, "_lzf_compress_kernel": 1 << 20}
-
-
-def _kernel(name: str, use_numba: bool | None, nbytes: int):
-    """The numba-compiled kernel `name`, or None for the pure-python path: use_numba False,
-    numba missing or unusable, or (use_numba None) small data and no kernel compiled yet."""
-    if use_numba is False:
-        return None
-    if use_numba is None and name not in _KERNELS and nbytes < _NUMBA_MIN_BYTES[name]:
-        return None
-    if name not in _KERNELS:
-        try:
-            import numba
-        except Exception:  # not installed, or broken against this numpy
-            _KERNELS[name] = None
-        else:
-            try:
-                _KERNELS[name] = numba.njit(cache=True, nogil=True)(globals()[name])
-            except RuntimeError:  # no writable cache location: compile per process
-                _KERNELS[name] = numba.njit(nogil=True)(globals()[name])
-    return _KERNELS[name]
-
-
-def _run_kernel(name: str, *args) -> int | None:
-    """Call a compiled kernel; None (and never again numba) if it fails to compile."""
-    try:
-        return int(_KERNELS[name](*args))
-    except Exception as e:  # numba.core.errors.* on an unusable numba; never our data errors
-        if type(e).__module__.startswith("numba"):
-            _KERNELS[name] = None
-            return None
-        raise
-
-
-def lzf_decompress(data: bytes, size: int, *, use_numba: bool | None = None) -> bytes:
+def lzf_decompress(data: bytes, size: int) -> bytes:
     """Decompress LZF `data` that must expand to exactly `size` bytes.
 
-    Raises ValueError (with what is wrong) on corrupt input or a size mismatch.
-    use_numba: True / False force the numba kernel / the per-token pure-python loop;
-    None picks numba for large data (>= 8 MiB) or once it is compiled in this process.
-    """
-    got = None
-    if _kernel("_lzf_decompress_kernel", use_numba, size) is not None:
-        out = np.empty(size, np.uint8)
-        got = _run_kernel("_lzf_decompress_kernel", np.frombuffer(data, np.uint8), out)
-        raw = out.tobytes() if got == size else b""
-    if got is None:
-        raw, got = _lzf_decompress_py(bytes(data), size)
-    if got < 0:
-        raise ValueError(f"corrupt LZF data: {_LZF_ERRORS[got]}")
-    if got != size:
-        raise ValueError(f"LZF data expands to {got} bytes, expected {size}")
+    Raises ValueError (with what is wrong) on corrupt input or a size mismatch."""
+    import lzf
+
+    if size == 0:
+        if data:
+            raise ValueError("corrupt LZF data: output overflows the uncompressed size 0")
+        return b""
+    try:
+        raw = lzf.decompress(bytes(data), size)
+    except ValueError:
+        raise ValueError("corrupt LZF data: not a valid LZF stream (a back reference before "
+                         "the start of the output, or the input ends inside a token)") from None
+    if raw is None:
+        raise ValueError(f"corrupt LZF data: output overflows the uncompressed size {size}")
+    if len(raw) != size:
+        raise ValueError(f"LZF data expands to {len(raw)} bytes, expected {size}")
     return raw
 
 
-_HLOG = 14
-_MAX_OFF = 1 << 13  # 13-bit offsets
-_MAX_REF = 264  # longest match: (7 + 255) + 2 bytes
+def lzf_compress(data: bytes) -> bytes:
+    """LZF-compress `data` (liblzf through python-lzf); b"" for empty data."""
+    import lzf
 
-
-def _lzf_compress_kernel(src, out):
-    """numba kernel: LZF-compress `src` into `out` (size >= n + n // 32 + 2); bytes written."""
-    n = src.shape[0]
-    htab = np.full(1 << _HLOG, -1, np.int64)
-    ip = 0
-    op = 0
-    lit = 0  # start of the pending literal run
-    while ip + 2 < n:
-        v = (np.int64(src[ip]) << 16) | (np.int64(src[ip + 1]) << 8) | np.int64(src[ip + 2])
-        h = ((v >> (24 - _HLOG)) - v * 5) & ((1 << _HLOG) - 1)
-        ref = htab[h]
-        htab[h] = ip
-        if (ref >= 0 and ip - ref - 1 < _MAX_OFF and src[ref] == src[ip]
-                and src[ref + 1] == src[ip + 1] and src[ref + 2] == src[ip + 2]):
-            maxlen = min(n - ip, _MAX_REF)
-            length = 3
-            while length < maxlen and src[ref + length] == src[ip + length]:
-                length += 1
-            while lit < ip:  # flush literals, at most 32 per run
-                run = min(ip - lit, 32)
-                out[op] = run - 1
-                op += 1
-                for k in range(run):
-                    out[op + k] = src[lit + k]
-                op += run
-                lit += run
-            off = ip - ref - 1
-            enc = length - 2
-            if enc < 7:
-                out[op] = (enc << 5) | (off >> 8)
-                op += 1
-            else:
-                out[op] = (7 << 5) | (off >> 8)
-                out[op + 1] = enc - 7
-                op += 2
-            out[op] = off & 255
-            op += 1
-            ip += length
-            lit = ip
-        else:
-            ip += 1
-    while lit < n:
-        run = min(n - lit, 32)
-        out[op] = run - 1
-        op += 1
-        for k in range(run):
-            out[op + k] = src[lit + k]
-        op += run
-        lit += run
-    return op
-
-
-def _lzf_compress_py(src: bytes) -> bytes:
-    """Pure-python fallback of the same greedy compressor (a dict of 3-byte prefixes)."""
-    n = len(src)
-    out = bytearray()
-    table: dict[bytes, int] = {}
-    ip = lit = 0
-
-    def flush(end):
-        nonlocal lit
-        while lit < end:
-            run = min(end - lit, 32)
-            out.append(run - 1)
-            out.extend(src[lit:lit + run])
-            lit += run
-
-    while ip + 2 < n:
-        key = src[ip:ip + 3]
-        ref = table.get(key)
-        table[key] = ip
-        if ref is not None and ip - ref - 1 < _MAX_OFF:
-            maxlen = min(n - ip, _MAX_REF)
-            length = 3
-            while length < maxlen and src[ref + length] == src[ip + length]:
-                length += 1
-            flush(ip)
-            off, enc = ip - ref - 1, length - 2
-            if enc < 7:
-                out += bytes(((enc << 5) | (off >> 8), off & 255))
-            else:
-                out += bytes(((7 << 5) | (off >> 8), enc - 7, off & 255))
-            ip += length
-            lit = ip
-        else:
-            ip += 1
-    flush(n)
-    return bytes(out)
-
-
-def lzf_compress(data: bytes, *, use_numba: bool | None = None) -> bytes:
-    """LZF-compress `data` (greedy matching with a hash of 3-byte prefixes, like liblzf).
-
-    use_numba as for `lzf_decompress` (None: numba from 1 MiB on)."""
-    if _kernel("_lzf_compress_kernel", use_numba, len(data)) is not None:
-        src = np.frombuffer(data, np.uint8)
-        out = np.empty(len(src) + len(src) // 32 + 2, np.uint8)
-        got = _run_kernel("_lzf_compress_kernel", src, out)
-        if got is not None:
-            return out[:got].tobytes()
-    return _lzf_compress_py(bytes(data))
+    if not data:
+        return b""
+    # the worst case of LZF: one control byte per 32 literals
+    return lzf.compress(bytes(data), len(data) + len(data) // 32 + 16)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -460,20 +257,74 @@ def _first_bad(block, dt):
     return None
 
 
-def _parse_pcd(path, buf: bytes):
+def _looks_ascii(body: bytes) -> bool:
+    head = body[:4096]
+    return len(head) > 0 and all(c in _TEXT for c in head)
+
+
+def _check_excess(path, kind: str, body: bytes, used: int, what: str, notes: list[str]) -> None:
+    """Bytes past the data: zero padding up to PAD_MAX is a note, anything else an error."""
+    extra = len(body) - used
+    if extra <= 0:
+        return
+    tail = body[used:]
+    if extra <= PAD_MAX and not tail.strip(b"\0"):
+        notes.append(f"{path}: {extra} zero bytes of padding after the DATA {kind} body "
+                     f"(ignored)")
+        return
+    hint = ""
+    if _looks_ascii(body):
+        hint = ("; the body is ascii text: the header's DATA line is wrong (the file is "
+                "DATA ascii?)")
+    raise ReadError(f"{path}: corrupt: DATA {kind} body has {len(body)} bytes, but {what}: "
+                    f"{extra} bytes too many, and not zero padding{hint}")
+
+
+def _pypcd4_columns(path, layout, n: int, w: int, hh: int, kind: str, body: bytes):
+    """The fields of a checked binary / binary_compressed body, decoded by pypcd4."""
+    from pypcd4 import PointCloud
+
+    # a canonical v0.7 header for what our parser read (pypcd4 takes only v0.7 headers)
+    header = ("VERSION 0.7\n"
+              f"FIELDS {' '.join(nm for nm, _, _ in layout)}\n"
+              f"SIZE {' '.join(str(dt.itemsize) for _, dt, _ in layout)}\n"
+              f"TYPE {' '.join({'f': 'F', 'i': 'I', 'u': 'U'}[dt.kind] for _, dt, _ in layout)}\n"
+              f"COUNT {' '.join(str(c) for _, _, c in layout)}\n"
+              f"WIDTH {w}\nHEIGHT {hh}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {kind}\n")
+    try:
+        rec = PointCloud.from_fileobj(io.BytesIO(header.encode() + body)).pc_data
+    except Exception as e:  # lzf's ValueError, pypcd4's RuntimeError, pydantic's errors
+        raise ReadError(f"{path}: corrupt DATA {kind} body ({type(e).__name__}: {e})") from e
+    cols: dict[str, np.ndarray] = {}
+    for name, dt, c in layout:
+        if name == "_":
+            continue
+        if c == 1:
+            arr = rec[name]
+        else:  # pypcd4 splits a COUNT-k field into name__0000 .. name__{k-1}
+            arr = np.stack([rec[f"{name}__{i:04d}"] for i in range(c)], axis=1)
+        cols[name] = np.asarray(arr).astype(dt, copy=False)
+    return cols
+
+
+def _parse_pcd(path, buf: bytes, notes: list[str] | None = None):
+    notes = [] if notes is None else notes
     h, start, nlines = _header(path, buf)
     layout, n, w, hh, kind = _layout(path, h)
     sdt = _struct_dtype(layout)
-    body_len = len(buf) - start
+    body = buf[start:]
+    body_len = len(body)
+    fields = " ".join(nm for nm, _, _ in layout)
     if kind == "ascii":
-        cols = _parse_ascii(path, buf[start:], layout, n, nlines + 1)
+        cols = _parse_ascii(path, body, layout, n, nlines + 1)
     elif kind == "binary":
         need = n * sdt.itemsize
         if body_len < need:
             raise ReadError(f"{path}: truncated: DATA binary needs {need} bytes for {n} points "
                             f"of {sdt.itemsize} bytes, the file has {body_len}")
-        rec = np.frombuffer(buf, sdt, count=n, offset=start)
-        cols = {nm: rec[nm] for nm, _, _ in layout if nm != "_"}
+        _check_excess(path, kind, body, need, f"the header's {n} points of {sdt.itemsize} "
+                      f"bytes ({fields}) need {need}", notes)
+        cols = _pypcd4_columns(path, layout, n, w, hh, kind, body[:need])
     else:
         if body_len < 8:
             raise ReadError(f"{path}: truncated: DATA binary_compressed has no size words")
@@ -485,16 +336,31 @@ def _parse_pcd(path, buf: bytes):
         if body_len - 8 < csize:
             raise ReadError(f"{path}: truncated: compressed size {csize} bytes, the file has "
                             f"{body_len - 8} after the size words")
-        try:
-            raw = lzf_decompress(buf[start + 8:start + 8 + csize], usize) if usize else b""
-        except ValueError as e:
-            raise ReadError(f"{path}: {e}") from None
-        cols, off = {}, 0
-        for name, dt, c in layout:  # struct of arrays: each field's n values in turn
-            arr = np.frombuffer(raw, dt, count=n * c, offset=off)
-            off += n * c * dt.itemsize
-            if name != "_":
-                cols[name] = arr if c == 1 else arr.reshape(n, c)
+        _check_excess(path, kind, body, 8 + csize, f"its size words say 8 + {csize}", notes)
+        if n == 0:
+            cols = {nm: np.zeros((0, c) if c > 1 else 0, dt) for nm, dt, c in layout if nm != "_"}
+        elif any(c > 1 for _, _, c in layout):
+            # pypcd4 lays a COUNT-k field out as k fields of n values each, where PCL (and
+            # Open3D) write n points of k values: decode those here, with the same C LZF
+            try:
+                raw = lzf_decompress(buf[start + 8:start + 8 + csize], usize)
+            except ValueError as e:
+                raise ReadError(f"{path}: {e}") from None
+            cols, off = {}, 0
+            for name, dt, c in layout:  # struct of arrays: each field's n values in turn
+                arr = np.frombuffer(raw, dt, count=n * c, offset=off)
+                off += n * c * dt.itemsize
+                if name != "_":
+                    cols[name] = arr if c == 1 else arr.reshape(n, c)
+        else:
+            try:
+                cols = _pypcd4_columns(path, layout, n, w, hh, kind, body[:8 + csize])
+            except ReadError:
+                try:  # say what is wrong with the LZF stream, in our words
+                    lzf_decompress(buf[start + 8:start + 8 + csize], usize)
+                except ValueError as e:
+                    raise ReadError(f"{path}: {e}") from None
+                raise
     return cols, layout, n, w, hh
 
 
@@ -505,7 +371,8 @@ def read_pcd(path: str | os.PathLike, *, up=None, frame: str | None = None) -> I
     Raises ReadError naming the file for a missing, truncated or corrupt file.
     """
     p = Path(path)
-    cols, layout, n, w, hh = _parse_pcd(p, read_bytes(p))
+    notes: list[str] = []
+    cols, layout, n, w, hh = _parse_pcd(p, read_bytes(p), notes)
     counts = {nm: c for nm, _, c in layout}
     for k in "xyz":
         if k not in cols or counts[k] != 1:
@@ -530,7 +397,7 @@ def read_pcd(path: str | os.PathLike, *, up=None, frame: str | None = None) -> I
         if labels is not None:
             del cols["label"]
     return finish(p, pts, labels=labels, normals=normals, colors=colors, fields=cols, up=up,
-                  frame=frame, organized_shape=(hh, w) if hh > 1 else None)
+                  frame=frame, organized_shape=(hh, w) if hh > 1 else None, notes=notes)
 
 
 # ---------------------------------------------------------------------------------------------

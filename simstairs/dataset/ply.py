@@ -6,10 +6,16 @@ ushort/uint16, int/int32, uint/uint32, float/float32, double/float64): `x y z` a
 and every other property goes to InputCloud.fields under its own name (e.g. our `cls`,
 `step`). Other elements (faces, edges ...) are skipped; list properties in the vertex
 element are refused. Our writer is `simstairs.dataset.format.write_ply`.
+
+The header is parsed and checked here (clear messages naming the file and line); the vertex
+data are decoded by `plyfile`. The data must match the header: an ascii file with more data
+lines than its elements declare, or a binary file with bytes after its last element, is an
+error (never the first N vertices kept silently).
 """
 
 from __future__ import annotations
 
+import io
 import os
 import re
 from pathlib import Path
@@ -117,6 +123,33 @@ def _skip_binary(path, buf, off: int, name: str, count: int, props, bo: str) -> 
     return end
 
 
+_PLY_NAME = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int",
+             "u4": "uint", "f4": "float", "f8": "double"}
+
+
+def _plyfile_vertices(path, fmt: str, n: int, props, data: bytes, line_no=None):
+    """The vertex properties of `data` (exactly the vertex element's lines or bytes), decoded
+    by plyfile under a header of that element alone; ReadError naming the file (and, for
+    ascii, the line) otherwise."""
+    import plyfile
+
+    head = "\n".join(["ply", f"format {fmt} 1.0", f"element vertex {n}"]
+                     + [f"property {_PLY_NAME[t]} {name}" for name, t in props]
+                     + ["end_header"]) + "\n"
+    try:
+        rec = plyfile.PlyData.read(io.BytesIO(head.encode() + data))["vertex"].data
+    except (plyfile.PlyParseError, ValueError, OverflowError) as e:
+        row = getattr(e, "row", None)
+        prop = getattr(e, "prop", None)
+        where = (f"line {line_no[row]}" if line_no is not None and row is not None
+                 and 0 <= row < len(line_no) else "vertex data")
+        what = f"property {prop.name!r}: " if prop is not None else ""
+        msg = getattr(e, "message", None) or str(e)
+        raise ReadError(f"{path}: {where}: {what}unreadable vertex data ({msg})") from None
+    # native byte order, so downstream numpy code never sees '>' dtypes
+    return {name: np.asarray(rec[name]).astype(np.dtype(t)) for name, t in props}
+
+
 def _read_vertices(path, buf, fmt, elements, start, nlines) -> dict[str, np.ndarray]:
     names = [e[0] for e in elements]
     if "vertex" not in names:
@@ -126,36 +159,28 @@ def _read_vertices(path, buf, fmt, elements, start, nlines) -> dict[str, np.ndar
     if any(not isinstance(t, str) for _, t in props):
         raise ReadError(f"{path}: list properties in the vertex element are not supported")
     if fmt == "ascii":
-        lines = buf[start:].decode("ascii", errors="replace").split("\n")
-        skip = sum(e[1] for e in elements[:vi])  # one line per element instance
-        rows, line_no, i = [], [], 0
-        while len(rows) < skip + n and i < len(lines):
-            t = lines[i].split()
-            if t:
-                if len(rows) >= skip and len(t) != len(props):
-                    raise ReadError(f"{path}: line {nlines + 1 + i}: {len(t)} values, vertex "
-                                    f"has {len(props)} properties")
-                rows.append(t)
-                line_no.append(nlines + 1 + i)
-            i += 1
-        rows, line_no = rows[skip:], line_no[skip:]
-        if len(rows) < n:
-            raise ReadError(f"{path}: truncated: {len(rows)} vertex lines, header says {n}")
-        tab = np.array(rows, dtype=str).reshape(n, len(props))
-        out = {}
-        for j, (name, t) in enumerate(props):
-            dt = np.dtype(t)
-            try:
-                col = tab[:, j].astype(np.float64 if dt.kind == "f" else np.int64)
-                if dt.kind != "f" and n and (col.min() < np.iinfo(dt).min or col.max() > np.iinfo(dt).max):
-                    raise ValueError(f"a value outside the range of {dt}")
-            except ValueError as e:
-                bad = next((k for k, s in enumerate(tab[:, j]) if not _parses(s, dt)), None)
-                where = f"line {line_no[bad]}" if bad is not None else "vertex data"
-                raise ReadError(f"{path}: {where}: property {name!r} ({dt}) has an unreadable "
-                                f"value ({e})") from None
-            out[name] = col.astype(dt)
-        return out
+        lines = buf[start:].split(b"\n")
+        data = [i for i, line in enumerate(lines) if line.strip()]  # one per element instance
+        skip = sum(e[1] for e in elements[:vi])
+        total = sum(e[1] for e in elements)
+        if len(data) < skip + n:
+            raise ReadError(f"{path}: truncated: {max(len(data) - skip, 0)} vertex lines, "
+                            f"header says {n}")
+        if len(data) > total:
+            declared = ", ".join(f"{e[0]} {e[1]}" for e in elements)
+            raise ReadError(f"{path}: corrupt: {len(data)} data lines, but the header declares "
+                            f"{total} ({declared}): line {nlines + 1 + data[total]} and the "
+                            f"{len(data) - total - 1} after it are in no element (more vertex "
+                            f"lines than 'element vertex {n}'?)")
+        rows = data[skip:skip + n]
+        line_no = [nlines + 1 + i for i in rows]
+        for i, ln in zip(rows, line_no):
+            k = len(lines[i].split())
+            if k != len(props):
+                raise ReadError(f"{path}: line {ln}: {k} values, vertex has {len(props)} "
+                                f"properties")
+        body = b"\n".join(lines[i] for i in rows) + b"\n"
+        return _plyfile_vertices(path, fmt, n, props, body, line_no)
     bo = _FORMATS[fmt]
     off = start
     for name, count, eprops in elements[:vi]:
@@ -168,17 +193,10 @@ def _read_vertices(path, buf, fmt, elements, start, nlines) -> dict[str, np.ndar
     end = off + need
     for name, count, eprops in elements[vi + 1:]:  # not used, but a short file is broken
         end = _skip_binary(path, buf, end, name, count, eprops, bo)
-    rec = np.frombuffer(buf, dt, count=n, offset=off)
-    # native byte order, so downstream numpy code never sees '>' dtypes
-    return {name: rec[name].astype(np.dtype(t)) for name, t in props}
-
-
-def _parses(s: str, dt: np.dtype) -> bool:
-    try:
-        v = float(s) if dt.kind == "f" else int(s)
-    except ValueError:
-        return False
-    return dt.kind == "f" or np.iinfo(dt).min <= v <= np.iinfo(dt).max
+    if len(buf) > end and (len(buf) - end > 4096 or buf[end:].strip(b"\0 \t\r\n")):
+        raise ReadError(f"{path}: corrupt: {len(buf) - end} bytes after the last element the "
+                        f"header declares ({', '.join(f'{e[0]} {e[1]}' for e in elements)})")
+    return _plyfile_vertices(path, fmt, n, props, buf[off:end])
 
 
 def read_ply(path: str | os.PathLike, *, up=None, frame: str | None = None) -> InputCloud:

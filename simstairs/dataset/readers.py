@@ -4,8 +4,10 @@
 
 dispatches on the path:
 
-- `.pcd` — PCD v0.7, DATA ascii / binary / binary_compressed (our own parser, `pcd.py`);
-- `.ply` — ascii / binary_little_endian / binary_big_endian, the `vertex` element (`ply.py`);
+- `.pcd` — PCD v0.7, DATA ascii / binary / binary_compressed (`pcd.py`: our header checks,
+  pypcd4 decodes the binary bodies);
+- `.ply` — ascii / binary_little_endian / binary_big_endian, the `vertex` element (`ply.py`:
+  our header checks, plyfile decodes the vertices);
 - `.txt` — the paper's `X Y Z R G B Label Nx Ny Nz`, or `X Y Z`, or `X Y Z R G B` (`txt.py`);
 - `.npz` — one of our dataset shards (`index` picks the sample);
 - a folder — one of our dataset folders (`SimDataset(path)[index]`);
@@ -14,7 +16,8 @@ dispatches on the path:
 
 Every reader returns an `InputCloud` with invalid points (all-zero xyz, NaN or inf) dropped
 and counted, and raises `ReadError` (a ValueError naming the file and what is wrong) for a
-missing, unreadable, truncated or corrupt file: never silently wrong data.
+missing, unreadable, truncated or corrupt file, or one whose values cannot be a cloud
+(`check_plausible`): never silently wrong data.
 
 The format modules import `ReadError` / `InputCloud` from here, so this module imports them
 lazily (inside functions; `write_pcd` etc. are re-exported through a module `__getattr__`).
@@ -73,6 +76,7 @@ class InputCloud:
         "unknown" — the file's own frame, nothing known about it.
     source: the path read.
     num_invalid_dropped: points removed because their xyz was all zero, NaN or inf.
+    notes: what the reader noticed and let pass (e.g. padding after a PCD body).
     organized_shape: (height, width) of an organized cloud (PCD HEIGHT > 1, depth images),
         numpy order; the kept points' positions in it are `file_index` (row = i // width).
     file_index: (N,) int64 index of each kept point among the file's points (its row-major
@@ -93,6 +97,8 @@ class InputCloud:
     organized_shape: tuple[int, int] | None = None
     file_index: np.ndarray | None = None
     sample: "Sample | None" = None
+    #: what the reader noticed and let pass (e.g. zero padding after a PCD body)
+    notes: tuple[str, ...] = ()
 
     @property
     def num_points(self) -> int:
@@ -155,10 +161,37 @@ def as_colors(path, name: str, values: np.ndarray) -> np.ndarray:
                     f"(min {fin.min():g}, max {fin.max():g})")
 
 
+#: coordinates beyond this (m) are not a local capture in metres: a misread file
+MAX_ABS_COORD_M = 1e5
+#: a cloud whose every coordinate is below this is a misread file (denormal floats)
+MIN_MAX_COORD_M = 1e-20
+
+
+def check_plausible(path, pts: np.ndarray) -> None:
+    """ReadError naming the file when its valid points (N, 3) cannot be a real cloud: a value
+    beyond 1e5 (100 km), or every value below 1e-20 in magnitude. Such numbers come from
+    bytes read as the wrong type (a wrong DATA / format line, byte order or field TYPE)."""
+    if not len(pts):
+        return
+    a = np.abs(pts)
+    amax = float(a.max())
+    if amax > MAX_ABS_COORD_M:
+        i = int(np.argmax(a.max(axis=1)))
+        raise ReadError(f"{path}: implausible coordinates: |value| up to {amax:.3g} "
+                        f"(point {i} of the valid ones), beyond {MAX_ABS_COORD_M:g} m: a misread "
+                        f"file (wrong DATA or format line, byte order or field type?) or not a "
+                        f"local cloud (georeferenced: shift it to a local origin first)")
+    if amax < MIN_MAX_COORD_M:
+        raise ReadError(f"{path}: implausible coordinates: every |value| of the {len(pts)} "
+                        f"points is below {MIN_MAX_COORD_M:g} (largest {amax:.3g}): a misread "
+                        f"file (wrong DATA or format line, byte order or field type?)")
+
+
 def finish(path, points, *, labels=None, normals=None, colors=None, fields=None, up=None,
-           frame: str | None = None, organized_shape=None, sample=None) -> InputCloud:
+           frame: str | None = None, organized_shape=None, sample=None, notes=()) -> InputCloud:
     """Drop invalid points (xyz all zero, NaN or inf), keeping every per-point array aligned,
-    and build the InputCloud. `frame` None means "file" when `up` is given, else "unknown"."""
+    check the rest are plausible (`check_plausible`) and build the InputCloud. `frame` None
+    means "file" when `up` is given, else "unknown"."""
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ReadError(f"{path}: points have shape {pts.shape}, expected (N, 3)")
@@ -172,6 +205,7 @@ def finish(path, points, *, labels=None, normals=None, colors=None, fields=None,
     valid = np.isfinite(pts).all(axis=1) & (pts != 0).any(axis=1)
     keep = None if valid.all() else np.flatnonzero(valid)
     sel = (lambda a: a) if keep is None else (lambda a: a[keep])
+    check_plausible(path, sel(pts))
     up = check_up(up)
     if frame is None:
         frame = "unknown" if up is None else "file"
@@ -187,7 +221,7 @@ def finish(path, points, *, labels=None, normals=None, colors=None, fields=None,
         up=up, frame=frame, source=str(path), num_invalid_dropped=int(n - valid.sum()),
         organized_shape=None if organized_shape is None else tuple(int(s) for s in organized_shape),
         file_index=np.arange(n, dtype=np.int64) if keep is None else keep.astype(np.int64),
-        sample=sample)
+        sample=sample, notes=tuple(notes))
 
 
 def read_bytes(path) -> bytes:
