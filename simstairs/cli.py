@@ -45,21 +45,77 @@ def _schema(dotted: str):
     return getattr(import_module(mod), name)
 
 
+_MISSING = object()
+
+
+def _schema_node(schema, key: str):
+    """None when the dotted `key` names a field of the schema (or lies inside a free-form
+    dict / list field), else (the part not found, the dotted path to its parent, the valid
+    keys there)."""
+    from omegaconf import DictConfig, OmegaConf
+
+    node = OmegaConf.structured(schema)
+    path: list[str] = []
+    for part in key.split("."):
+        if not isinstance(node, DictConfig) or node._is_none() or node._is_missing():
+            return None
+        if OmegaConf.get_type(node) is dict:  # a free-form mapping (e.g. kind_weights)
+            return None
+        if part not in node:
+            return part, ".".join(path), sorted(node.keys())
+        node = node._get_node(part)
+        path.append(part)
+    return None
+
+
+def check_override_keys(command: str, schema, overrides: list[str]) -> None:
+    """ConfigError for an override whose key is not in the command's schema: it names the
+    key and lists the valid ones (never suggests `+key`, which the schema refuses too)."""
+    for o in overrides:
+        key, sep, _ = o.partition("=")
+        key = key.lstrip("+~")
+        if not sep or not key or key.startswith("hydra") or "@" in key or "/" in key:
+            continue
+        bad = _schema_node(schema, key)
+        if bad is not None:
+            part, where, valid = bad
+            scope = f"{schema.__name__}.{where}" if where else schema.__name__
+            raise ConfigError(f"{command}: unknown key {key!r} ({part!r} is not a field of "
+                              f"{scope}); valid keys{' under ' + where if where else ''}: "
+                              f"{', '.join(valid)}")
+
+
 def compose(command: str, overrides: list[str]):
-    """The validated config object of `command` with Hydra `overrides` applied."""
+    """The validated config object of `command` with Hydra `overrides` applied.
+
+    Every key of the command's schema can be set, also one its YAML preset does not list;
+    an unknown key is a ConfigError naming it with the valid keys."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.errors import HydraException
+    from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
     if command not in COMMANDS:
         raise ConfigError(f"unknown command {command!r}; commands: {', '.join(COMMANDS)}")
+    schema = _schema(COMMANDS[command][1])
+    check_override_keys(command, schema, overrides)
+    groups = {d.name for d in conf_dir().iterdir() if d.is_dir()}
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base=None):
+            plain = [o for o in overrides if "=" in o and not o.startswith(("+", "~"))
+                     and o.partition("=")[0] not in groups]
+            if plain:
+                # keys of the schema that the YAML preset does not list are appended
+                base = hydra_compose(config_name=command,
+                                     overrides=[o for o in overrides if o not in plain])
+                overrides = [("+" + o) if OmegaConf.select(base, o.partition("=")[0],
+                                                           default=_MISSING) is _MISSING
+                             else o for o in overrides]
             cfg = hydra_compose(config_name=command, overrides=overrides)
     except (HydraException, OmegaConfBaseException) as e:
         raise ConfigError(f"{command}: {e}") from e
-    return to_schema(_schema(COMMANDS[command][1]), cfg)
+    return to_schema(schema, cfg)
 
 
 def usage() -> str:

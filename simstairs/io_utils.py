@@ -119,3 +119,27 @@ def ensure_out_dir(out: str | os.PathLike, field_name: str = "out") -> Path:
     except OSError as e:
         raise ValueError(f"{field_name}={str(out)!r} is not a writable folder: {e.strerror or e}") from e
     return p
+
+
+def check_writable_file(path: str | os.PathLike, field_name: str = "out") -> Path:
+    """Check, before any computation, that a file can be written at `path` (creating nothing):
+    not a folder, and its nearest existing parent a writable folder (missing parents are made
+    when the file is written). ValueError naming the field and the value otherwise."""
+    p = Path(path)
+    if not str(path):
+        raise ValueError(f"{field_name}= must name a file, got ''")
+    if p.is_dir():
+        raise ValueError(f"{field_name}={str(path)!r} is a folder; give a file name (e.g. "
+                         f"{str(p / 'model.json')!r})")
+    parent = p.parent if str(p.parent) else Path(".")
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{field_name}={str(path)!r} cannot be written: {str(parent)!r} is a "
+                         f"file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{field_name}={str(path)!r} cannot be written: no write permission "
+                         f"in {str(parent)!r}")
+    if p.exists() and not os.access(p, os.W_OK) and not os.access(p.parent, os.W_OK):
+        raise ValueError(f"{field_name}={str(path)!r} cannot be written: no permission")
+    return p

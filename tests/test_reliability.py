@@ -313,3 +313,217 @@ def test_ascii_ply_with_more_vertex_lines_than_its_header_is_an_error(tmp_path):
     f.write_bytes(binary + np.arange(6, dtype="<f4").tobytes() + np.ones(300, "<f4").tobytes())
     with pytest.raises(ReadError, match="extra.ply: corrupt: 1200 bytes after the last element"):
         read_cloud(f)
+
+
+# --- 4. datasets are checked whole ------------------------------------------------------------
+
+
+def _copy(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_gapped_dataset_is_an_error_naming_the_shard_unless_allow_partial(tiny_reference, tmp_path):
+    from simstairs.apps.view import ViewConfig, run as view
+    from simstairs.dataset.format import ShardError
+    from simstairs.dataset.store import SimDataset
+    from simstairs.eval.evaluate import EvalConfig, run as evaluate
+
+    d = _copy(tiny_reference, tmp_path / "gap")
+    (d / "shard-00002.npz").unlink()
+    msg = r"incomplete dataset: .*1 of 4 shards missing: shard-00002.npz \(samples 4-5\).*allow_partial=true"
+    with pytest.raises(ShardError, match=msg):
+        SimDataset(d)
+    with pytest.raises(ShardError, match=msg):  # eval reads through SimDataset
+        evaluate(EvalConfig(dataset=[str(d)], out=str(tmp_path / "ev"), progress=False))
+    with pytest.raises(ShardError, match=msg):
+        view(ViewConfig(path=str(d), index=6, out=str(tmp_path / "v.png")))
+    ds = SimDataset(d, allow_partial=True)
+    assert len(ds) == 6 and "shard-00002.npz" in ds.notes[0]
+    # index= is the manifest index: sample 6, not the 6th sample present (8)
+    assert ds.by_index(6).meta["index"] == 6 and ds[4].meta["index"] == 6
+    with pytest.raises(IndexError, match=r"index=4 is not in the folder \(in shard-00002.npz"):
+        ds.by_index(4)
+    res = view(ViewConfig(path=str(d), index=6, out=str(tmp_path / "v.png"), allow_partial=True))
+    assert res["png"].is_file() and "shard-00002.npz" in res["note"]
+
+
+def test_interrupted_dataset_without_manifest_is_an_error(tiny_reference, tmp_path):
+    from simstairs.dataset.format import ShardError
+    from simstairs.dataset.store import SimDataset
+    from simstairs.nn.train import DataConfig, SourceConfig, load_data
+
+    d = _copy(tiny_reference, tmp_path / "cut")
+    (d / "manifest.csv").unlink()
+    (d / "shard-00003.npz").unlink()
+    with pytest.raises(ShardError, match=r"shard-00003.npz \(samples 6-7\).*no manifest.csv"):
+        SimDataset(d)
+    with pytest.raises(ValueError, match=r"data.sources\[0\]: incomplete dataset"):
+        load_data(DataConfig(sources=[SourceConfig(str(d))], val_fraction=0.0), seed=0)
+    tr, _ = load_data(DataConfig(sources=[SourceConfig(str(d), allow_partial=True)],
+                                 val_fraction=0.0), seed=0)
+    assert len(tr[0]) == 6
+    ds = SimDataset(d, allow_partial=True)
+    assert ds.by_index(5).meta["index"] == 5
+    # predict input=FOLDER index=k reads sample k when its shard is there
+    from simstairs.dataset.readers import read_cloud
+
+    c = read_cloud(d, index=5)
+    assert c.sample.meta["index"] == 5 and "no manifest.csv" in " ".join(c.notes)
+    with pytest.raises(IndexError, match="index=7 is not in the folder"):
+        read_cloud(d, index=7)
+
+
+# --- 3. units ---------------------------------------------------------------------------------
+
+
+def test_cloud_in_millimetres_is_refused_with_a_hint_and_scale_fixes_it(tiny_reference, tmp_path):
+    from simstairs.apps.label import LabelConfig, run as label
+    from simstairs.apps.predict import PredictConfig, run as predict
+    from simstairs.apps.realism import RealismConfig, run as realism
+    from simstairs.dataset.format import write_txt_arrays
+    from simstairs.dataset.pcd import write_pcd
+    from simstairs.dataset.store import SimDataset
+
+    ds = SimDataset(tiny_reference)
+    i = next(k for k in range(len(ds)) if ds[k].cloud.num_visible_treads >= 2)
+    c = ds[i].cloud
+    mm = write_txt_arrays(tmp_path / "mm.txt", c.points * 1000, c.label, c.normals)
+    hint = r"mm.txt: implausible for metres: median range \d+ m.*set scale=0.001"
+    out = tmp_path / "m.json"
+    with pytest.raises(ValueError, match=hint):
+        predict(PredictConfig(input=str(mm), segmenter="oracle", up=c.up_cam.tolist(), out=str(out)))
+    assert not out.exists()
+    res = predict(PredictConfig(input=str(mm), segmenter="oracle", up=c.up_cam.tolist(),
+                                out=str(out), scale=0.001, cam_height_m=0.0))
+    m = predict(PredictConfig(input=str(write_txt_arrays(tmp_path / "m.txt", c.points, c.label,
+                                                         c.normals)),
+                              segmenter="oracle", up=c.up_cam.tolist(), out=str(tmp_path / "r.json")))
+    assert res["step_height_m"] == pytest.approx(m["step_height_m"], abs=1e-3)
+    with pytest.raises(ValueError, match=hint):
+        label(LabelConfig(input=str(mm), out=str(tmp_path / "lab"), up=c.up_cam.tolist()))
+    assert not (tmp_path / "lab").exists()
+    pcd = write_pcd(tmp_path / "mm.pcd", c.points * 1000, data="binary")
+    with pytest.raises(ValueError, match=r"mm.pcd: implausible for metres.*scale=0.001"):
+        realism(RealismConfig(real=str(pcd), up=c.up_cam.tolist(), attitude=None,
+                              fx=None, fy=None, cx=None, cy=None, width=None, height=None,
+                              sim=str(tiny_reference), out=str(tmp_path / "re")))
+    with pytest.raises(ValueError, match="scale must be a positive number"):
+        predict(PredictConfig(input=str(mm), scale=-1.0, out=str(out)))
+
+
+# --- 5. validation before side effects, clear messages ----------------------------------------
+
+
+def test_predict_checks_out_png_and_max_points_before_computing(tiny_reference, tmp_path, monkeypatch):
+    import simstairs.apps.predict as pr
+
+    calls = []
+    monkeypatch.setattr(pr, "predict_cloud", lambda *a, **k: calls.append(1) or (_ for _ in ()).throw(
+        AssertionError("computed before the checks")))
+    base = dict(input=str(tiny_reference), segmenter="oracle")
+    folder = tmp_path / "existing"
+    folder.mkdir()
+    with pytest.raises(ValueError, match=r"out='.*existing' is a folder; give a file name"):
+        pr.run(pr.PredictConfig(**base, out=str(folder)))
+    assert list(folder.iterdir()) == [] and not list(tmp_path.glob(".*tmp*"))
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match=r"png='.*afile/m.png' cannot be written: '.*afile' is a file"):
+        pr.run(pr.PredictConfig(**base, out=str(tmp_path / "m.json"), png=str(blocker / "m.png")))
+    assert not (tmp_path / "m.json").exists()
+    with pytest.raises(ValueError, match=r"max_points must be an integer >= 0 \(0 = every point\), got -5"):
+        pr.run(pr.PredictConfig(**base, out=str(tmp_path / "m.json"), max_points=-5))
+    assert calls == []
+
+
+def test_predict_empty_and_all_nan_clouds_name_the_file_and_the_count(tmp_path):
+    from simstairs.apps.predict import PredictConfig, run as predict
+    from simstairs.dataset.pcd import write_pcd
+
+    f = write_pcd(tmp_path / "nan.pcd", np.full((100, 3), np.nan), data="binary")
+    with pytest.raises(ValueError, match=r"nan.pcd: no valid points: all 100 of its points were "
+                                         r"dropped \(xyz all zero, NaN or inf\)"):
+        predict(PredictConfig(input=str(f), out=str(tmp_path / "m.json")))
+    f = write_pcd(tmp_path / "empty.pcd", np.zeros((0, 3)), data="ascii")
+    with pytest.raises(ValueError, match=r"empty.pcd: no points"):
+        predict(PredictConfig(input=str(f), out=str(tmp_path / "m.json")))
+
+
+def test_checkpoint_with_a_segmenter_that_has_none_gives_a_note(tiny_reference, tmp_path):
+    import json
+
+    from simstairs.apps.predict import PredictConfig, run as predict
+
+    res = predict(PredictConfig(input=str(tiny_reference), segmenter="oracle",
+                                checkpoint="net.pt", out=str(tmp_path / "m.json")))
+    assert "checkpoint='net.pt' is not used: segmenter='oracle'" in res["note"]
+    assert "is not used" in json.loads((tmp_path / "m.json").read_text())["input"]["notes"][0]
+
+
+def test_unknown_key_is_named_with_the_valid_keys_not_a_plus_suggestion(tmp_path):
+    from simstairs.cli import compose, main
+    from simstairs.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"unknown key 'foo' .*valid keys: .*max_points") as e:
+        compose("predict", ["foo=1"])
+    assert "+foo" not in str(e.value)
+    with pytest.raises(ConfigError, match=r"unknown key 'stairs.bogus'.*valid keys under stairs: "
+                                          r".*open_riser_prob"):
+        compose("generate", ["stairs.bogus=1"])
+    # a schema key that the YAML preset does not list can be set
+    assert compose("predict", ["scale=0.001"]).scale == 0.001
+    assert compose("view", ["allow_partial=true"]).allow_partial is True
+    assert main(["predict", "foo=1"]) == 2
+
+
+def test_depth_image_from_the_cli(tmp_path):
+    from PIL import Image
+
+    from simstairs.apps.predict import PredictConfig, run as predict
+    from simstairs.cli import compose
+
+    h, w = 48, 64
+    v = np.arange(h)[:, None].repeat(w, 1)
+    z = 1.0 + 0.02 * v  # a floor seen at an angle, metres
+    png = tmp_path / "d.png"
+    Image.fromarray(np.round(z * 1000).astype(np.uint16)).save(png)
+    with pytest.raises(ValueError, match=r"input='.*d.png': a depth image needs intrinsics: set "
+                                         r"fx, fy, cx, cy .*camera="):
+        predict(PredictConfig(input=str(png), out=str(tmp_path / "m.json")))
+    cfg = compose("predict", [f"input={png}", "fx=50", "fy=50", "cx=31.5", "cy=23.5",
+                              f"out={tmp_path / 'm.json'}", "segmenter=baseline"])
+    predict(cfg)
+    import json
+
+    d = json.loads((tmp_path / "m.json").read_text())
+    assert d["input"]["frame"] == "camera" and d["input"]["num_points_file"] == h * w
+    np.save(tmp_path / "d.npy", z)
+    cfg = compose("predict", [f"input={tmp_path / 'd.npy'}", "camera=d455",
+                              f"out={tmp_path / 'n.json'}"])
+    with pytest.raises(ValueError, match=r"d.npy: depth image has shape \(48, 64\), intrinsics "
+                                         r"expect"):
+        predict(cfg)
+
+
+# --- 6. timings -------------------------------------------------------------------------------
+
+
+def test_one_off_costs_are_setup_not_segment(tiny_reference, tmp_path, monkeypatch):
+    import json
+    import sys
+    import time
+
+    import simstairs.apps.predict as pr
+
+    monkeypatch.setattr(pr, "_warm_up", lambda *a, **k: time.sleep(0.3))
+    pr.run(pr.PredictConfig(input=str(tiny_reference), segmenter="oracle", out=str(tmp_path / "m.json")))
+    t = json.loads((tmp_path / "m.json").read_text())["timing_s"]
+    assert t["setup"] >= 0.3 and t["segment"] < 0.1 and "read" in t
+    monkeypatch.undo()
+    from simstairs.baselines import BaselineConfig
+
+    pr._warm_up("baseline", None, BaselineConfig(), None)
+    assert "open3d" in sys.modules  # the baseline's normals import it on first use

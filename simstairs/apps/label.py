@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -18,14 +18,27 @@ from simstairs.baselines import BaselineConfig
 from simstairs.dataset.format import write_ply_arrays, write_txt_arrays
 from simstairs.io_utils import ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
-from simstairs.apps.predict import read_input
+from simstairs.apps.predict import check_scale, read_input
 from simstairs.segmenters import get_segmenter
 
 
 @dataclass
 class LabelConfig:
+    #: a cloud file (.pcd .ply .txt), our shard / dataset folder, or a depth image (.png .npy,
+    #: with fx fy cx cy or camera)
     input: str = ""
     index: int = 0
+    #: metres per unit of the file's coordinates (0.001 for millimetres)
+    scale: float = 1.0
+    #: a depth image's intrinsics (px), or camera: a sensor preset (conf/sensor)
+    fx: Optional[float] = None
+    fy: Optional[float] = None
+    cx: Optional[float] = None
+    cy: Optional[float] = None
+    camera: str = ""
+    depth_scale_m: float = 0.001
+    #: a depth image's IMU attitude [roll_deg, pitch_deg], for up
+    attitude: Optional[list[float]] = None
     segmenter: str = "baseline"
     checkpoint: str = ""
     #: gravity-up in the cloud's frame (empty: the file's own, else the camera frame's)
@@ -58,8 +71,12 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
     from simstairs.nn.ops import estimate_normals
     from simstairs.viz import plot_model
 
-    cloud = read_input(cfg.input, cfg.index, cfg.up)
-    out = ensure_out_dir(cfg.out)
+    if not isinstance(cfg.max_points, int) or isinstance(cfg.max_points, bool) or cfg.max_points < 0:
+        raise ValueError(f"max_points must be an integer >= 0 (0 = every point), got "
+                         f"{cfg.max_points!r}")
+    check_scale(cfg.scale)
+    cloud = read_input(cfg.input, cfg.index, cfg.up, scale=cfg.scale, depth=cfg)
+    out = ensure_out_dir(cfg.out)  # after the checks and the read: a bad input makes no folder
     name = cfg.name or Path(cloud.source).stem
     pts = cloud.points
     rng = np.random.default_rng(cfg.seed)
@@ -83,7 +100,7 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
     for t, c in zip(res["treads"], conf):
         t["confidence"] = round(c, 4)
         t["review"] = c < cfg.review_below
-    res["input"] = {"source": cloud.source, "num_points": int(len(pts)),
+    res["input"] = {"source": cloud.source, "num_points": int(len(pts)), "scale": cfg.scale,
                     "segmenter": cfg.segmenter, "up": None if cloud.up is None else
                     [float(v) for v in cloud.up]}
     paths = {

@@ -28,8 +28,13 @@ class RealismConfig(CaptureConfig):
         others through their stored clouds.
     sim_samples: how many samples of `sim` (the first ones; 0: all).
     out: output folder. seed: subsampling. plots: write the PNGs. stats: StatsConfig.
+    scale: metres per unit of the capture's coordinates (0.001 for a cloud in millimetres;
+        a depth image's units are depth_scale_m); a capture implausible for metres is refused.
     """
 
+    scale: float = 1.0
+    #: use an incomplete `sim` dataset folder (missing shards); else it is an error
+    allow_partial: bool = False
     sim: str = ""
     sim_samples: int = 8
     out: str = "realism"
@@ -38,7 +43,8 @@ class RealismConfig(CaptureConfig):
     stats: StatsConfig = field(default_factory=StatsConfig)
 
 
-def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int) -> tuple[dict[str, Any], Any]:
+def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int,
+              allow_partial: bool = False) -> tuple[dict[str, Any], Any]:
     """Merged statistics of the first `k` samples (0: all) of a dataset and the first
     sample's depth image (or None)."""
     from simstairs.dataset.format import ShardError
@@ -49,7 +55,7 @@ def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int) -> tuple[dict[str,
     if not isinstance(k, int) or isinstance(k, bool) or k < 0:
         raise ValueError(f"sim_samples must be an integer >= 0, got {k!r}")
     try:
-        ds = SimDataset(path)
+        ds = SimDataset(path, allow_partial=allow_partial)
         n = len(ds)
     except ShardError as e:
         raise ValueError(f"sim={path!r}: {e}") from e
@@ -71,11 +77,21 @@ def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int) -> tuple[dict[str,
 
 
 def run(cfg: RealismConfig) -> dict[str, Any]:
+    from dataclasses import replace
+
+    from simstairs.apps.predict import check_scale
+    from simstairs.dataset.readers import check_metric_points
+
+    scale = check_scale(cfg.scale)
     cap = load_capture(cfg)
+    if scale != 1.0:
+        cap = replace(cap, points=cap.points * scale,
+                      depth_m=None if cap.depth_m is None else cap.depth_m * scale)
+    check_metric_points(cap.points, cap.source, 0, scale)
     real = cloud_stats(cap.points, up=cap.up, organized=cap.depth_m, intr=cap.intr,
                        rng=np.random.default_rng([cfg.seed, 1]), cfg=cfg.stats,
                        optical=cap.optical)
-    sim, sim_depth = sim_stats(cfg.sim, cfg.sim_samples, cfg.stats, cfg.seed)
+    sim, sim_depth = sim_stats(cfg.sim, cfg.sim_samples, cfg.stats, cfg.seed, cfg.allow_partial)
     meta = {"real_source": cap.source, "sim_source": str(cfg.sim),
             "sim_frames": int(sim.get("frames", 1))}
     paths = write_report(Path(cfg.out), real, sim, meta, real_depth=cap.depth_m,

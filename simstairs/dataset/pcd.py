@@ -475,7 +475,7 @@ def write_pcd(path: str | os.PathLike, points, fields: dict | None = None, data:
     if data == "ascii":
         blocks, fmts = [], []
         for _, a, t, s in typed:
-            a2 = a.reshape(n, -1)
+            a2 = a.reshape(n, a.shape[1] if a.ndim == 2 else 1)  # (n=0 too)
             blocks.append(a2.astype(np.float64) if t == "F" else a2)
             # 9 / 17 significant digits make float32 / float64 round-trip exactly
             fmts += [("%.9g" if s == 4 else "%.17g") if t == "F" else "%d"] * a2.shape[1]

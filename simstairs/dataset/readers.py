@@ -26,7 +26,7 @@ lazily (inside functions; `write_pcd` etc. are re-exported through a module `__g
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -224,6 +224,51 @@ def finish(path, points, *, labels=None, normals=None, colors=None, fields=None,
         sample=sample, notes=tuple(notes))
 
 
+#: a cloud in metres of what a robot's depth camera or lidar sees near it: beyond these
+#: (median range from the sensor, robust extent) it is in other units
+MAX_MEDIAN_RANGE_M = 50.0
+MAX_EXTENT_M = 1000.0
+MIN_EXTENT_M = 0.01
+
+
+def check_metric_units(cloud: "InputCloud", scale: float = 1.0, field_name: str = "scale") -> None:
+    """ValueError naming the file when its points (after `scale`) cannot be metres: median
+    range from the origin (the sensor, for camera-frame clouds) over 50 m or a robust extent
+    (1st-99th percentile, largest axis) over 1 km, which millimetres give (hint scale=0.001),
+    or an extent under 1 cm. Also an error when no valid point is left."""
+    check_metric_points(cloud.points, cloud.source, cloud.num_invalid_dropped, scale, field_name)
+
+
+def check_metric_points(pts: np.ndarray, source: str = "", num_dropped: int = 0,
+                        scale: float = 1.0, field_name: str = "scale") -> None:
+    """`check_metric_units` of points (N, 3) read from `source` (num_dropped: invalid ones
+    left out)."""
+    src = source or "the cloud"
+    if len(pts) == 0:
+        total = num_dropped
+        raise ValueError(f"{src}: no valid points: all {total} of its points were dropped "
+                         f"(xyz all zero, NaN or inf)" if total else f"{src}: no points")
+    if len(pts) < 10:
+        return
+    med = float(np.median(np.linalg.norm(pts, axis=1)))
+    lo, hi = np.percentile(pts, [1, 99], axis=0)
+    ext = float((hi - lo).max())
+    what = f"median range {med:.4g} m, extent {ext:.4g} m"
+    given = "" if scale == 1.0 else f" (after {field_name}={scale:g})"
+    if med > MAX_MEDIAN_RANGE_M or ext > MAX_EXTENT_M:
+        hint = ""
+        for k, unit in ((0.001, "millimetres"), (0.01, "centimetres")):
+            if med * k <= MAX_MEDIAN_RANGE_M and ext * k <= MAX_EXTENT_M:
+                hint = f"; if it is in {unit}, set {field_name}={scale * k:g}"
+                break
+        raise ValueError(f"{src}: implausible for metres{given}: {what} (a depth camera or "
+                         f"lidar near a stair sees within {MAX_MEDIAN_RANGE_M:g} m){hint}")
+    if ext < MIN_EXTENT_M:
+        raise ValueError(f"{src}: implausible for metres{given}: {what}, under "
+                         f"{MIN_EXTENT_M * 100:g} cm across (a misread file, or other units: "
+                         f"set {field_name}= to the metres per unit)")
+
+
 def read_bytes(path) -> bytes:
     """The whole file, or a ReadError naming it (missing, a folder, no permission ...)."""
     p = Path(path)
@@ -254,12 +299,17 @@ def _read_ours(path: Path, index: int, up) -> InputCloud:
     from simstairs.dataset.store import SimDataset
 
     try:
+        notes: tuple[str, ...] = ()
         if path.is_dir():
-            ds = SimDataset(path)
-            n = len(ds)
-            if not -n <= index < n:
-                raise IndexError(f"{path}: index={index} out of range for a dataset of {n} samples")
-            s = ds[index]
+            # one sample, addressed by its manifest index: it is read when its shard is
+            # there, whatever else is missing (said in the notes)
+            ds = SimDataset(path, allow_partial=True)
+            total = ds.check.n if ds.check.n is not None else len(ds)
+            if not -total <= index < total:
+                raise IndexError(f"{path}: index={index} out of range for a dataset of "
+                                 f"{total} samples")
+            s = ds.by_index(index % total)
+            notes = ds.notes
         else:
             samples = read_shard(path)
             if not -len(samples) <= index < len(samples):
@@ -268,7 +318,7 @@ def _read_ours(path: Path, index: int, up) -> InputCloud:
             s = samples[index]
     except ShardError as e:
         raise ReadError(str(e)) from e
-    return from_sample(path, s, up=up)
+    return replace(from_sample(path, s, up=up), notes=notes)
 
 
 # ---------------------------------------------------------------------------------------------

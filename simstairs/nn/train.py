@@ -39,6 +39,8 @@ class SourceConfig:
     weight: float = 1.0
     #: optional cap on the clouds taken from this source (0 = all)
     max_samples: int = 0
+    #: use an incomplete dataset folder (missing shards, no manifest); else it is an error
+    allow_partial: bool = False
 
 
 @dataclass
@@ -142,7 +144,13 @@ def _load_source(i: int, src: SourceConfig) -> list[Cloud]:
     p = Path(src.path)
     out: list[Cloud] = []
     if p.is_dir() and any(p.glob("shard-*.npz")) or p.suffix == ".npz":
-        for s in SimDataset(p):
+        from simstairs.dataset.format import ShardError
+
+        try:  # a folder is checked whole against its dataset.yaml and manifest
+            ds = SimDataset(p, allow_partial=src.allow_partial)
+        except ShardError as e:
+            raise ValueError(f"data.sources[{i}]: {e}") from e
+        for s in ds:
             c = s.cloud
             out.append(Cloud(c.points, c.label, c.cls, c.normals, c.up_cam.astype(np.float32), i))
             if src.max_samples and len(out) >= src.max_samples:
