@@ -98,10 +98,11 @@ def test_open3d_matches_numpy_on_clean_cloud():
     assert abs(a.step_depth_m - b.step_depth_m) < 1e-9
 
 
-def test_aggregate_lstsq_and_median_agree_on_clean():
+def test_paper_estimator_and_global_fit_agree_on_clean():
     c = analytic_stair_cloud(yaw_deg=10)
-    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(aggregate="lstsq"))
+    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(estimator="paper"))
     assert abs(m.step_height_m - RISE) < 1e-9 and abs(m.step_depth_m - GOING) < 1e-9
+    assert m.fit is None
 
 
 def test_up_source_nearest_also_exact():
@@ -419,15 +420,16 @@ def test_partly_visible_tread_biases_pairs_median_absorbs_it():
     c = analytic_stair_cloud(approach="descending", yaw_deg=10)
     forward = (c.points - c.tread_centers[1]) @ c.R_true[2]
     keep = (c.labels != 2) | (forward > 0)
-    m = model_stairs(c.points[keep], c.labels[keep], cfg={"depth_from": "centers"})
+    m = model_stairs(c.points[keep], c.labels[keep], cfg={"estimator": "paper"})
     np.testing.assert_allclose(m.step_depths_m, [GOING * 1.25, GOING * 0.75, GOING, GOING],
                                atol=1e-6)
     np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-6)
     assert abs(m.step_depth_m - GOING) < 1e-6
-    # depth from nosing edges (the default): the half that stays holds tread 2's nosing
-    # (it faces the lower steps), so every pair is exact
+    # nosing edges: the half that stays holds tread 2's nosing (it faces the lower steps),
+    # so every edge pair and the global fit are exact
     e = model_stairs(c.points[keep], c.labels[keep])
-    np.testing.assert_allclose(e.step_depths_m, GOING, atol=1e-6)
+    np.testing.assert_allclose(e.step_depths_edge_m, GOING, atol=1e-6)
+    assert abs(e.step_depth_m - GOING) < 1e-6
     # and hiding the half with the nosing moves only the two pairs around tread 2
     hide_nosing = model_stairs(c.points[~keep | (c.labels != 2)], c.labels[~keep | (c.labels != 2)])
     assert abs(hide_nosing.step_depth_m - GOING) < 1e-6
@@ -732,98 +734,50 @@ def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
     on = model_stairs(c.points, lab, cfg=base)
     assert off.correction_method == on.correction_method == "pca"
     ang = lambda m: np.degrees(np.arccos(np.clip(m.R[2] @ c.R_true[2], -1, 1)))
-    assert ang(off) > 10 and ang(on) < 2
-    assert any("forward_max_dev_deg" in n for n in on.notes)
-    assert abs(on.step_depth_m - GOING) < 0.005 < abs(off.step_depth_m - GOING)
+    # the nosing edges give the axis either way; the centres' line alone is turned
+    assert ang(off) < 2 and ang(on) < 2
+    assert any("nosing edges" in n for n in on.notes)
+    from simstairs.modeling import correction
+
+    cen = correction.centre_forward(np.array([t.center for t in on.treads]), -on.R[1])
+    assert np.degrees(np.arccos(min(1.0, abs(cen @ c.R_true[2])))) > 10
+    assert abs(on.step_depth_m - GOING) < 0.005 and abs(off.step_depth_m - GOING) < 0.005
     with pytest.raises(ValueError, match="forward_max_dev_deg must be in"):
         ModelingConfig(forward_max_dev_deg=-1)
 
 
-def test_nosing_edge_depth_checked_against_the_centres():
-    # Two treads; tread 2 also holds a strip of clutter 1.2 m nearer the robot at its
-    # height (4 % of its points): its 2nd-percentile edge moves 1.2 m and the one pair
-    # reads -0.9 m. The check gives that pair the centres' depth (tread 2's centre moves
-    # by ~5 cm).
-    from simstairs.modeling.params import nosing_depths
-
-    c = analytic_stair_cloud(approach="ascending", num_steps=2)
-    rng = np.random.default_rng(3)
-    t2 = c.points[c.labels == 2]
-    strip = t2[rng.choice(len(t2), 60)] - 1.2 * c.R_true[2] + rng.normal(0, 0.003, (60, 3))
-    pts = np.concatenate([c.points, strip])
-    lab = np.concatenate([c.labels, np.full(60, 2, np.int16)])
-    cfg = {"grow_treads": False, "complete_treads": False}
-    off = model_stairs(pts, lab, cfg={**cfg, "edge_check_frac": 0.0})
-    on = model_stairs(pts, lab, cfg=cfg)
-    assert off.step_depth_m < -0.5
-    assert abs(on.step_depth_m - GOING) < 0.06
-    assert abs(model_stairs(c.points, c.labels, cfg=cfg).step_depth_m - GOING) < 1e-6
-    # the unit: only the pairs off by more than the fraction of the larger depth are replaced
-    inl = [np.c_[np.zeros(3), np.zeros(3), z + np.array([0.0, 0.1, 0.2])]
-           for z in (0.0, 0.3, -0.5, 0.9)]
-    d, _ = nosing_depths(inl, np.arange(1, 5), True, 0.0, centres_z=np.array([0.1, 0.4, 0.6, 1.0]),
-                         check_frac=0.3)
-    np.testing.assert_allclose(d, [0.3, 0.2, 0.4])  # 0.3 ~ 0.3 kept; -0.8, 1.4 replaced
-    for bad in (-0.1, 1.5, True):
-        with pytest.raises(ValueError, match="edge_check_frac"):
-            ModelingConfig(edge_check_frac=bad)
-
-
-def test_two_disagreeing_depth_pairs_the_better_supported_decides():
+def test_global_fit_a_nosing_moved_into_clutter_leaves_the_depth():
     # Three treads; tread 3 (the far one) is labelled only over 200 of its points, moved
-    # 0.8 m further (a patch of clutter beyond the flight at its height): its pair reads
-    # ~1.1 m, the mean of the two pairs ~0.7. The pair of treads 1 and 2 (more inliers in
-    # its weaker tread) gives the going.
+    # 0.8 m further (a patch of clutter beyond the flight at its height): its nosing is off
+    # the lattice's line and left out of d; its height stays on the lattice.
     c = analytic_stair_cloud(approach="ascending", num_steps=3)
     t3 = np.flatnonzero(c.labels == 3)
     moved = c.points.copy()
     moved[t3[:200]] += 0.8 * c.R_true[2]
     keep = (c.labels != 3) | np.isin(np.arange(len(c.labels)), t3[:200])
-    pts, lab = moved[keep], c.labels[keep]
-    cfg = {"grow_treads": False, "complete_treads": False, "depth_from": "centers"}
-    off = model_stairs(pts, lab, cfg={**cfg, "pair_check_frac": 0.0})
-    on = model_stairs(pts, lab, cfg=cfg)
-    assert abs(off.step_depth_m - GOING) > 0.3
-    assert abs(on.step_depth_m - GOING) < 1e-6
-    assert any("disagree" in n for n in on.notes)
-    # agreeing pairs (the clean stair) keep their median
-    clean = model_stairs(c.points, c.labels, cfg=cfg)
-    assert abs(clean.step_depth_m - GOING) < 1e-6
-    assert not any("disagree" in n for n in clean.notes)
-    for bad in (-1, 2.0):
-        with pytest.raises(ValueError, match="pair_check_frac"):
-            ModelingConfig(pair_check_frac=bad)
+    cfg = {"grow_treads": False, "complete_treads": False}
+    m = model_stairs(moved[keep], c.labels[keep], cfg=cfg)
+    assert abs(m.step_depth_m - GOING) < 1e-6 and abs(m.step_height_m - RISE) < 1e-6
+    assert m.fit.depth_inlier.tolist() == [True, True, False]
+    assert m.fit.height_inlier.all()
+    paper = model_stairs(moved[keep], c.labels[keep], cfg={**cfg, "estimator": "paper"})
+    assert abs(paper.step_depth_m - GOING) > 0.3
 
 
-def test_gap_pair_check_leaves_out_a_pair_across_a_landing():
-    # Treads 1, 2 and 4 seen; number 3 is a 0.8 m mid landing (no tread label), which
-    # pushes tread 4 0.5 m further than a going would. The pair (2, 4) reads
-    # (0.3 + 0.8) / 2 = 0.55 m per step, the median of the two pairs their mean 0.425;
-    # with the check the consecutive pair (1, 2) alone gives the going.
-    landing_m = 0.8
+def test_global_fit_numbers_a_missed_tread():
+    # Treads 1, 2 and 4 labelled, tread 3 missed: the labels say 1, 2, 3 (a segmenter that
+    # counts what it sees); the fit puts the third on integer 3 and h, d stay exact, where
+    # the paper's pairs read two rises and two goings as one.
     c = analytic_stair_cloud(approach="ascending", num_steps=4)
     keep = c.labels != 3
-    pts, lab = c.points.copy(), c.labels.copy()
-    pts[lab == 4] += (landing_m - GOING) * c.R_true[2]
-    pts, lab = pts[keep], lab[keep]
-    cfg = {"grow_treads": False, "complete_treads": False, "depth_from": "centers"}
-    off = model_stairs(pts, lab, cfg=cfg)  # the default: every pair
-    on = model_stairs(pts, lab, cfg={**cfg, "gap_pair_check_frac": 0.3})
-    assert abs(off.step_depth_m - (GOING + (GOING + landing_m) / 2) / 2) < 1e-6
-    assert abs(on.step_depth_m - GOING) < 1e-6
-    assert any("a landing" in n for n in on.notes)
-    np.testing.assert_allclose(on.step_depths_m, [GOING, (GOING + landing_m) / 2], atol=1e-6)
-    assert abs(on.step_height_m - RISE) < 1e-6  # heights keep the gap pair
-    # the nosing-edge depth (depth_from's default) too
-    edges = model_stairs(pts, lab, cfg={"grow_treads": False, "complete_treads": False,
-                                        "gap_pair_check_frac": 0.3})
-    assert abs(edges.step_depth_m - GOING) < 0.01
-    # a gap that only hides a tread (no landing) reads a going per step: kept
-    h = analytic_stair_cloud(approach="ascending", num_steps=4)
-    m = h.labels != 3
-    hidden = model_stairs(h.points[m], h.labels[m], cfg={**cfg, "gap_pair_check_frac": 0.3})
-    assert abs(hidden.step_depth_m - GOING) < 1e-6
-    assert not any("a landing" in n for n in hidden.notes)
-    for bad in (-0.1, 1.5, True):
-        with pytest.raises(ValueError, match="gap_pair_check_frac"):
-            ModelingConfig(gap_pair_check_frac=bad)
+    lab = c.labels[keep].copy()
+    lab[lab == 4] = 3
+    cfg = {"complete_treads": False}
+    m = model_stairs(c.points[keep], lab, cfg=cfg)
+    assert [t.index for t in m.treads] == [1, 2, 4]
+    assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
+    assert m.fit.n.tolist() == [0, 1, 3] and m.fit.h_se_m is not None
+    paper = model_stairs(c.points[keep], lab, cfg={**cfg, "estimator": "paper"})
+    assert abs(paper.step_height_m - RISE) > 0.05
+    with pytest.raises(ValueError, match="estimator"):
+        ModelingConfig(estimator="median")

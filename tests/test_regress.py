@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from simstairs.apps import regress as regress_app
@@ -52,3 +53,50 @@ def test_suite_fails_when_modeling_is_broken(tmp_path):
 def test_unknown_sensor_tolerance_is_an_error():
     with pytest.raises(ValueError, match="tolerances has no entry for sensor 'd455_harsh'"):
         run_suite(RegressConfig(sensors=["d455_harsh"]), progress=False)
+
+
+def test_failure_mode_suite_tables_per_kind(shipped):
+    _, res, cfg = shipped
+    fail = res["failures"]
+    assert set(fail["table"]) == set(cfg.failures.corruptions)
+    for kind, by_sensor in fail["table"].items():
+        for sensor, st in by_sensor.items():
+            assert st["cases"] >= 20, (kind, sensor)
+            assert set(st["by_setting"]) == {"imu", "cloud_only"}
+            assert st["gated"] == (kind in cfg.failures.gate)
+            if st["gated"]:
+                assert all(st["checks"].values()), (kind, sensor, st)
+    # both cameras and every approach are drawn
+    cases = fail["cases"]
+    assert {c["camera"] for c in cases} == {"d455", "narrow57"}
+    assert {c["approach"] for c in cases} == {"ascending", "descending"}
+    assert any(c["on_stair"] for c in cases) and min(c["cam_height_m"] for c in cases) < 0.5
+
+
+def test_corruptions_do_what_they_say():
+    from procgen.spec import regular_spec
+    from simstairs.eval.failures import CORRUPTIONS
+    from simstairs.sensor.config import sensor_preset
+    from simstairs.sensor.pipeline import render_cloud
+    from simstairs.eval.regress import case_viewpoint
+
+    spec = regular_spec(num_steps=6)
+    view = RegressView("front", "ascending", 1.0, 30.0, 0.0, 0.0, 1.0)
+    cloud, r = render_cloud(spec, case_viewpoint(spec, view), sensor_preset("clean"), 10000,
+                            np.random.default_rng(0))
+    r.close()
+    lab = cloud.label.astype(np.int64)
+    steps = set(np.unique(lab[lab > 0]).tolist())
+    rng = lambda: np.random.default_rng(1)  # noqa: E731
+    got = {k: CORRUPTIONS[k](lab, cloud, rng()) for k in CORRUPTIONS}
+    count = lambda x: len(set(np.unique(x[x > 0]).tolist()))  # noqa: E731
+    assert (got["none"] == lab).all()
+    assert count(got["drop_one"]) == len(steps) - 1
+    assert count(got["drop_two"]) == len(steps) - 2
+    assert count(got["merge"]) == len(steps) - 1
+    assert count(got["floor_strip"]) == len(steps) + 1 and (got["floor_strip"][cloud.cls == 1] == 1).any()
+    for k in ("partial_near", "partial_far"):
+        assert 0.6 * (lab > 0).sum() < (got[k] > 0).sum() < (lab > 0).sum()
+    assert (got["riser_tread"][cloud.cls == 3] > 0).mean() > 0.9
+    flipped = (got["flips_5pct"] != lab).mean()
+    assert 0.03 < flipped < 0.06

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from simstairs.eval.failures import format_failures, run_failures
 from simstairs.eval.regress import RegressConfig, format_report, run_suite
 from simstairs.io_utils import ensure_out_dir, write_json
 
@@ -13,6 +14,14 @@ def run(cfg: RegressConfig, progress: bool = True) -> int:
     out = ensure_out_dir(cfg.out)
     res = run_suite(cfg, progress=progress)
     report = format_report(res)
+    if cfg.failures.enabled:
+        fail = run_failures(cfg.failures, progress=progress)
+        res["failures"] = fail
+        res["ok"] = res["ok"] and fail["ok"]
+        report += ("\n\nFailure-mode suite (corrupted perfect labels, sampled views):\n\n"
+                   + format_failures(fail) + "\n\n"
+                   + f"failure-mode suite: {'within' if fail['ok'] else 'OUTSIDE'} the "
+                     f"targets of the gated kinds {list(cfg.failures.gate)}")
     print(report)
     write_json(Path(out) / "regress.json", res)
     (Path(out) / "regress.md").write_text(report + "\n")

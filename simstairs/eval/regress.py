@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from procgen.spec import regular_spec
+from simstairs.eval.failures import FailureConfig
 from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.modeling import ModelingConfig, model_stairs
@@ -83,6 +84,8 @@ class RegressConfig:
     modeling: ModelingConfig = field(default_factory=ModelingConfig)
     #: views for the correction ablation (HE/DE with correction "auto" vs "none")
     ablation_views: list[str] = field(default_factory=lambda: ["pitched45", "yawed30"])
+    #: the failure-mode suite (simstairs.eval.failures), run after the fixed cases
+    failures: FailureConfig = field(default_factory=FailureConfig)
     out: str = "regress"
 
 

@@ -139,6 +139,70 @@ def shape_forward(tread_points: list[np.ndarray], u: np.ndarray) -> np.ndarray |
     return vecs[0, 0] * e1 + vecs[1, 0] * e2
 
 
+EDGE_BIN_M = 0.04       # lateral bins along a nosing edge
+EDGE_MIN_SPAN_M = 0.25  # an edge shorter than this across the flight gives no direction
+EDGE_MAX_MAD_M = 0.015  # a nosing is straight: its bins' median deviation from the line
+
+
+def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool):
+    """(slope ds/dl of one tread's nosing edge in the (l = u x f, f) plane, lateral span m)
+    or None: per EDGE_BIN_M bin across the flight the 5th (nosing_low) or 95th percentile
+    of the points along f, a Theil-Sen line through them, kept when it spans at least
+    EDGE_MIN_SPAN_M and the bins lie within EDGE_MAX_MAD_M (median) of it."""
+    lat = np.cross(u, f)
+    a, s = p @ lat, p @ f
+    if a.size < 50:
+        return None
+    lo, hi = np.percentile(a, [2.0, 98.0])
+    nb = int((hi - lo) / EDGE_BIN_M)
+    if nb < 5:
+        return None
+    b = np.clip(((a - lo) / EDGE_BIN_M).astype(np.int64), 0, nb - 1)
+    xs, ys = [], []
+    for k in range(nb):
+        sk = s[b == k]
+        if sk.size >= 3:
+            xs.append(lo + (k + 0.5) * EDGE_BIN_M)
+            ys.append(np.percentile(sk, 5.0 if nosing_low else 95.0))
+    if len(xs) < 5:
+        return None
+    xs, ys = np.array(xs), np.array(ys)
+    i, j = np.triu_indices(xs.size, 1)
+    slope = float(np.median((ys[j] - ys[i]) / (xs[j] - xs[i])))
+    res = ys - slope * xs
+    mad = float(np.median(np.abs(res - np.median(res))))
+    span = float(xs[-1] - xs[0])
+    if span < EDGE_MIN_SPAN_M or mad > EDGE_MAX_MAD_M:
+        return None
+    return slope, span
+
+
+def edge_forward(tread_points: list[np.ndarray], u: np.ndarray, f0: np.ndarray,
+                 nosing_low: bool, iters: int = 2):
+    """Forward axis (3,) unit, signed as f0, perpendicular to the treads' nosing edges, with
+    the mean bin residual of the last pass, or None. A nosing is a straight line across the
+    flight on a full or a partly seen tread, at any yaw; the lines through the edges seen
+    (`_edge_slope`, nosing on the low-f side when `nosing_low`) turn f0 by their
+    span-weighted mean slope, `iters` times. tread_points: per tread (M, 3); u: unit up;
+    f0: (3,) horizontal start axis."""
+    f = f0 / np.linalg.norm(f0)
+    found = False
+    for _ in range(iters):
+        fits = [e for e in (_edge_slope(p, u, f, nosing_low) for p in tread_points) if e]
+        if not fits:
+            break
+        found = True
+        sl = np.array([e[0] for e in fits])
+        w = np.array([e[1] for e in fits])
+        slope = float(np.sum(sl * w) / np.sum(w))
+        lat = np.cross(u, f)
+        edge = lat + slope * f  # the nosing's direction; forward is perpendicular to it
+        fn = np.cross(edge, u)
+        fn /= np.linalg.norm(fn)
+        f = fn if fn @ f >= 0 else -fn
+    return f if found else None
+
+
 def tread_forward(points: np.ndarray, center: np.ndarray, u: np.ndarray) -> np.ndarray | None:
     """Forward axis from one tread's inliers (N, 3): the minor in-plane principal axis
     (treads are wider than deep), signed so that it points away from the origin."""

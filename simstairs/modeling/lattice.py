@@ -29,17 +29,19 @@ The fit (`fit_lattice`):
 
        S(h) = sum_k w_k max(0, 1 - (e_k / tau_h)^2) - GAP_COST * G(h),  tau_h = TOL_FRAC h,
 
-   with w_k = 1 (a sparse far tread is as good a lattice point as a near one) and G(h) the
-   lattice positions left empty between the lowest and the highest inlier. Every divisor
+   with w_k = min(1, inliers_k / FULL_SUPPORT) (a sparse far tread is as good a lattice
+   point as a near one; a few dozen stray points split off a group count less) and G(h)
+   the lattice positions left empty between the lowest and the highest inlier. Every divisor
    h / m fits every tread as well; it leaves (m - 1) empty positions per step and loses.
-3. Candidates in decreasing score: the first whose going (Theil-Sen slope of s_k over n_k
-   of its height inliers) lies in the going prior decides; without nosings, the best.
+3. Candidates in decreasing score: the first for which two of its treads' nosings lie a
+   going of the prior apart per integer decides; without nosings, the best.
    This breaks the one ambiguity heights alone leave (two treads two rises apart read as
    one rise of 2h when 2h is a plausible rise; 2d rarely is a plausible going).
-4. Least squares with those integers. h: slope of (1) over the height inliers. d: the
-   common slope of (2) and (3), one offset per series, over the depth observations within
+4. Least squares with those integers. h: slope of (1) over the height inliers. d: from
+   the pair slope (risers first, else nosings) that puts the most observations on its line,
+   the common slope of (2) and (3), one offset per series, over the depth observations within
    tau_d = TOL_FRAC d of the line (re-selected twice; a partly seen tread's edge, a
-   landing's far edge, leave). Standard errors sigma / sqrt(sum (n - n_mean)^2), sigma from
+   landing's far edge, leave); a d outside the going prior is no answer (d_m None). Standard errors sigma / sqrt(sum (n - n_mean)^2), sigma from
    the residuals, None without a residual degree of freedom.
 
 A tread off the height lattice (|e_k| > tau_h) is rejected, as is the lighter of two treads
@@ -60,6 +62,7 @@ __all__ = ["LatticeFit", "fit_lattice", "MAX_MULTIPLE", "TOL_FRAC", "GAP_COST"]
 MAX_MULTIPLE = 4   # the most rises one height difference is read as (three missed treads)
 TOL_FRAC = 0.2     # lattice tolerance, fraction of the spacing (half-way would be 0.5)
 GAP_COST = 0.5     # score of an empty lattice position, in treads
+FULL_SUPPORT = 100  # inliers at which a tread counts fully in the score (fewer: that share)
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,13 +109,33 @@ def _assign(t: np.ndarray, w: np.ndarray, h: np.ndarray):
     return n, t[None, :] - t0[:, None] - n * h[:, None]
 
 
-def _theil_sen(n: np.ndarray, s: np.ndarray) -> float | None:
+def _unique(inl: np.ndarray, n: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """inl (K,) bool less the lighter (weights w) of treads sharing a lattice integer n."""
+    keep = inl.copy()
+    for v in np.unique(n[inl]):
+        same = np.flatnonzero(inl & (n == v))
+        if same.size > 1:
+            keep[same] = False
+            keep[same[np.argmax(w[same])]] = True
+    return keep
+
+
+def _pair_slope(n: np.ndarray, s: np.ndarray, lo: float, hi: float) -> float | None:
+    """The slope of s (m) over integers n, from a pair of observations, that puts the most
+    observations within TOL_FRAC of it on its line (ties: the smaller median residual),
+    among the pair slopes whose magnitude lies in [lo, hi]; None without one."""
     i, j = np.triu_indices(n.size, 1)
     dn = n[j] - n[i]
     ok = dn != 0
-    if not ok.any():
-        return None
-    return float(np.median((s[j] - s[i])[ok] / dn[ok]))
+    slopes = (s[j] - s[i])[ok] / dn[ok]
+    slopes = slopes[(np.abs(slopes) >= lo) & (np.abs(slopes) <= hi)]
+    best, key = None, None
+    for b in slopes:
+        res = np.abs(s - b * n - np.median(s - b * n))
+        k = (int((res <= TOL_FRAC * abs(b)).sum()), -float(np.median(res)))
+        if key is None or k > key:
+            best, key = float(b), k
+    return best
 
 
 def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):
@@ -140,8 +163,8 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
       towards step 2), NaN where unknown; None: no depth cue from the treads.
     risers: (R, 2) rows (height of the riser's middle, position along +z), m, signed as
       heights and nosings; their integer is the upper level they lead to.
-    weights: (K,) > 0, ties between treads on one lattice position go to the heavier
-      (e.g. inlier counts); None: all 1.
+    weights: (K,) > 0 inlier counts: a tread's vote is min(1, weight / FULL_SUPPORT), and of
+      two treads on one lattice position the heavier stays; None: every vote 1.
     Returns a LatticeFit; h_m None when fewer than two treads fit a rise in the prior.
     """
     t = np.asarray(heights, dtype=np.float64).reshape(-1)
@@ -167,10 +190,11 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     cand = np.unique(np.round(cand[(cand >= lo) & (cand <= hi)], 4))
     if cand.size == 0:
         return none
-    n_all, e_all = _assign(t, np.ones(k), cand)
+    vote = np.ones(k) if weights is None else np.minimum(1.0, w / FULL_SUPPORT)
+    n_all, e_all = _assign(t, vote, cand)
     tau = TOL_FRAC * cand[:, None]
     inl = np.abs(e_all) <= tau
-    fit_score = np.where(inl, 1.0 - (e_all / tau) ** 2, 0.0).sum(axis=1)
+    fit_score = (np.where(inl, 1.0 - (e_all / tau) ** 2, 0.0) * vote).sum(axis=1)
     gaps = np.zeros(cand.size)
     for c in range(cand.size):
         nn = np.unique(n_all[c, inl[c]])
@@ -183,12 +207,11 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     for c in order:
         if inl[c].sum() < 2:
             break
-        m = inl[c] & has_s
-        if m.sum() < 2 or np.unique(n_all[c, m]).size < 2:
+        m = _unique(inl[c], n_all[c], w) & has_s
+        if m.sum() < 2:
             chosen = c if chosen is None else chosen
             continue  # no depth to check it by; a later candidate may have one
-        d0 = _theil_sen(n_all[c, m], s[m])
-        if d0 is not None and glo <= abs(d0) <= ghi:
+        if _pair_slope(n_all[c, m], s[m], glo, ghi) is not None:
             chosen = c
             break
     if chosen is None:
@@ -199,13 +222,11 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     h_in = inl[chosen].copy()
     rejected = [(q, f"height {t[q]:.3f} m is off the lattice of rise {cand[chosen]:.3f} m")
                 for q in np.flatnonzero(~h_in)]
-    for v in np.unique(n[h_in]):  # one tread per lattice position: the heavier stays
-        same = np.flatnonzero(h_in & (n == v))
-        if same.size > 1:
-            keep = same[np.argmax(w[same])]
-            for q in same[same != keep]:
-                h_in[q] = False
-                rejected.append((int(q), f"same lattice step as tread {int(keep)}"))
+    uniq = _unique(h_in, n, w)  # one tread per lattice position: the heavier stays
+    for q in np.flatnonzero(h_in & ~uniq):
+        keep = np.flatnonzero(uniq & (n == n[q]))[0]
+        rejected.append((int(q), f"same lattice step as tread {int(keep)}"))
+    h_in = uniq
     if h_in.sum() < 2:
         return none
     n = n - n[h_in].min()
@@ -222,9 +243,11 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     obs_k = np.concatenate([np.zeros(int(s_in.sum())), np.ones(len(r))])
     use = np.ones(obs_y.size, dtype=bool)
     d, d_se = None, None
-    d0 = _theil_sen(obs_n[obs_k == 0], obs_y[obs_k == 0]) if s_in.sum() >= 2 else None
-    if d0 is None and len(r) >= 2:
-        d0 = _theil_sen(obs_n[obs_k == 1], obs_y[obs_k == 1])
+    d0 = None
+    for kk in (1, 0):  # risers first: the most exact going cue when they are seen
+        sel = obs_k == kk
+        if d0 is None and sel.sum() >= 2:
+            d0 = _pair_slope(obs_n[sel], obs_y[sel], glo, ghi)
     if d0 is not None and d0 != 0:
         for _ in range(3):
             # offsets of each series at the current slope, then the observations on the line
@@ -239,7 +262,7 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
             if use.sum() < 2 or np.unique(obs_n[use]).size < 2:
                 break
             d0, d_se, _ = _line(obs_n[use], obs_y[use], obs_k[use])
-        if use.sum() >= 2 and np.unique(obs_n[use]).size >= 2:
+        if use.sum() >= 2 and np.unique(obs_n[use]).size >= 2 and glo <= abs(d0) <= ghi:
             d = d0
         else:
             use[:] = False

@@ -19,7 +19,8 @@ import numpy as np
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
-from .correction import (CAM_UP, RiserFit, centre_forward, find_riser, frame_from_up_forward,
+from .correction import (CAM_UP, RiserFit, centre_forward, edge_forward, find_riser,
+                         frame_from_up_forward,
                          minimal_rotation, shape_forward, stair_up, tread_forward)
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
@@ -511,11 +512,13 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                          notes, treads=treads, R=R, method=method)
 
     corrected = centres @ R.T
+    border = _image_border(pts) if camera_frame and (pts[:, 2] > 0).all() else None
     fit, keep = None, np.ones(len(treads), dtype=bool)
-    if cfg.estimator == "lattice":
+    if cfg.estimator == "lattice" and method not in ("none", "identity"):
+        # (uncorrected, the frame's y and z mix rise and going: no lattice to fit)
         fit = _lattice(pts, _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces]),
                        inlier_pts, corrected, indices, R, [p.fit.num_inliers for p in pieces],
-                       cfg)
+                       cfg, border)
         keep = fit.height_inlier
         if fit.h_m is not None:
             for q, why in fit.rejected:
@@ -532,8 +535,8 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
             notes.append("global fit: no two treads a plausible rise apart: the paper's "
                          "pair values are used")
     pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices)
-    d_edges = (np.diff(_nosings([ip @ R.T for ip in inlier_pts], h >= 0, cfg.edge_percentile))
-               / np.diff(indices))
+    d_edges = np.diff(_nosings([ip @ R.T for ip in inlier_pts], inlier_pts, h >= 0,
+                               cfg.edge_percentile, border)) / np.diff(indices)
     direction = "up" if h > 0 else "down" if h < 0 else "unknown"
     h_se = d_se = None
     if fit is not None and fit.h_m is not None:
@@ -568,12 +571,39 @@ def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
     return free
 
 
-def _nosings(inliers_corrected: list[np.ndarray], ascending: bool,
-             percentile: float) -> np.ndarray:
-    """(K,) nosing-edge position of each tread along the corrected +z: the `percentile` of
-    its points' z on the side facing the lower steps (low z ascending, high descending)."""
+BORDER_TAN = 0.01  # within this (tan of the angle, ~0.6 deg) of the image's edge: cut by it
+
+
+def _image_border(pts: np.ndarray) -> np.ndarray | None:
+    """(4,) the extreme x/z and y/z (tan of the angles off the optical axis) of a camera-frame
+    cloud (N, 3): the image's border as the cloud shows it."""
+    tx, ty = pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2]
+    return np.array([tx.min(), tx.max(), ty.min(), ty.max()])
+
+
+def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool,
+             percentile: float, border: np.ndarray | None) -> np.ndarray:
+    """(K,) nosing-edge position of each tread along the corrected +z, NaN where not seen:
+    the `percentile` of its points' z on the side facing the lower steps (low z ascending,
+    high descending). NaN when that edge touches the image border (`border`, camera-frame
+    clouds: there the tread is cut by the image, not by its nosing). inl_c, inl_cam: per
+    tread (M, 3) the same points in the corrected and in the camera frame."""
     q = percentile if ascending else 100.0 - percentile
-    return np.array([np.percentile(p[:, 2], q) for p in inliers_corrected])
+    out = np.full(len(inl_c), np.nan)
+    for i, (pc, pm) in enumerate(zip(inl_c, inl_cam)):
+        if pc.shape[0] < 3:
+            continue
+        e = float(np.percentile(pc[:, 2], q))
+        if border is not None:
+            tip = (pc[:, 2] <= e) if ascending else (pc[:, 2] >= e)
+            p = pm[tip]
+            tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
+            cut = ((tx <= border[0] + BORDER_TAN) | (tx >= border[1] - BORDER_TAN)
+                   | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN))
+            if cut.mean() > 0.5:  # most of the edge lies on the image's border
+                continue
+        out[i] = e
+    return out
 
 
 def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, a_n: float, d: float,
@@ -600,14 +630,14 @@ def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, a_n: float
     return np.array(out).reshape(-1, 2)
 
 
-def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg):
+def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border):
     """The global fit (`lattice`) of the treads, with the risers seen between its levels."""
     # heights signed to grow in step order (labels' order decides the direction)
     x = indices - indices.mean()
     sign = -1.0 if float(x @ -corrected[:, 1]) < 0 else 1.0
     t = -sign * corrected[:, 1]
     inl_c = [ip @ R.T for ip in inlier_pts]
-    nos = _nosings(inl_c, sign > 0, cfg.edge_percentile)
+    nos = _nosings(inl_c, inlier_pts, sign > 0, cfg.edge_percentile, border)
     fit = fit_lattice(t, nos, weights=weights)
     if fit.h_m is None or fit.d_m is None or not fit.depth_inlier.any():
         return fit
@@ -646,23 +676,42 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
             notes.append(f"the treads' up is {dev:.1f} deg from the given up (more than "
                          f"up_max_dev_deg): the given up is used")
             u = up_given
+    # the ascent axis: the nosing edges' normal, else the treads' shallow axis (three or
+    # more treads: two partly seen ones turn it), else the centres' line; a riser found
+    # along it then decides (see `correction`)
     f_c = centre_forward(centres, u)
-    if cfg.forward_max_dev_deg > 0 and f_c is not None:
-        # partly labelled treads move their centres across the flight and turn the centre
-        # line; the treads' own shape (shallow along the flight) does not turn with them
-        f_t = shape_forward(inlier_pts, u)
-        if f_t is not None:
-            f_t = f_t if f_t @ f_c >= 0 else -f_t
-            dev = float(np.degrees(np.arccos(np.clip(f_t @ f_c, -1.0, 1.0))))
-            if dev > cfg.forward_max_dev_deg:
-                notes.append(f"the tread centres' line is {dev:.1f} deg from the treads' "
-                             f"depth axis (more than forward_max_dev_deg): that axis is used")
-                f_c = f_t
+    f_t = shape_forward(inlier_pts, u)
+    if f_t is not None and f_c is not None:
+        f_t = f_t if f_t @ f_c >= 0 else -f_t
+    x = indices - indices.mean()
+    nosing_low = float(x @ (centres @ u)) >= 0  # ascending: nosings face the camera side
+    f_e = None
+    for seed in (f_c, f_t):
+        if seed is not None and f_e is None:
+            f_e = edge_forward(inlier_pts, u, seed, nosing_low)
+    if f_e is not None and f_c is not None:
+        f_e = f_e if f_e @ f_c >= 0 else -f_e
+        axis_from = "nosing_edges"
+        f_c = f_e
+    elif f_t is not None and f_c is not None and len(centres) >= 3 \
+            and cfg.forward_max_dev_deg > 0:
+        dev = float(np.degrees(np.arccos(np.clip(f_t @ f_c, -1.0, 1.0))))
+        if dev > cfg.forward_max_dev_deg:
+            notes.append(f"the tread centres' line is {dev:.1f} deg from the treads' "
+                         f"depth axis (more than forward_max_dev_deg): that axis is used")
+            f_c, axis_from = f_t, "tread_shape"
+        else:
+            axis_from = "centres"
+    else:
+        axis_from = "centres" if f_c is not None else "single_tread"
     riser = None
     if mode != "pca" and f_c is not None:
         lat_axis = np.cross(u, f_c)
         lateral = np.array([[(ip @ lat_axis).min(), (ip @ lat_axis).max()] for ip in inlier_pts])
         riser = find_riser(pts[lab == 0], centres, indices, lateral, u, f_c, cfg=cfg, rng=rng)
+    if riser is not None:
+        axis_from = "riser"
+    notes.append(f"ascent axis from the {axis_from.replace('_', ' ')}")
     if riser is not None:
         f = -riser.normal
         method = "gravity" if mode == "gravity" else "tread_riser"
