@@ -61,10 +61,12 @@ class PredictConfig:
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
 
 
-def _warm_up(segmenter: str, seg, baseline: BaselineConfig | None, modeling) -> None:
+def _warm_up(segmenter: str, seg, baseline: BaselineConfig | None, modeling, points=None,
+             **call) -> None:
     """One-off costs before the timed region: the heavy imports the segmenter and the
     modeling make on their first call (Open3D, scipy's KD-tree), and for the net one call on
-    a small dummy cloud (numba kernels compiled, torch started)."""
+    the same points with its own rng (numba kernels compiled, torch's first-call set-up; the
+    caller's rng is not touched, so the result is the same)."""
     import importlib
 
     mods = ["scipy.spatial"]
@@ -77,11 +79,10 @@ def _warm_up(segmenter: str, seg, baseline: BaselineConfig | None, modeling) -> 
             importlib.import_module(m)
         except ImportError:
             pass
-    if segmenter == "pointnet2":
-        dummy = np.random.default_rng(0).uniform(-1, 1, (2048, 3)) + [0.0, 0.5, 2.0]
+    if segmenter == "pointnet2" and points is not None:
         try:
-            seg(dummy, up=None, labels=None, rng=np.random.default_rng(0), cam_height_m=None)
-        except Exception:  # a dummy cloud may be refused; the real call reports real errors
+            seg(points, rng=np.random.default_rng(0), **call)
+        except Exception:  # the real call reports real errors
             pass
 
 
@@ -100,7 +101,8 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
     dict is given."""
     t0 = time.perf_counter()
     seg = get_segmenter(segmenter, baseline, checkpoint, device, passes=passes)
-    _warm_up(segmenter, seg, baseline, modeling)
+    _warm_up(segmenter, seg, baseline, modeling, points, up=up, labels=labels,
+             cam_height_m=cam_height_m)
     if timing is not None:
         timing["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
