@@ -14,7 +14,10 @@ lies at
 
     r_j = a_R + n_j d                                         (3)
 
-(its own offset: a riser stands a nosing behind the nosing above it). Gaps in the n_k are
+(its own offset: a riser stands a nosing behind the nosing above it), and a tread's back
+edge (a closed riser's foot, an open tread's back) at
+
+    b_k = a_B + n_k d                                         (4) Gaps in the n_k are
 missed treads or a mid landing; the paper's Eq. 5/6 divide by the index difference
 N(n, p) and are exact on such a lattice once the integers are right. The integers are
 what the labels cannot be trusted with: a missed tread makes two consecutive labels one
@@ -74,6 +77,7 @@ class LatticeFit:
     n: (K,) int, lattice integer of each input tread (0 for the lowest kept tread), -1 where
       rejected. height_inlier, depth_inlier: (K,) bool, the treads (1) and the nosings (2)
       used. riser_n: (R,) int lattice integer of each riser cue, riser_inlier: (R,) bool.
+      back_inlier: (K,) bool, the back edges (4) used.
     rejected: ((tread position, reason), ...). cue: what decided d ("nosing+riser",
       "nosing", "riser", "none").
     """
@@ -87,6 +91,7 @@ class LatticeFit:
     depth_inlier: np.ndarray
     riser_n: np.ndarray
     riser_inlier: np.ndarray
+    back_inlier: np.ndarray
     rejected: tuple[tuple[int, str], ...]
     cue: str
 
@@ -95,6 +100,7 @@ class LatticeFit:
         return {"h_m": f(self.h_m), "d_m": f(self.d_m), "h_se_m": f(self.h_se_m),
                 "d_se_m": f(self.d_se_m), "n": [int(v) for v in self.n],
                 "depth_inlier": [bool(v) for v in self.depth_inlier],
+                "back_inlier": [bool(v) for v in self.back_inlier],
                 "risers": int(self.riser_inlier.sum()), "cue": self.cue,
                 "rejected": [{"tread": int(k), "why": w} for k, w in self.rejected]}
 
@@ -138,6 +144,48 @@ def _pair_slope(n: np.ndarray, s: np.ndarray, lo: float, hi: float) -> float | N
     return best
 
 
+def _series_residuals(n, y, series, slope, use):
+    """Residuals of y against slope n + each series' offset (median over `use`)."""
+    res = np.empty_like(y)
+    for kk in np.unique(series):
+        sel = series == kk
+        ref = sel & use if (sel & use).any() else sel
+        res[sel] = y[sel] - slope * n[sel] - np.median((y - slope * n)[ref])
+    return res
+
+
+def _enough(n, series, use) -> bool:
+    """Does `use` pin a slope: two observations of one series on different integers?"""
+    return any(np.unique(n[use & (series == kk)]).size >= 2 for kk in np.unique(series))
+
+
+def _depth_ransac(n, y, series, lo, hi) -> np.ndarray | None:
+    """(M,) bool: the observations on the line whose slope, from a pair of one series, lies
+    in [lo, hi] and puts the most observations of all series within TOL_FRAC of it (ties:
+    the smaller median residual of those); None without such a pair."""
+    best, key = None, None
+    for kk in np.unique(series):
+        idx = np.flatnonzero(series == kk)
+        i, j = np.triu_indices(idx.size, 1)
+        i, j = idx[i], idx[j]
+        dn = n[j] - n[i]
+        ok = dn != 0
+        for a, b, step in zip(i[ok], j[ok], dn[ok]):
+            slope = (y[b] - y[a]) / step
+            if not lo <= abs(slope) <= hi:
+                continue
+            seed = np.zeros(y.size, dtype=bool)
+            seed[[a, b]] = True
+            res = np.abs(_series_residuals(n, y, series, slope, seed))
+            on = res <= TOL_FRAC * abs(slope)
+            k = (int(on.sum()), -float(np.median(res[on])))
+            if key is None or k > key:
+                best, key = on, k
+    if best is None or not _enough(n, series, best):
+        return None
+    return best
+
+
 def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):
     """Least squares y = a_series + slope n; returns (slope, se or None, residuals)."""
     ids = np.unique(series)
@@ -153,7 +201,7 @@ def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):
     return float(coef[0]), se, res
 
 
-def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
+def fit_lattice(heights, nosings=None, *, backs=None, risers=None, weights=None,
                 priors: StairPriors = PRIORS) -> LatticeFit:
     """Fit the lattice (1)-(3) of the module docstring.
 
@@ -161,6 +209,8 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
       step order (ascending: -y corrected; descending: +y).
     nosings: (K,) m, nosing-edge positions along the corrected forward axis (+z, step 1
       towards step 2), NaN where unknown; None: no depth cue from the treads.
+    backs: (K,) m, the treads' back edges (the side away from the lower steps) along +z,
+      NaN where unknown: a series of its own (a closed riser's foot, an open tread's back).
     risers: (R, 2) rows (height of the riser's middle, position along +z), m, signed as
       heights and nosings; their integer is the upper level they lead to.
     weights: (K,) > 0 inlier counts: a tread's vote is min(1, weight / FULL_SUPPORT), and of
@@ -172,14 +222,16 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     s = (np.full(k, np.nan) if nosings is None
          else np.asarray(nosings, dtype=np.float64).reshape(-1))
     w = np.ones(k) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    bk = (np.full(k, np.nan) if backs is None
+          else np.asarray(backs, dtype=np.float64).reshape(-1))
     r = (np.empty((0, 2)) if risers is None
          else np.asarray(risers, dtype=np.float64).reshape(-1, 2))
-    if s.shape != (k,) or w.shape != (k,):
-        raise ValueError(f"nosings and weights must have one entry per height ({k}); got "
-                         f"shapes {s.shape} and {w.shape}")
+    if s.shape != (k,) or w.shape != (k,) or bk.shape != (k,):
+        raise ValueError(f"nosings, backs and weights must have one entry per height ({k}); "
+                         f"got shapes {s.shape}, {bk.shape} and {w.shape}")
     none = LatticeFit(None, None, None, None, np.full(k, -1), np.zeros(k, bool),
                       np.zeros(k, bool), np.full(len(r), -1), np.zeros(len(r), bool),
-                      tuple((i, "fewer than two treads on a lattice") for i in range(k)),
+                      np.zeros(k, bool), tuple((i, "fewer than two treads on a lattice") for i in range(k)),
                       "none")
     if k < 2 or not np.isfinite(t).all():
         return none
@@ -207,6 +259,7 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     for c in order:
         if inl[c].sum() < 2:
             break
+        # the nosings check it (a back edge moves with what is seen of a tread)
         m = _unique(inl[c], n_all[c], w) & has_s
         if m.sum() < 2:
             chosen = c if chosen is None else chosen
@@ -232,47 +285,41 @@ def fit_lattice(heights, nosings=None, *, risers=None, weights=None,
     n = n - n[h_in].min()
     h, h_se, _ = _line(n[h_in].astype(np.float64), t[h_in], np.zeros(int(h_in.sum())))
 
-    # depth: nosings (series 0) of the kept treads and risers (series 1)
+    # depth: one line of slope d through every series (nosings, risers, back edges), each
+    # with its own offset
     r_n = np.full(len(r), -1, dtype=np.int64)
     if len(r):
         t0 = float(np.median(t[h_in] - n[h_in] * h))
         r_n = np.ceil((r[:, 0] - t0) / h).astype(np.int64)  # the level each riser leads to
-    s_in = h_in & has_s
-    obs_n = np.concatenate([n[s_in], r_n]).astype(np.float64)
-    obs_y = np.concatenate([s[s_in], r[:, 1]])
-    obs_k = np.concatenate([np.zeros(int(s_in.sum())), np.ones(len(r))])
-    use = np.ones(obs_y.size, dtype=bool)
-    d, d_se = None, None
-    d0 = None
-    for kk in (1, 0):  # risers first: the most exact going cue when they are seen
-        sel = obs_k == kk
-        if d0 is None and sel.sum() >= 2:
-            d0 = _pair_slope(obs_n[sel], obs_y[sel], glo, ghi)
-    if d0 is not None and d0 != 0:
+    s_in, b_in = h_in & has_s, h_in & np.isfinite(bk)
+    obs_n = np.concatenate([n[s_in], r_n, n[b_in]]).astype(np.float64)
+    obs_y = np.concatenate([s[s_in], r[:, 1], bk[b_in]])
+    obs_k = np.repeat([0, 1, 2], [int(s_in.sum()), len(r), int(b_in.sum())])
+    use = _depth_ransac(obs_n, obs_y, obs_k, glo, ghi)
+    d = d_se = None
+    if use is not None:
         for _ in range(3):
-            # offsets of each series at the current slope, then the observations on the line
-            res = np.empty_like(obs_y)
-            for kk in (0, 1):
-                sel = obs_k == kk
-                if sel.any():
-                    off = np.median((obs_y - d0 * obs_n)[sel & use] if (sel & use).any()
-                                    else (obs_y - d0 * obs_n)[sel])
-                    res[sel] = obs_y[sel] - off - d0 * obs_n[sel]
-            use = np.abs(res) <= TOL_FRAC * abs(d0)
-            if use.sum() < 2 or np.unique(obs_n[use]).size < 2:
-                break
             d0, d_se, _ = _line(obs_n[use], obs_y[use], obs_k[use])
-        if use.sum() >= 2 and np.unique(obs_n[use]).size >= 2 and glo <= abs(d0) <= ghi:
+            res = _series_residuals(obs_n, obs_y, obs_k, d0, use)
+            new = np.abs(res) <= TOL_FRAC * abs(d0)
+            if (new == use).all() or not _enough(obs_n, obs_k, new):
+                break
+            use = new
+        if glo <= abs(d0) <= ghi:
             d = d0
-        else:
-            use[:] = False
+    if d is None:
+        use = np.zeros(obs_y.size, dtype=bool)
+    n_s = int(s_in.sum())
     depth_in = np.zeros(k, dtype=bool)
-    depth_in[np.flatnonzero(s_in)] = use[: int(s_in.sum())]
-    riser_in = use[int(s_in.sum()):] if d is not None else np.zeros(len(r), bool)
-    cue = ("none" if d is None else "+".join(
-        name for name, on in (("nosing", depth_in.any()), ("riser", riser_in.any())) if on))
+    depth_in[np.flatnonzero(s_in)] = use[:n_s]
+    riser_in = use[n_s:n_s + len(r)]
+    back_in = np.zeros(k, dtype=bool)
+    back_in[np.flatnonzero(b_in)] = use[n_s + len(r):]
+    cue = "+".join(name for name, on in (("nosing", depth_in.any()), ("riser", riser_in.any()),
+                                         ("back", back_in.any())) if on) or "none"
     n_out = np.where(h_in, n, -1)
     return LatticeFit(h_m=abs(h), d_m=None if d is None else abs(d), h_se_m=h_se,
                       d_se_m=d_se if d is not None else None, n=n_out, height_inlier=h_in,
                       depth_inlier=depth_in, riser_n=r_n, riser_inlier=riser_in,
+                      back_inlier=back_in,
                       rejected=tuple(sorted(rejected)), cue=cue)

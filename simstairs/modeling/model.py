@@ -19,7 +19,7 @@ import numpy as np
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
-from .correction import (CAM_UP, RiserFit, centre_forward, edge_forward, find_riser,
+from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, centre_forward, edge_forward, find_riser,
                          frame_from_up_forward,
                          minimal_rotation, shape_forward, stair_up, tread_forward)
 from .completion import missing_treads
@@ -585,24 +585,30 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
              percentile: float, border: np.ndarray | None) -> np.ndarray:
     """(K,) nosing-edge position of each tread along the corrected +z, NaN where not seen:
     the `percentile` of its points' z on the side facing the lower steps (low z ascending,
-    high descending). NaN when that edge touches the image border (`border`, camera-frame
-    clouds: there the tread is cut by the image, not by its nosing). inl_c, inl_cam: per
-    tread (M, 3) the same points in the corrected and in the camera frame."""
+    high descending; called with `ascending` flipped it gives the back edges). With `border` (camera-frame clouds), per EDGE_BIN_M bin across the
+    flight the bin's outermost point on that side shows whether the tread ends there at its
+    nosing or at the image's border; the cut bins are left out, and a tread cut over more
+    than half its bins has no nosing seen (NaN). inl_c, inl_cam: per tread (M, 3) the same
+    points in the corrected and in the camera frame."""
     q = percentile if ascending else 100.0 - percentile
     out = np.full(len(inl_c), np.nan)
     for i, (pc, pm) in enumerate(zip(inl_c, inl_cam)):
         if pc.shape[0] < 3:
             continue
-        e = float(np.percentile(pc[:, 2], q))
+        z = pc[:, 2]
+        use = np.ones(z.size, dtype=bool)
         if border is not None:
-            tip = (pc[:, 2] <= e) if ascending else (pc[:, 2] >= e)
-            p = pm[tip]
+            b = np.floor((pc[:, 0] - pc[:, 0].min()) / EDGE_BIN_M).astype(np.int64)
+            order = np.lexsort((z if ascending else -z, b))  # by bin, nosing side first
+            first = order[np.r_[True, np.diff(b[order]) != 0]]
+            p = pm[first]
             tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
             cut = ((tx <= border[0] + BORDER_TAN) | (tx >= border[1] - BORDER_TAN)
                    | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN))
-            if cut.mean() > 0.5:  # most of the edge lies on the image's border
+            if cut.mean() > 0.5:
                 continue
-        out[i] = e
+            use = ~np.isin(b, b[first[cut]])
+        out[i] = float(np.percentile(z[use], q))
     return out
 
 
@@ -638,7 +644,11 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     t = -sign * corrected[:, 1]
     inl_c = [ip @ R.T for ip in inlier_pts]
     nos = _nosings(inl_c, inlier_pts, sign > 0, cfg.edge_percentile, border)
-    fit = fit_lattice(t, nos, weights=weights)
+    # back edges: seen from the front on an ascent; a descent sees them behind the nosing
+    # above, which hides a length that changes from tread to tread
+    backs = (_nosings(inl_c, inlier_pts, False, cfg.edge_percentile, border) if sign > 0
+             else None)
+    fit = fit_lattice(t, nos, backs=backs, weights=weights)
     if fit.h_m is None or fit.d_m is None or not fit.depth_inlier.any():
         return fit
     keep, dep = fit.height_inlier, fit.depth_inlier
@@ -651,7 +661,7 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
                          lateral, cfg.min_points)
     if len(risers) == 0:
         return fit
-    return fit_lattice(t, nos, risers=risers, weights=weights)
+    return fit_lattice(t, nos, backs=backs, risers=risers, weights=weights)
 
 
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
