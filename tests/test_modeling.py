@@ -45,10 +45,12 @@ def _with_outliers(cloud, frac: float, rng: np.random.Generator):
 
 @pytest.mark.parametrize("pose", POSES)
 def test_clean_ascending_exact(pose):
-    c = analytic_stair_cloud(rise_m=RISE, going_m=GOING, num_steps=5, **pose)
+    # only treads whose tops lie below the camera are seen (the quadruped's: two)
+    steps = min(5, int(pose.get("cam_height_m", 1.2) // RISE))
+    c = analytic_stair_cloud(rise_m=RISE, going_m=GOING, num_steps=steps, **pose)
     m = model_stairs(c.points, c.labels)
-    assert m.reason == "" and m.num_treads == 5
-    assert [t.index for t in m.treads] == [1, 2, 3, 4, 5]
+    assert m.reason == "" and m.num_treads == steps
+    assert [t.index for t in m.treads] == list(range(1, steps + 1))
     assert m.direction == "up" and m.correction_method == "tread_riser"
     assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6
     np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-6)

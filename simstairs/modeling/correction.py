@@ -144,11 +144,14 @@ EDGE_MIN_SPAN_M = 0.25  # an edge shorter than this across the flight gives no d
 EDGE_MAX_MAD_M = 0.015  # a nosing is straight: its bins' median deviation from the line
 
 
-def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool):
+def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
+                border: np.ndarray | None = None, border_tan: float = 0.01):
     """(slope ds/dl of one tread's nosing edge in the (l = u x f, f) plane, lateral span m)
     or None: per EDGE_BIN_M bin across the flight the 5th (nosing_low) or 95th percentile
     of the points along f, a Theil-Sen line through them, kept when it spans at least
-    EDGE_MIN_SPAN_M and the bins lie within EDGE_MAX_MAD_M (median) of it."""
+    EDGE_MIN_SPAN_M and the bins lie within EDGE_MAX_MAD_M (median) of it. With `border`
+    (camera-frame points: the image's extreme x/z, y/z), a bin whose edge point lies within
+    `border_tan` of it is left out: there the image cuts the tread, not its nosing."""
     lat = np.cross(u, f)
     a, s = p @ lat, p @ f
     if a.size < 50:
@@ -160,10 +163,18 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool):
     b = np.clip(((a - lo) / EDGE_BIN_M).astype(np.int64), 0, nb - 1)
     xs, ys = [], []
     for k in range(nb):
-        sk = s[b == k]
-        if sk.size >= 3:
-            xs.append(lo + (k + 0.5) * EDGE_BIN_M)
-            ys.append(np.percentile(sk, 5.0 if nosing_low else 95.0))
+        sel = np.flatnonzero(b == k)
+        if sel.size < 3:
+            continue
+        sk = s[sel]
+        if border is not None:
+            e = p[sel[np.argmin(sk) if nosing_low else np.argmax(sk)]]
+            tx, ty = e[0] / e[2], e[1] / e[2]
+            if (tx <= border[0] + border_tan or tx >= border[1] - border_tan
+                    or ty <= border[2] + border_tan or ty >= border[3] - border_tan):
+                continue
+        xs.append(lo + (k + 0.5) * EDGE_BIN_M)
+        ys.append(np.percentile(sk, 5.0 if nosing_low else 95.0))
     if len(xs) < 5:
         return None
     xs, ys = np.array(xs), np.array(ys)
@@ -178,17 +189,18 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool):
 
 
 def edge_forward(tread_points: list[np.ndarray], u: np.ndarray, f0: np.ndarray,
-                 nosing_low: bool, iters: int = 2):
+                 nosing_low: bool, iters: int = 2, border: np.ndarray | None = None):
     """Forward axis (3,) unit, signed as f0, perpendicular to the treads' nosing edges, with
     the mean bin residual of the last pass, or None. A nosing is a straight line across the
     flight on a full or a partly seen tread, at any yaw; the lines through the edges seen
     (`_edge_slope`, nosing on the low-f side when `nosing_low`) turn f0 by their
     span-weighted mean slope, `iters` times. tread_points: per tread (M, 3); u: unit up;
-    f0: (3,) horizontal start axis."""
+    f0: (3,) horizontal start axis; border: as `_edge_slope`'s."""
     f = f0 / np.linalg.norm(f0)
     found = False
     for _ in range(iters):
-        fits = [e for e in (_edge_slope(p, u, f, nosing_low) for p in tread_points) if e]
+        fits = [e for e in (_edge_slope(p, u, f, nosing_low, border) for p in tread_points)
+                if e]
         if not fits:
             break
         found = True

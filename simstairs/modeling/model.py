@@ -27,7 +27,7 @@ from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
 from .lattice import LatticeFit, fit_lattice
 from .params import step_parameters
-from .planes import PlaneFit, disparity_normal, fit_plane
+from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
 
@@ -251,12 +251,37 @@ def _fit(points: np.ndarray, cfg: ModelingConfig, rng: np.random.Generator) -> P
                      disparity_band_m=cfg.disparity_band_m)
 
 
-def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
-    """Plane per label group; split groups with several height clusters; renumber."""
+def _seen_from_above(fit: PlaneFit) -> bool:
+    """Camera-frame plane: does its side facing the camera (at the origin) face up in the
+    image (within 84 deg of -y)? A tread's top is always seen from above, so its normal
+    towards the camera is the stair's up, which a camera pitched down by less than 90 deg
+    sees within that angle of -y; a riser facing the camera points below the optical
+    horizon (more than 90 deg from -y) for any downward pitch."""
+    n = fit.normal if fit.normal @ fit.center < 0 else -fit.normal
+    return bool(n @ CAM_UP > 0.1)
+
+
+def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> list[_Piece]:
+    """Plane per label group (camera frames: a plane not seen from above is a riser under
+    the tread's label, refitted on the rest of the group); split groups with several height
+    clusters; renumber."""
     fitted = []  # (label, idx, fit, normal, offset, pieces or None)
     for label, gidx in groups:
         gp = pts[gidx]
         fit = _fit(gp, cfg, rng)
+        if fit is not None and camera_frame and not _seen_from_above(fit):
+            rest = np.setdiff1d(np.arange(gidx.size), fit.inliers)
+            if rest.size < cfg.min_points:
+                notes.append(f"label {label}: dropped: its plane faces the camera sideways "
+                             f"(a riser) and fewer than {cfg.min_points} points are left")
+                continue
+            notes.append(f"label {label}: its best plane faces the camera sideways (a "
+                         f"riser): refitted on its other {rest.size} points")
+            gidx, gp = gidx[rest], gp[rest]
+            fit = _fit(gp, cfg, rng)
+            if fit is not None and not _seen_from_above(fit):
+                notes.append(f"label {label}: dropped: no plane of it is seen from above")
+                continue
         if fit is None:
             notes.append(f"label {label}: plane fit failed")
             continue
@@ -296,6 +321,34 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes) -> list[_Piece]:
         for j, (pidx, pf, pn, po) in enumerate(ordered):
             out.append(_Piece(label, label + shift + j, pidx, pf, pn, po))
         shift += len(ordered) - 1
+    return out
+
+
+def _level_refits(pts, pieces, u, cfg, notes) -> list[_Piece]:
+    """Pieces whose plane is further than normal_consensus_deg from the stair's up `u` (a
+    riser or a wall under the tread's label won the RANSAC) refitted to their densest level
+    along u: the points within 2 plane_dist_m of the mode of their heights (1 cm bins), by
+    least squares; kept when that plane agrees with u."""
+    cos_max = np.cos(np.radians(cfg.normal_consensus_deg))
+    out = []
+    for p in pieces:
+        if abs(p.normal @ u) >= cos_max:
+            out.append(p)
+            continue
+        gp = pts[p.idx]
+        h = gp @ u
+        lo = float(h.min())
+        counts = np.bincount(((h - lo) / 0.01).astype(np.int64))
+        mode = lo + (np.argmax(np.convolve(counts, np.ones(3), mode="same")) + 0.5) * 0.01
+        seed = np.flatnonzero(np.abs(h - mode) <= 2 * cfg.plane_dist_m)
+        fit = refit_plane(gp, seed, cfg.plane_dist_m, cfg.refine_iters)
+        if fit is None or fit.num_inliers < cfg.min_points or abs(fit.normal @ u) < cos_max:
+            out.append(p)
+            continue
+        normal, offset = _orient(fit, u)
+        notes.append(f"label {p.label}: its plane was {np.degrees(np.arccos(min(1.0, abs(p.normal @ u)))):.0f} deg "
+                     f"off the stair's up: refitted to its level")
+        out.append(dataclasses.replace(p, fit=fit, normal=normal, offset=offset))
     return out
 
 
@@ -439,12 +492,14 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         return _no_model(reason, up_ref, timing, t0, notes)
 
     t = time.perf_counter()
-    pieces = _fit_groups(pts, groups, up_ref, cfg, rng, notes)
+    pieces = _fit_groups(pts, groups, up_ref, cfg, rng, notes,
+                         camera_frame and bool((pts[:, 2] > 0).all()))
     timing["plane_fit"] = time.perf_counter() - t
     if not pieces:
         return _no_model("plane fit failed for every tread group", up_ref, timing, t0, notes)
 
     t = time.perf_counter()
+    border = _image_border(pts) if camera_frame and (pts[:, 2] > 0).all() else None
     centres = np.array([p.fit.center for p in pieces])
     normals = np.array([p.normal for p in pieces])
     indices = np.array([p.index for p in pieces], dtype=np.int64)
@@ -454,8 +509,12 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                if cfg.plane_space == "disparity" else None)
     R, method, riser = _correction(pts, lab, centres, normals, indices, inlier_pts,
                                    np.array([p.fit.scatter for p in pieces]), up_sets,
-                                   up_given, cfg, rng, notes)
+                                   up_given, cfg, rng, notes, border)
     timing["correction"] = time.perf_counter() - t
+    if method not in ("none", "identity"):
+        pieces = _level_refits(pts, pieces, -R[1], cfg, notes)
+        centres = np.array([p.fit.center for p in pieces])
+        inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
 
     if cfg.complete_treads and method not in ("none", "identity") and len(pieces) >= 2:
         t = time.perf_counter()
@@ -512,7 +571,6 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
                          notes, treads=treads, R=R, method=method)
 
     corrected = centres @ R.T
-    border = _image_border(pts) if camera_frame and (pts[:, 2] > 0).all() else None
     fit, keep = None, np.ones(len(treads), dtype=bool)
     if cfg.estimator == "lattice" and method not in ("none", "identity"):
         # (uncorrected, the frame's y and z mix rise and going: no lattice to fit)
@@ -572,6 +630,7 @@ def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
 
 
 BORDER_TAN = 0.01  # within this (tan of the angle, ~0.6 deg) of the image's edge: cut by it
+# (correction._edge_slope's border_tan default is the same value)
 
 
 def _image_border(pts: np.ndarray) -> np.ndarray | None:
@@ -664,8 +723,15 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     return fit_lattice(t, nos, backs=backs, risers=risers, weights=weights)
 
 
+def _border_share(p: np.ndarray, border: np.ndarray) -> float:
+    """Share of camera-frame points p (M, 3) within BORDER_TAN of the image border."""
+    tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
+    return float(((tx <= border[0] + BORDER_TAN) | (tx >= border[1] - BORDER_TAN)
+                  | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN)).mean())
+
+
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
-                up_given, cfg, rng, notes) -> tuple[np.ndarray, str, RiserFit | None]:
+                up_given, cfg, rng, notes, border) -> tuple[np.ndarray, str, RiserFit | None]:
     """Choose and compute R (see `correction` module docstring). Returns (R, method, riser)."""
     mode = cfg.correction
     if mode == "none":
@@ -686,11 +752,12 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
             notes.append(f"the treads' up is {dev:.1f} deg from the given up (more than "
                          f"up_max_dev_deg): the given up is used")
             u = up_given
-    # the ascent axis: the nosing edges' normal, else the treads' shallow axis (three or
-    # more treads: two partly seen ones turn it), else the centres' line; a riser found
-    # along it then decides (see `correction`)
+    # the ascent axis: the nosing edges' normal, else the shallow axis of the treads the
+    # image border does not cut (a cut one is shaped by the border), else the centres'
+    # line; a riser found along it then decides (see `correction`)
     f_c = centre_forward(centres, u)
-    f_t = shape_forward(inlier_pts, u)
+    whole = [ip for ip in inlier_pts if border is None or _border_share(ip, border) < 0.05]
+    f_t = shape_forward(whole, u) if whole else None
     if f_t is not None and f_c is not None:
         f_t = f_t if f_t @ f_c >= 0 else -f_t
     x = indices - indices.mean()
@@ -698,20 +765,13 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
     f_e = None
     for seed in (f_c, f_t):
         if seed is not None and f_e is None:
-            f_e = edge_forward(inlier_pts, u, seed, nosing_low)
+            f_e = edge_forward(inlier_pts, u, seed, nosing_low, border=border)
     if f_e is not None and f_c is not None:
         f_e = f_e if f_e @ f_c >= 0 else -f_e
         axis_from = "nosing_edges"
         f_c = f_e
-    elif f_t is not None and f_c is not None and len(centres) >= 3 \
-            and cfg.forward_max_dev_deg > 0:
-        dev = float(np.degrees(np.arccos(np.clip(f_t @ f_c, -1.0, 1.0))))
-        if dev > cfg.forward_max_dev_deg:
-            notes.append(f"the tread centres' line is {dev:.1f} deg from the treads' "
-                         f"depth axis (more than forward_max_dev_deg): that axis is used")
-            f_c, axis_from = f_t, "tread_shape"
-        else:
-            axis_from = "centres"
+    elif f_t is not None and f_c is not None:
+        f_c, axis_from = f_t, "tread_shape"
     else:
         axis_from = "centres" if f_c is not None else "single_tread"
     riser = None
