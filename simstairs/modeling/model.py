@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from simstairs.geometry import PRIORS
+from simstairs.geometry.footprint import minor_extent
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
@@ -321,6 +323,21 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> lis
         for j, (pidx, pf, pn, po) in enumerate(ordered):
             out.append(_Piece(label, label + shift + j, pidx, pf, pn, po))
         shift += len(ordered) - 1
+    # a surface deeper than any tread, in its own plane, is a floor or a landing
+    kept = []
+    for p in out:
+        depth = minor_extent(pts[p.idx[p.fit.inliers]], p.normal)
+        if depth > PRIORS.tread_depth_max_m:
+            notes.append(f"label {p.label}: a surface {depth:.2f} m deep (more than a tread's "
+                         f"{PRIORS.tread_depth_max_m} m): a floor or landing, left out")
+        else:
+            kept.append(p)
+    # renumber: a piece left out gives back the number its split took
+    out, shift = [], 0
+    for label in dict.fromkeys(p.label for p in kept):
+        mine = [p for p in kept if p.label == label]
+        out += [dataclasses.replace(p, index=label + shift + j) for j, p in enumerate(mine)]
+        shift += len(mine) - 1
     return out
 
 
