@@ -688,27 +688,26 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
     return out
 
 
-def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, a_n: float, d: float,
-                n_hi: int, lateral: tuple[float, float], min_points: int) -> np.ndarray:
+def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
+                lateral: tuple[float, float], min_points: int) -> np.ndarray:
     """(R, 2) (signed height, z) of the risers seen among free points (corrected frame,
-    (M, 3)): for each level v in 0 .. n_hi, the points between the levels v - 1 and v (the
-    middle half of the rise), within the treads' lateral extent and within half a going of
-    the nosing above them (a_n + v d ascending, a_n + (v - 1) d descending), form a riser
-    when at least `min_points` of them lie within RISER_SPREAD_M (interquartile range of z)
-    of one vertical plane across the flight."""
+    (M, 3)): for each level v in 0 .. n_hi, of the points between the levels v - 1 and v
+    (the middle half of the rise) within the treads' lateral extent, those within
+    RISER_SPREAD_M / 2 of the densest 2 cm bin of z form a riser (a vertical face across the
+    flight) when they are at least `min_points` and half of the band's points."""
     hs = -sign * free_c[:, 1]
     lat = (free_c[:, 0] >= lateral[0]) & (free_c[:, 0] <= lateral[1])
     out = []
     for v in range(0, n_hi + 1):
         lo, hi = t0 + (v - 0.75) * h, t0 + (v - 0.25) * h
-        zc = a_n + (v if sign > 0 else v - 1) * d
         z = free_c[lat & (hs > lo) & (hs < hi), 2]
-        z = z[np.abs(z - zc) <= 0.5 * d]
         if z.size < min_points:
             continue
-        q1, med, q3 = np.percentile(z, [25.0, 50.0, 75.0])
-        if q3 - q1 <= RISER_SPREAD_M:
-            out.append((t0 + (v - 0.5) * h, med))
+        counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))
+        mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
+        face = z[np.abs(z - mode) <= RISER_SPREAD_M / 2]
+        if face.size >= max(min_points, 0.5 * z.size):
+            out.append((t0 + (v - 0.5) * h, float(np.median(face))))
     return np.array(out).reshape(-1, 2)
 
 
@@ -725,15 +724,13 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     backs = (_nosings(inl_c, inlier_pts, False, cfg.edge_percentile, border) if sign > 0
              else None)
     fit = fit_lattice(t, nos, backs=backs, weights=weights)
-    if fit.h_m is None or fit.d_m is None or not fit.depth_inlier.any():
+    if fit.h_m is None:
         return fit
-    keep, dep = fit.height_inlier, fit.depth_inlier
+    keep = fit.height_inlier
     t0 = float(np.median(t[keep] - fit.n[keep] * fit.h_m))
-    d = float(np.sign(np.median(np.diff(nos[keep])) or 1.0)) * fit.d_m
-    a_n = float(np.median(nos[dep] - fit.n[dep] * d))
     lat = np.concatenate([p[:, 0] for p in inl_c])
     lateral = tuple(np.percentile(lat, [5.0, 95.0]))
-    risers = _riser_cues(pts[free] @ R.T, sign, t0, fit.h_m, a_n, d, int(fit.n.max()) + 1,
+    risers = _riser_cues(pts[free] @ R.T, sign, t0, fit.h_m, int(fit.n.max()) + 1,
                          lateral, cfg.min_points)
     if len(risers) == 0:
         return fit
