@@ -5,9 +5,9 @@ defaults:
 
 dataset: [dataset]
 segmenter: oracle
-use_sample_up: true
+settings: [imu, cloud_only]  # imu: the sample's up (+ IMU error) and camera height; cloud_only: the cloud alone
 up_noise_deg: 1.0          # IMU attitude error (deg, per axis) on that up; 0 = exact
-use_sample_height: true    # camera height above the robot's stand surface (leg kinematics)
+use_sample_height: true    # imu: also the camera height above the stand surface (leg kinematics)
 height_noise_m: 0.01       # its error (std, m)
 max_samples: 0
 min_visible_points: 30

@@ -31,7 +31,8 @@ def _ups_given(dataset, monkeypatch, **kw) -> tuple[np.ndarray, dict]:
         return real(points, labels, up=up, **rest)
 
     monkeypatch.setattr(modeling, "model_stairs", spy)
-    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle", progress=False, **kw))
+    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle", progress=False,
+                              settings=["imu"], **kw))
     return np.array(seen), res
 
 
@@ -63,21 +64,26 @@ def test_sample_height_reaches_the_segmenter(dataset, monkeypatch, height_spy):
     seen, fake = height_spy
     monkeypatch.setattr(segmenters, "get_segmenter", fake)
     true_h = [s.meta["viewpoint"]["height_m"] for s in SimDataset(str(dataset))]
-    evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=0.0))
+    imu = dict(dataset=[str(dataset)], progress=False, settings=["imu"])
+    evaluate(EvalConfig(**imu, height_noise_m=0.0))
     np.testing.assert_allclose(seen, true_h)
     seen.clear()
-    evaluate(EvalConfig(dataset=[str(dataset)], progress=False))  # 1 cm kinematics error
+    evaluate(EvalConfig(**imu))  # 1 cm kinematics error
     err = np.array(seen) - true_h
     assert np.all(np.abs(err) < 0.05) and np.all(err != 0)
     seen.clear()
-    evaluate(EvalConfig(dataset=[str(dataset)], progress=False, use_sample_height=False))
+    evaluate(EvalConfig(**imu, use_sample_height=False))
+    assert seen == [None] * len(true_h)
+    seen.clear()
+    evaluate(EvalConfig(dataset=[str(dataset)], progress=False, settings=["cloud_only"]))
     assert seen == [None] * len(true_h)
     with pytest.raises(ValueError, match="height_noise_m"):
         evaluate(EvalConfig(dataset=[str(dataset)], progress=False, height_noise_m=-0.1))
 
 
 def test_repeats_pool_the_seeds_and_show_each(dataset):
-    base = dict(dataset=[str(dataset)], segmenter="oracle_height", progress=False)
+    base = dict(dataset=[str(dataset)], segmenter="oracle_height", progress=False,
+                settings=["imu"])
     one = evaluate(EvalConfig(**base))
     two = evaluate(EvalConfig(**base, repeats=2, seed=0))
     name = dataset.name
@@ -87,10 +93,12 @@ def test_repeats_pool_the_seeds_and_show_each(dataset):
         return {k: v for k, v in group.items() if not k.startswith("TC_")}
 
     # seed 0's row is the single run; the pooled row holds both seeds' frames
-    assert scores(two["groups"][f"{name} / seed=0"]) == scores(one["groups"][name])
-    assert two["groups"]["overall"]["num_frames"] == 2 * one["groups"]["overall"]["num_frames"]
+    assert scores(two["groups"][f"imu | {name} / seed=0"]) == scores(one["groups"][f"imu | {name}"])
+    assert two["groups"]["imu | overall"]["num_frames"] == \
+        2 * one["groups"]["imu | overall"]["num_frames"]
     seed1 = evaluate(EvalConfig(**base, seed=1))
-    assert scores(two["groups"][f"{name} / seed=1"]) == scores(seed1["groups"][name])
+    assert scores(two["groups"][f"imu | {name} / seed=1"]) == \
+        scores(seed1["groups"][f"imu | {name}"])
     # the IMU error differs between the seeds (its own stream per seed)
     assert [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 0] != \
         [f["frame"]["ne"] for f in two["frames"] if f["seed"] == 1]
@@ -105,16 +113,36 @@ def test_causes_account_for_every_unmatched_tread(dataset):
     # the baseline, not an oracle: on these frames it misplaces and misses treads (an oracle
     # has none here, and the counts below would be 0 == 0)
     res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="baseline", progress=False,
-                              repeats=2))
+                              repeats=2, settings=["imu"]))
     assert sum(f["frame"]["misplaced"] for f in res["frames"]) > 0
     assert sum(len(f["frame"]["unmatched_true"]) for f in res["frames"]) > 0
     for f in res["frames"]:
         assert len(f["causes"]["unmatched_pred"]) == f["frame"]["misplaced"]
         assert len(f["causes"]["missed"]) == len(f["frame"]["unmatched_true"])
-    agg = res["groups"]["overall"]["causes"]
+    agg = res["groups"]["imu | overall"]["causes"]
     assert sum(agg["unmatched_pred"].values()) == sum(f["frame"]["misplaced"]
                                                       for f in res["frames"])
     assert sum(agg["missed"].values()) == sum(len(f["frame"]["unmatched_true"])
                                               for f in res["frames"])
     text = format_causes(agg)
     assert text.count("\n- ") == 2 and "by truth class" in text
+
+
+def test_both_settings_side_by_side(dataset, tmp_path):
+    from simstairs.eval.evaluate import format_settings, run
+
+    res = evaluate(EvalConfig(dataset=[str(dataset)], segmenter="oracle", progress=False))
+    assert res["settings"] == ["imu", "cloud_only"]
+    assert {f["setting"] for f in res["frames"]} == {"imu", "cloud_only"}
+    n = len(SimDataset(str(dataset)))
+    for s in ("imu", "cloud_only"):
+        assert res["groups"][f"{s} | overall"]["num_frames"] == n
+    table = format_settings(res)
+    assert "imu DE mm" in table and "cloud_only DE mm" in table and "| overall |" in table
+    for bad in ([], ["gravity"]):
+        with pytest.raises(ValueError, match="settings"):
+            evaluate(EvalConfig(dataset=[str(dataset)], progress=False, settings=bad))
+    out = tmp_path / "e"
+    with pytest.raises(ValueError, match="dataset= is empty"):
+        run(EvalConfig(dataset=[], progress=False, out=str(out)))
+    assert not out.exists()

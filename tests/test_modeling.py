@@ -214,8 +214,9 @@ def test_rigid_transform_equivariance(correction, noise):
             np.testing.assert_allclose(b.normal, q @ a.normal, atol=1e-9)
             assert b.num_inliers == a.num_inliers
         np.testing.assert_allclose(m.R, base.R @ q.T, atol=1e-9)  # R' = R Q^T
+        # (1e-8 m: rounding of frames moved by up to 5 m)
         np.testing.assert_allclose(m.centers_corrected - m.centers_corrected[0],
-                                   base.centers_corrected - base.centers_corrected[0], atol=1e-9)
+                                   base.centers_corrected - base.centers_corrected[0], atol=1e-8)
         assert m.step_height_m == pytest.approx(base.step_height_m, rel=1e-6)
         assert m.step_depth_m == pytest.approx(base.step_depth_m, rel=1e-6)
 
@@ -664,7 +665,8 @@ def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
 def test_given_up_replaces_a_treads_up_that_is_far_off():
     # An IMU's up is about a degree off; a tread fit more than up_max_dev_deg (5) from it
     # has failed, and the given up is used. Here the treads are exact and the given up is
-    # what is off: 2 deg keeps the treads' up (exact answer), 10 deg is taken as given.
+    # what is off: 2 deg is combined with the treads' up by inverse variance (exact treads
+    # have none: their up stays), 10 deg is taken as given.
     c = analytic_stair_cloud(yaw_deg=10)
     axis = np.cross(c.up, c.R_true[2])
     axis /= np.linalg.norm(axis)

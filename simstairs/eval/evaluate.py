@@ -32,18 +32,22 @@ class EvalConfig:
     #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
     checkpoint: str = ""
     device: str = "cpu"
-    #: give the pipeline the sample's gravity-up (a robot's IMU); false: camera frame only
-    use_sample_up: bool = True
+    #: the settings, each evaluated on every frame and reported side by side: "imu" (the
+    #: sample's gravity-up with an IMU's error, and the camera height) and "cloud_only" (the
+    #: paper's: the camera cloud alone)
+    settings: list[str] = field(default_factory=lambda: ["imu", "cloud_only"])
     #: attitude error of that IMU up, deg: the up is tilted by a Gaussian angle of this std
     #: about each horizontal axis (0: the exact up)
     up_noise_deg: float = 1.0
-    #: give it the camera's height above the surface the robot stands on (the sample's
-    #: viewpoint height_m, which a legged robot knows from its leg kinematics)
+    #: "imu": also give the camera's height above the surface the robot stands on (the
+    #: sample's viewpoint height_m, which a legged robot knows from its leg kinematics)
     use_sample_height: bool = True
     #: Gaussian error (std, m) of that height
     height_noise_m: float = 0.01
     #: 0 = every sample
     max_samples: int = 0
+    #: use a dataset folder with missing shards (what is there, with a note)
+    allow_partial: bool = False
     #: a tread needs this many points to count as visible (FP/FN, h/d truth)
     min_visible_points: int = 30
     #: also group rows by these manifest-like keys (approach, kind, open_risers)
@@ -64,6 +68,7 @@ class EvalConfig:
 
 
 GROUP_KEYS = ("approach", "kind", "open_risers")
+SETTINGS = ("imu", "cloud_only")
 COLUMNS = [("DE_m", "DE (m)", 4), ("HE_m", "HE (m)", 4), ("FP_pct", "FP (%)", 1),
            ("FN_pct", "FN (%)", 1), ("CPE_visible_m", "CPE vis (m)", 3),
            ("CPE_full_m", "CPE full (m)", 3), ("NE", "NE", 4), ("precision", "P", 3),
@@ -89,6 +94,13 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                          f"{cfg.height_noise_m!r}")
 
     count_at_least_one(cfg.repeats, "repeats")
+    if not cfg.dataset:
+        raise ValueError("dataset= is empty: give at least one dataset folder or shard, e.g. "
+                         "'dataset=[data/]'")
+    bad = [s for s in cfg.settings if s not in SETTINGS]
+    if bad or not cfg.settings:
+        raise ValueError(f"settings must be a non-empty list of {list(SETTINGS)}; got "
+                         f"{list(cfg.settings)!r}")
     bad = [k for k in cfg.group_by if k not in GROUP_KEYS]
     if bad:
         raise ValueError(f"group_by: unknown key(s) {bad}; known: {list(GROUP_KEYS)}")
@@ -101,7 +113,9 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     seeds = [cfg.seed + r for r in range(cfg.repeats)]
     frames: list[dict[str, Any]] = []
     for path in cfg.dataset:
-        ds = SimDataset(path)
+        ds = SimDataset(path, allow_partial=cfg.allow_partial)
+        for note in getattr(ds, "notes", ()):
+            print(f"note: {note}")
         n = len(ds) if not cfg.max_samples else min(cfg.max_samples, len(ds))
         name = Path(path).name
         for i in tqdm(range(n), desc=f"eval {name}", disable=not cfg.progress):
@@ -111,15 +125,16 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
             spec = s.meta.get("spec", {})
             pts = c.points.astype(np.float64)
             height = s.meta.get("viewpoint", {}).get("height_m")
-            for seed in seeds:
+            for seed, setting in ((a, b) for a in seeds for b in cfg.settings):
                 rng = np.random.default_rng([seed, i])
+                imu = setting == "imu"
                 # its own stream, so the IMU error does not change the segmenter's or
                 # RANSAC's draws
                 up = (tilted_up(c.up_cam, cfg.up_noise_deg, np.random.default_rng([seed, i, 1]))
-                      if cfg.use_sample_up else None)
+                      if imu else None)
                 t0 = time.perf_counter()
                 cam_h = None
-                if cfg.use_sample_height and height is not None:
+                if imu and cfg.use_sample_height and height is not None:
                     cam_h = float(height) + cfg.height_noise_m * float(
                         np.random.default_rng([seed, i, 2]).standard_normal())
                 pred = segment(pts, up=up, labels=c.label, rng=rng, cam_height_m=cam_h)
@@ -129,23 +144,25 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                 fe = frame_errors(model, truth, pred, c.label)
                 causes = frame_causes(model, fe, pred, c.cls, c.step, c.visible_count,
                                       cfg.min_visible_points)
-                frames.append({"dataset": name, "index": i, "seed": seed,
+                frames.append({"dataset": name, "index": i, "seed": seed, "setting": setting,
                                "approach": c.approach, "kind": spec.get("kind"),
                                "open_risers": spec.get("open_risers"), "TC_s": tc,
                                "reason": model.reason, "frame": fe, "causes": causes})
     groups: dict[str, list[dict]] = {}
     for f in frames:
-        groups.setdefault(f"{f['dataset']}", []).append(f)
+        pre = f"{f['setting']} | "
+        groups.setdefault(f"{pre}{f['dataset']}", []).append(f)
         for key in cfg.group_by:
-            groups.setdefault(f"{f['dataset']} / {key}={f[key]}", []).append(f)
-    if len(seeds) > 1:
-        for f in frames:
-            groups.setdefault(f"{f['dataset']} / seed={f['seed']}", []).append(f)
-    groups["overall"] = frames
+            groups.setdefault(f"{pre}{f['dataset']} / {key}={f[key]}", []).append(f)
+        if len(seeds) > 1:
+            groups.setdefault(f"{pre}{f['dataset']} / seed={f['seed']}", []).append(f)
+    for setting in cfg.settings:
+        groups[f"{setting} | overall"] = [f for f in frames if f["setting"] == setting]
     table = {g: {**aggregate([f["frame"] for f in fs], [f["TC_s"] for f in fs]),
                  "causes": aggregate_causes([f["causes"] for f in fs])}
              for g, fs in groups.items()}
-    return {"segmenter": cfg.segmenter, "groups": table, "frames": frames}
+    return {"segmenter": cfg.segmenter, "settings": list(cfg.settings), "groups": table,
+            "frames": frames}
 
 
 def format_table(res: dict[str, Any]) -> str:
@@ -154,6 +171,25 @@ def format_table(res: dict[str, Any]) -> str:
     for g, a in res["groups"].items():
         out.append(f"| {g} | {a['num_frames']} | " +
                    " | ".join(_fmt(a.get(k), nd) for k, _, nd in COLUMNS) + " |")
+    return "\n".join(out)
+
+
+SIDE_BY_SIDE = [("DE_m", "DE mm", -1), ("HE_m", "HE mm", -1), ("FP_pct", "FP %", 1),
+                ("FN_pct", "FN %", 1), ("CPE_visible_m", "CPE mm", -1)]
+
+
+def format_settings(res: dict[str, Any]) -> str:
+    """Markdown: one row per group, the settings' main metrics side by side."""
+    settings = res["settings"]
+    names = dict.fromkeys(g.split(" | ", 1)[1] for g in res["groups"])
+    head = "| group | " + " | ".join(f"{s} {c[1]}" for s in settings for c in SIDE_BY_SIDE) + " |"
+    out = [head, "|" + "---|" * (1 + len(settings) * len(SIDE_BY_SIDE))]
+    for name in names:
+        cells = []
+        for s in settings:
+            a = res["groups"].get(f"{s} | {name}", {})
+            cells += [_fmt(a.get(k), nd) for k, _, nd in SIDE_BY_SIDE]
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
@@ -169,10 +205,14 @@ def format_causes(causes: dict[str, Any]) -> str:
 
 
 def run(cfg: EvalConfig) -> dict[str, Any]:
+    if not cfg.dataset:  # before the output folder is made
+        raise ValueError("dataset= is empty: give at least one dataset folder or shard, e.g. "
+                         "'dataset=[data/]'")
     out = ensure_out_dir(cfg.out)
     res = evaluate(cfg)
-    md = format_table(res) + "\n\nWhy (overall, from the truth):\n\n" + \
-        format_causes(res["groups"]["overall"]["causes"])
+    md = (format_settings(res) + "\n\n" + format_table(res) + "\n\n" + "\n\n".join(
+        f"Why ({s}, overall, from the truth):\n\n" + format_causes(
+            res["groups"][f"{s} | overall"]["causes"]) for s in res["settings"]))
     print(f"segmenter={cfg.segmenter}\n\n{md}\n")
     write_json(out / "eval.json", res)
     buf = io.StringIO()

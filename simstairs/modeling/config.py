@@ -172,6 +172,7 @@ class ModelingConfig:
     up_source: str = "pooled"
     normal_consensus_deg: float = 10.0
     up_max_dev_deg: float = 5.0
+    up_sigma_deg: float = 1.0
     forward_max_dev_deg: float = 10.0
     riser_min_points: int = 30
     riser_margin_frac: float = 0.15

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from simstairs.geometry import PRIORS
-from simstairs.geometry.footprint import minor_extent
+from simstairs.geometry.footprint import horizontal, minor_extent
+from simstairs.modeling.ordering import cell_labels
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
@@ -253,14 +254,20 @@ def _fit(points: np.ndarray, cfg: ModelingConfig, rng: np.random.Generator) -> P
                      disparity_band_m=cfg.disparity_band_m)
 
 
-def _seen_from_above(fit: PlaneFit) -> bool:
-    """Camera-frame plane: does its side facing the camera (at the origin) face up in the
-    image (within 84 deg of -y)? A tread's top is always seen from above, so its normal
-    towards the camera is the stair's up, which a camera pitched down by less than 90 deg
-    sees within that angle of -y; a riser facing the camera points below the optical
-    horizon (more than 90 deg from -y) for any downward pitch."""
+def _facing_up(fit: PlaneFit) -> float:
+    """Camera-frame plane: the -y component of its unit normal on the side facing the
+    camera (at the origin). A tread's top is always seen from above, so that normal is the
+    stair's up, which a camera pitched down by less than 90 deg sees with a positive -y
+    component (cos of the pitch); a riser facing the camera points below the optical
+    horizon (-sin of the pitch) for any downward pitch."""
     n = fit.normal if fit.normal @ fit.center < 0 else -fit.normal
-    return bool(n @ CAM_UP > 0.1)
+    return float(n @ CAM_UP)
+
+
+FLOOR_MIN_EXTENT_M = 0.3  # narrower level strips (a stringer's top) do not fix the up
+FLOOR_SIGMA_DEG = 0.3  # a wide floor or landing's normal, fitted on thousands of points
+FACING_UP_MIN = 0.1    # a plane facing up less than this may be a riser: refit the rest
+FACING_DOWN_MAX = -0.1  # one facing this far below the horizon is one: no tread
 
 
 def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> list[_Piece]:
@@ -271,18 +278,17 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> lis
     for label, gidx in groups:
         gp = pts[gidx]
         fit = _fit(gp, cfg, rng)
-        if fit is not None and camera_frame and not _seen_from_above(fit):
+        if fit is not None and camera_frame and _facing_up(fit) < FACING_UP_MIN:
             rest = np.setdiff1d(np.arange(gidx.size), fit.inliers)
-            if rest.size < cfg.min_points:
-                notes.append(f"label {label}: dropped: its plane faces the camera sideways "
-                             f"(a riser) and fewer than {cfg.min_points} points are left")
-                continue
-            notes.append(f"label {label}: its best plane faces the camera sideways (a "
-                         f"riser): refitted on its other {rest.size} points")
-            gidx, gp = gidx[rest], gp[rest]
-            fit = _fit(gp, cfg, rng)
-            if fit is not None and not _seen_from_above(fit):
-                notes.append(f"label {label}: dropped: no plane of it is seen from above")
+            refit = _fit(gp[rest], cfg, rng) if rest.size >= cfg.min_points else None
+            if refit is not None and _facing_up(refit) >= FACING_UP_MIN:
+                notes.append(f"label {label}: its best plane faces the camera sideways (a "
+                             f"riser): refitted on its other {rest.size} points")
+                gidx, gp, fit = gidx[rest], gp[rest], refit
+            elif _facing_up(fit) < FACING_DOWN_MAX:
+                notes.append(f"label {label}: dropped: its plane faces the camera from below "
+                             f"the horizon (a riser) and no other plane of it is seen from "
+                             f"above")
                 continue
         if fit is None:
             notes.append(f"label {label}: plane fit failed")
@@ -524,14 +530,42 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     # disparity fits: the up axis is fitted in disparity on each tread's core points
     up_sets = ([pts[p.idx[p.fit.core_inliers]] for p in pieces]
                if cfg.plane_space == "disparity" else None)
-    R, method, riser = _correction(pts, lab, centres, normals, indices, inlier_pts,
-                                   np.array([p.fit.scatter for p in pieces]), up_sets,
-                                   up_given, cfg, rng, notes, border)
+    scatters = np.array([p.fit.scatter for p in pieces])
+    before = list(notes)
+    R, method, riser = _correction(pts, lab, centres, normals, indices, inlier_pts, scatters,
+                                   up_sets, up_given, cfg, rng, notes, border)
     timing["correction"] = time.perf_counter() - t
+    args = (pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, cam_height_m, border,
+            timing, t0)
+    model = _from_correction(*args, R, method, riser, list(notes))
+    if any("the floor's normal is used" in n for n in notes):
+        # the floor overrode the treads' up: keep it only if its lattice holds as many
+        # treads as the treads' own up gives (a plane taken for the floor wrongly tilts
+        # every height off the lattice)
+        alt_notes = list(before)
+        R2, method2, riser2 = _correction(pts, lab, centres, normals, indices, inlier_pts,
+                                          scatters, up_sets, up_given, cfg, rng,
+                                          alt_notes, border, use_floor=False)
+        alt = _from_correction(*args, R2, method2, riser2, alt_notes + [
+            "the floor's normal was tried and gave a poorer lattice: the treads' up is used"])
+        if _lattice_support(alt) > _lattice_support(model):
+            return alt
+    return model
+
+
+def _lattice_support(m: "StairModel") -> int:
+    """Treads the global fit kept (0 without an answer)."""
+    return 0 if m.fit is None or m.fit.h_m is None else int(m.fit.height_inlier.sum())
+
+
+def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, cam_height_m,
+                     border, timing, t0, R, method, riser, notes) -> "StairModel":
+    """model_stairs from the correction R on: level refits, completion, growing, treads,
+    the global fit and the parameters."""
     if method not in ("none", "identity"):
         pieces = _level_refits(pts, pieces, -R[1], cfg, notes)
-        centres = np.array([p.fit.center for p in pieces])
-        inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+    centres = np.array([p.fit.center for p in pieces])
+    inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
 
     if cfg.complete_treads and method not in ("none", "identity") and len(pieces) >= 2:
         t = time.perf_counter()
@@ -744,8 +778,98 @@ def _border_share(p: np.ndarray, border: np.ndarray) -> float:
                   | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN)).mean())
 
 
+def _occupancy(xy: np.ndarray, cell_m: float = 0.1) -> float:
+    """Share of the 10 cm cells of the 5-95 % box of plane coordinates xy (M, 2) that hold
+    a point: a surface fills its box; a slanted plane through the stair's edges (riser
+    tops, nosings) holds only strips of it."""
+    lo, hi = np.percentile(xy, [5.0, 95.0], axis=0)
+    inside = np.all((xy >= lo) & (xy <= hi), axis=1)
+    ij = np.floor((xy[inside] - lo) / cell_m).astype(np.int64)
+    shape = np.maximum(1, np.ceil((hi - lo) / cell_m).astype(np.int64))
+    ij = np.minimum(ij, shape - 1)
+    return float(np.unique(ij[:, 0] * shape[1] + ij[:, 1]).size / (shape[0] * shape[1]))
+
+
+def _level_ground(points0: np.ndarray, u: np.ndarray, centres: np.ndarray, cfg,
+                  rng) -> np.ndarray | None:
+    """Unit normal (oriented as u) of the floor or landing among the label-0 points
+    (M, 3): of the three largest RANSAC planes, the first within 30 deg of the treads' up
+    `u`, at least FLOOR_MIN_EXTENT_M wide both ways, filling half its
+    box (`_occupancy`), with every tread centre (K, 3) on one side of it, half the least
+    rise away (a floor below the flight, a landing above it; a slanted plane through the
+    flight's edges has treads on both sides), and under the robot: the camera (the origin)
+    0.2-2 m above it and its foot within 3 m of the patch (the surface the robot stands on;
+    a stringer's top is not); None without one. A level surface that size fixes the up
+    far better than narrow treads."""
+    rest = np.arange(points0.shape[0])
+    for _ in range(3):  # the largest planes first: a wall may come before the floor
+        if rest.size < 10 * cfg.min_points:
+            return None
+        fit = fit_plane(points0[rest], dist_m=2 * cfg.plane_dist_m, iters=cfg.ransac_iters,
+                        rng=rng, method=cfg.plane_method, score_points=cfg.ransac_score_points,
+                        refine_iters=cfg.refine_iters, confidence=cfg.ransac_confidence,
+                        space="euclidean")
+        if fit is None or fit.num_inliers < 10 * cfg.min_points:
+            return None
+        n = fit.normal if fit.normal @ u > 0 else -fit.normal
+        inl = points0[rest[fit.inliers]]
+        # the largest connected patch of it (10 cm cells): the surface itself, not the
+        # strips of other faces the plane cuts
+        of, k = cell_labels(horizontal(inl, n), 0.1)
+        inl = inl[of == np.argmax(np.bincount(of)[1:]) + 1]
+        side = (centres - inl.mean(axis=0)) @ n
+        cam_h = float(-inl.mean(axis=0) @ n)  # the camera (origin) above the plane
+        foot = -cam_h * n  # its foot on the plane
+        near = float(np.min(np.linalg.norm(inl - foot, axis=1))) if cam_h > 0 else np.inf
+        if (0.2 <= cam_h <= 2.0 and near <= 3.0 and n @ u >= np.cos(np.radians(30.0))
+                and minor_extent(inl, n) >= FLOOR_MIN_EXTENT_M
+                and _occupancy(horizontal(inl, n)) >= 0.5
+                and (np.all(side > 0.5 * PRIORS.rise_m[0])
+                     or np.all(side < -0.5 * PRIORS.rise_m[0]))):
+            return n
+        rest = np.delete(rest, fit.inliers)
+    return None
+
+
+def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
+                notes, use_floor=True) -> np.ndarray:
+    """The treads' up `u` checked against an independent one: an IMU's `up_given` (error
+    up_sigma_deg), or from the cloud alone the floor or landing (`_level_ground`). Further
+    than up_max_dev_deg from it, u is a failed tread fit and the reference is used (far,
+    narrow descending strips bias every tread's fit alike, and a tilt about the flight's
+    lateral axis leaves their heights a lattice). Else the two are combined by inverse
+    variance (the floor's FLOOR_SIGMA_DEG), the treads' variance the larger of their
+    normals' inlier-weighted spread about u and their planes' own fit error (h errs by
+    d tan of the up's error)."""
+    ang = np.arccos(np.clip(normals @ u, -1.0, 1.0))
+    w = np.array([len(p) for p in inlier_pts], dtype=np.float64)
+    spread = float(np.sqrt(w @ ang ** 2 / w.sum()))
+    ref, name = up_given, "given up"
+    if ref is None and not use_floor:
+        return u
+    if ref is None:
+        ref, name = _level_ground(points0, u, centres, cfg, rng), "floor's normal"
+        if ref is None:
+            return u
+    dev = float(np.degrees(np.arccos(np.clip(u @ ref, -1.0, 1.0))))
+    if dev > cfg.up_max_dev_deg:
+        notes.append(f"the treads' up is {dev:.1f} deg from the {name} (more than "
+                     f"up_max_dev_deg): the {name} is used")
+        return ref
+    k_eff = w.sum() ** 2 / float(w @ w)
+    # the pooled fit's own variance: a plane's normal errs by about rms sqrt(12 / N) / L
+    # (L its narrow extent); the spread of the treads' normals when they disagree more
+    inv = [len(p) * (minor_extent(p, n) ** 2) / (12.0 * max(float(np.var(p @ n)), 1e-30))
+           for p, n in zip(inlier_pts, normals) if len(p) >= 3]
+    var_t = max(spread ** 2 / k_eff, 1.0 / max(sum(inv), 1e-30))
+    sigma = cfg.up_sigma_deg if up_given is not None else FLOOR_SIGMA_DEG
+    v = u / max(var_t, 1e-30) + ref / np.radians(sigma) ** 2
+    return v / np.linalg.norm(v)
+
+
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
-                up_given, cfg, rng, notes, border) -> tuple[np.ndarray, str, RiserFit | None]:
+                up_given, cfg, rng, notes, border,
+                use_floor=True) -> tuple[np.ndarray, str, RiserFit | None]:
     """Choose and compute R (see `correction` module docstring). Returns (R, method, riser)."""
     mode = cfg.correction
     if mode == "none":
@@ -754,18 +878,15 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
         u = up_given
     elif up_sets is not None:  # disparity: each tread's core points, refitted in disparity
         fits = [disparity_normal(p) for p in up_sets]
-        n_up = np.array([nf if f is None else (f if f @ nf > 0 else -f)
-                         for f, nf in zip(fits, normals)])
-        u = stair_up(n_up, scatters, cfg.up_source, cfg.normal_consensus_deg,
+        normals = np.array([nf if f is None else (f if f @ nf > 0 else -f)
+                            for f, nf in zip(fits, normals)])
+        u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg,
                      weights=np.array([len(p) for p in up_sets], dtype=np.float64))
     else:
         u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg)
-    if cfg.up_max_dev_deg > 0 and up_given is not None and mode != "gravity":
-        dev = float(np.degrees(np.arccos(np.clip(u @ up_given, -1.0, 1.0))))
-        if dev > cfg.up_max_dev_deg:  # a failed tread fit, not an IMU error (~1 deg)
-            notes.append(f"the treads' up is {dev:.1f} deg from the given up (more than "
-                         f"up_max_dev_deg): the given up is used")
-            u = up_given
+    if mode != "gravity" and cfg.up_max_dev_deg > 0:
+        u = _checked_up(u, normals, inlier_pts, up_given, pts[lab == 0], centres, cfg, rng,
+                        notes, use_floor)
     # the ascent axis: the nosing edges' normal, else the shallow axis of the treads the
     # image border does not cut (a cut one is shaped by the border), else the centres'
     # line; a riser found along it then decides (see `correction`)

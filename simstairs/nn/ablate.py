@@ -115,8 +115,8 @@ def run(cfg: AblateConfig) -> dict[str, Any]:
             ev = evaluate(EvalConfig(dataset=[str(data[split])], segmenter="pointnet2",
                                      checkpoint=trained[net_row], modeling=modeling,
                                      group_by=[], progress=cfg.progress, seed=cfg.seed,
-                                     up_noise_deg=cfg.up_noise_deg))
-            results[row][split] = ev["groups"]["overall"]
+                                     up_noise_deg=cfg.up_noise_deg, settings=["imu"]))
+            results[row][split] = ev["groups"]["imu | overall"]
         write_json(out / "ablation.json", {"rows": results, "config": _plain(cfg)})
     md = format_table(results)
     atomic_write_bytes(out / "ablation.md", (md + "\n").encode())
