@@ -284,14 +284,10 @@ def test_bad_up(up, match):
 
 def test_bad_cfg_and_rng():
     pts = np.ones((50, 3))
-    with pytest.raises(ValueError, match=r"BaselineConfig.min_rise_m"):
-        BaselineConfig(min_rise_m=-0.1)
     with pytest.raises(ValueError, match=r"BaselineConfig.plane_method"):
         BaselineConfig(plane_method="hough")
-    with pytest.raises(ValueError, match=r"BaselineConfig.max_rise_m"):
-        BaselineConfig(min_rise_m=0.2, max_rise_m=0.1)
     with pytest.raises(ValueError, match=r"BaselineConfig.min_peak_sep_m"):
-        BaselineConfig(min_peak_sep_m=0.06)
+        BaselineConfig(min_peak_sep_m=0.09)  # not below StairPriors' least rise
     with pytest.raises(ValueError, match=r"unknown BaselineConfig fields: \['nope'\]"):
         segment_baseline(pts, cfg={"nope": 1})
     cfg = BaselineConfig()

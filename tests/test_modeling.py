@@ -107,29 +107,6 @@ def test_paper_estimator_and_global_fit_agree_on_clean():
     assert m.fit is None
 
 
-def test_up_source_nearest_also_exact():
-    c = analytic_stair_cloud(yaw_deg=10, pitch_deg=40)
-    m = model_stairs(c.points, c.labels, cfg=ModelingConfig(up_source="nearest"))
-    assert abs(m.step_height_m - RISE) < 1e-9
-
-
-# ----------------------------------------------------------------------------- correction
-
-def test_correction_ablation_none_is_worse():
-    c = analytic_stair_cloud(yaw_deg=25, pitch_deg=40, roll_deg=4)
-    auto = model_stairs(c.points, c.labels)
-    none = model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="none"))
-    assert none.correction_method == "none"
-    np.testing.assert_array_equal(none.R, np.eye(3))
-    err = lambda m: max(abs(m.step_height_m - RISE), abs(m.step_depth_m - GOING))  # noqa: E731
-    assert err(auto) < 1e-6
-    assert err(none) > 0.05  # tilted view: raw y/z differences mix rise and going
-    # The uncorrected values are the paper's Eq. 5/6 in the raw camera frame.
-    dy, dz = c.tread_centers[1, 1:] - c.tread_centers[0, 1:]
-    assert none.step_heights_m[0] == pytest.approx(-dy, abs=1e-9)
-    assert none.step_depths_m[0] == pytest.approx(dz, abs=1e-9)
-
-
 def test_open_risers_use_pca_and_stay_exact():
     c = analytic_stair_cloud(risers=False, yaw_deg=20, pitch_deg=35)
     m = model_stairs(c.points, c.labels)
@@ -225,12 +202,11 @@ def test_rigid_transform_equivariance(correction, noise):
 
 def test_shared_tread_normals_beat_each_treads_own_fit():
     """Sparse, noisy treads: each tread's own plane tilts; the pooled up is reported for
-    every tread ("shared") and is closer to the truth; "fit" reports the own fits."""
+    every tread (`normal`) and is closer to the truth; `fit_normal` holds the own fits."""
     c = analytic_stair_cloud(noise_m=0.01, points_per_tread=60, yaw_deg=15, grid=False,
                              rng=np.random.default_rng(4))
     shared = model_stairs(c.points, c.labels)
-    fit = model_stairs(c.points, c.labels, cfg={"tread_normals": "fit"})
-    assert shared.num_treads == fit.num_treads == 5
+    assert shared.num_treads == 5
 
     def angles(normals):
         return np.degrees(np.arccos(np.clip(np.asarray(normals) @ c.up, -1, 1)))
@@ -238,10 +214,7 @@ def test_shared_tread_normals_beat_each_treads_own_fit():
     for t in shared.treads:
         np.testing.assert_allclose(t.normal, shared.up, atol=1e-12)
         assert abs(t.offset + shared.up @ t.center) < 1e-12
-    for a, b in zip(shared.treads, fit.treads):  # same fits, only the reported normal differs
-        np.testing.assert_array_equal(a.fit_normal, b.fit_normal)
-        np.testing.assert_array_equal(b.normal, b.fit_normal)
-    own = angles([t.fit_normal for t in fit.treads])
+    own = angles([t.fit_normal for t in shared.treads])
     assert angles([shared.up])[0] < 0.5 * own.mean() and own.max() > 2.0
     # no correction (the paper's uncorrected baseline): there is no shared axis to report
     none = model_stairs(c.points, c.labels, cfg={"correction": "none"})
@@ -347,8 +320,6 @@ def test_disparity_fit_degenerate_and_config_checks():
     edge = np.c_[np.zeros(200), rng.uniform(-1, 1, 200), rng.uniform(1, 3, 200)]
     assert refit_plane_disparity(edge, np.arange(200), 0.01) is None
     assert disparity_normal(edge) is None
-    with pytest.raises(ValueError, match="disparity_band_m must be >= plane_dist_m"):
-        ModelingConfig(disparity_band_m=0.005)
     c = analytic_stair_cloud()
     with pytest.raises(ValueError, match="camera_frame must be"):
         model_stairs(c.points, c.labels, camera_frame="yes")
@@ -392,12 +363,11 @@ def test_pooled_up_ignores_a_tilted_nearest_tread():
 
     scatters = np.array([scatter(n) for n in normals])
     for weights in (None, np.full(6, 200.0)):
-        u = stair_up(normals, scatters, "pooled", 10.0, weights)
+        u = stair_up(normals, scatters, 10.0, weights)
         assert u @ level > np.cos(np.radians(0.01)), u
-    assert stair_up(normals, scatters, "nearest", 10.0) @ tilted > 0.9999
     # equal support: the nearest group wins
     two = np.array([tilted, level])
-    assert stair_up(two, scatters[[0, 2]], "pooled", 10.0, np.ones(2)) @ tilted > 0.9999
+    assert stair_up(two, scatters[[0, 2]], 10.0, np.ones(2)) @ tilted > 0.9999
 
 
 def test_merged_labels_are_split_and_renumbered():
@@ -443,7 +413,7 @@ def test_missing_step_uses_index_difference():
     lab = c.labels.copy()
     lab[lab == 3] = 0
     # (completion would find tread 3's points again: test_completion_... covers that)
-    m = model_stairs(c.points, lab, cfg={"complete_treads": False})
+    m = model_stairs(c.points, lab, cfg={"refine": [{"name": "grow"}]})
     assert m.pairs == ((1, 2), (2, 4), (4, 5))
     np.testing.assert_allclose(m.step_heights_m, RISE, atol=1e-9)
     np.testing.assert_allclose(m.step_depths_m, GOING, atol=1e-9)
@@ -608,7 +578,7 @@ def test_growing_completes_a_partly_labelled_tread():
     lateral = (c.points - c.tread_centers[2]) @ c.R_true[0]
     lab = c.labels.copy()
     lab[(lab == 3) & (lateral < 0.4)] = 0
-    off = model_stairs(c.points, lab, cfg={"grow_treads": False})
+    off = model_stairs(c.points, lab, cfg={"refine": [{"name": "complete"}]})
     on = model_stairs(c.points, lab)
     t_off, t_on = off.treads[2], on.treads[2]
     assert t_off.num_grown == 0 and (t_off.center - c.tread_centers[2]) @ c.R_true[0] > 0.65
@@ -619,12 +589,12 @@ def test_growing_completes_a_partly_labelled_tread():
         assert np.linalg.norm(t.center - centre) < 0.005
     assert abs(on.step_height_m - RISE) < 1e-3 and abs(on.step_depth_m - GOING) < 1e-3
     assert on.to_json_dict()["treads"][2]["num_grown"] == t_on.num_grown
-    assert "growing" in on.timing_s and "growing" not in off.timing_s
+    assert "grow" in on.timing_s and "grow" not in off.timing_s
     # labelled across, a tread does not grow over its side walls' points in the band
     full = model_stairs(c.points, c.labels)
     assert [t.num_grown for t in full.treads] == [0] * 5
-    with pytest.raises(ValueError, match="grow_min_extension_m must be >= 0"):
-        ModelingConfig(grow_min_extension_m=-1)
+    with pytest.raises(ValueError, match="GrowConfig.min_extension_m must be >= 0"):
+        ModelingConfig(refine=[{"name": "grow", "min_extension_m": -1}])
 
 
 def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
@@ -654,12 +624,16 @@ def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
     assert (np.abs(y[g1]) <= np.abs(y[g1] - 0.015)).all()
     assert (np.abs(y[g2] - 0.015) <= np.abs(y[g2])).all()
     assert len(g1) + len(g2) == 200 + 50  # the plane at 1.5 cm also reaches off_plane
-    with pytest.raises(ValueError, match="grow_cell_m must be > 0; got 0"):
-        ModelingConfig(grow_cell_m=0)
-    with pytest.raises(ValueError, match="grow_treads must be true or false; got 'yes'"):
-        ModelingConfig(grow_treads="yes")
-    with pytest.raises(ValueError, match="grow_forward_margin_m must be >= 0"):
-        ModelingConfig(grow_forward_margin_m=-0.1)
+    with pytest.raises(ValueError, match="GrowConfig.cell_m must be > 0; got 0"):
+        ModelingConfig(refine=[{"name": "grow", "cell_m": 0}])
+    with pytest.raises(ValueError, match=r"refine\[0\].name must be one of"):
+        ModelingConfig(refine=[{"name": "smooth"}])
+    with pytest.raises(ValueError, match=r"unknown field\(s\) \['grow_band'\]"):
+        ModelingConfig(refine=[{"name": "grow", "grow_band": 0.1}])
+    with pytest.raises(ValueError, match="more than once"):
+        ModelingConfig(refine=[{"name": "grow"}, {"name": "grow"}])
+    with pytest.raises(ValueError, match="GrowConfig.forward_margin_m must be >= 0"):
+        ModelingConfig(refine=[{"name": "grow", "forward_margin_m": -0.1}])
 
 
 def test_given_up_replaces_a_treads_up_that_is_far_off():
@@ -696,7 +670,7 @@ def test_completion_finds_a_missed_step_one_and_a_gap():
     kw = dict(up=c.up, camera_frame=True)
     m = model_stairs(c.points, shifted, cam_height_m=1.2, **kw)
     assert m.num_treads == 5 and [t.label for t in m.treads] == [0, 1, 2, 3, 4]
-    assert any("completion" in n for n in m.notes) and "completion" in m.timing_s
+    assert any("completion" in n for n in m.notes) and "complete" in m.timing_s
     for t, centre in zip(m.treads, c.tread_centers):
         assert np.linalg.norm(t.center - centre) < 0.01
     assert abs(m.step_height_m - RISE) < 0.003 and abs(m.step_depth_m - GOING) < 0.005
@@ -707,19 +681,20 @@ def test_completion_finds_a_missed_step_one_and_a_gap():
     g = model_stairs(c.points, gap, **kw)
     assert [t.index for t in g.treads] == [1, 2, 3, 4, 5] and g.treads[2].label == 0
     assert np.linalg.norm(g.treads[2].center - c.tread_centers[2]) < 0.01
-    off = model_stairs(c.points, gap, cfg={"complete_treads": False}, **kw)
+    off = model_stairs(c.points, gap, cfg={"refine": [{"name": "grow"}]}, **kw)
     assert [t.index for t in off.treads] == [1, 2, 4, 5]
     # a wrong height claiming step 1 is missing: there lies the floor, which runs on
     # towards the robot, so no tread is made of it
     wrong = model_stairs(c.points, c.labels, cam_height_m=1.2 + RISE, **kw)
     assert [t.label for t in wrong.treads] == [1, 2, 3, 4, 5]
+    # without the run-on check the surface-depth check (StairPriors) still keeps it out
     loose = model_stairs(c.points, c.labels, cam_height_m=1.2 + RISE,
-                         cfg={"complete_front_m": 0, "complete_max_surface_m": 0}, **kw)
-    assert loose.treads[0].label == 0  # (what the two floor checks keep out)
+                         cfg={"refine": [{"name": "complete", "front_m": 0}]}, **kw)
+    assert loose.treads[0].label == 1
     with pytest.raises(ValueError, match="cam_height_m must be a finite height > 0"):
         model_stairs(c.points, c.labels, cam_height_m=-1.0)
-    with pytest.raises(ValueError, match="complete_front_frac must be >= 0"):
-        ModelingConfig(complete_front_frac=-0.5)
+    with pytest.raises(ValueError, match="CompleteConfig.front_frac must be >= 0"):
+        ModelingConfig(refine=[{"name": "complete", "front_frac": -0.5}])
 
 
 def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
@@ -733,8 +708,8 @@ def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
     for k in range(1, 6):
         lateral = (c.points - c.tread_centers[k - 1]) @ c.R_true[0]
         lab[(lab == k) & (lateral < -1.0 + 0.15 * k)] = 0
-    base = {"grow_treads": False, "complete_treads": False}
-    off = model_stairs(c.points, lab, cfg={**base, "forward_max_dev_deg": 0})
+    base = {"refine": []}
+    off = model_stairs(c.points, lab, cfg={**base, "estimator": "paper"})
     on = model_stairs(c.points, lab, cfg=base)
     assert off.correction_method == on.correction_method == "pca"
     ang = lambda m: np.degrees(np.arccos(np.clip(m.R[2] @ c.R_true[2], -1, 1)))
@@ -746,8 +721,6 @@ def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
     cen = correction.centre_forward(np.array([t.center for t in on.treads]), -on.R[1])
     assert np.degrees(np.arccos(min(1.0, abs(cen @ c.R_true[2])))) > 10
     assert abs(on.step_depth_m - GOING) < 0.005 and abs(off.step_depth_m - GOING) < 0.005
-    with pytest.raises(ValueError, match="forward_max_dev_deg must be in"):
-        ModelingConfig(forward_max_dev_deg=-1)
 
 
 def test_global_fit_a_nosing_moved_into_clutter_leaves_the_depth():
@@ -759,7 +732,7 @@ def test_global_fit_a_nosing_moved_into_clutter_leaves_the_depth():
     moved = c.points.copy()
     moved[t3[:200]] += 0.8 * c.R_true[2]
     keep = (c.labels != 3) | np.isin(np.arange(len(c.labels)), t3[:200])
-    cfg = {"grow_treads": False, "complete_treads": False}
+    cfg = {"refine": []}
     m = model_stairs(moved[keep], c.labels[keep], cfg=cfg)
     assert abs(m.step_depth_m - GOING) < 1e-6 and abs(m.step_height_m - RISE) < 1e-6
     assert m.fit.depth_inlier.tolist() == [True, True, False]
@@ -776,7 +749,7 @@ def test_global_fit_numbers_a_missed_tread():
     keep = c.labels != 3
     lab = c.labels[keep].copy()
     lab[lab == 4] = 3
-    cfg = {"complete_treads": False}
+    cfg = {"refine": [{"name": "grow"}]}
     m = model_stairs(c.points[keep], lab, cfg=cfg)
     assert [t.index for t in m.treads] == [1, 2, 4]
     assert abs(m.step_height_m - RISE) < 1e-6 and abs(m.step_depth_m - GOING) < 1e-6

@@ -31,14 +31,11 @@ footprint_cell_m: 0.05
 component_cell_rad: 0.03
 component_cell_m: 0.1
 # which planes are steps, and their order
-max_tread_depth_m: 0.6
 under_camera_m: 0.25
 border_margin_deg: 2.0
 min_elongation: 1.5
 axis_agree_deg: 30.0
 max_wall_top_m: 0.2
 order_tol_m: 0.1
-min_rise_m: 0.05
-max_rise_m: 0.3
 rise_frac_tol: 0.3
 complete_steps: true         # look for missed steps where the staircase found so far predicts them

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from simstairs.geometry import PRIORS
+
 from simstairs.validation import coerce_config
 
 __all__ = ["BaselineConfig", "PLANE_METHODS", "NORMAL_BACKENDS", "as_config", "validate_config"]
@@ -54,7 +56,7 @@ class BaselineConfig:
       height_bin_m: histogram bin of the height clustering.
       height_tol_m: candidates within this of a height peak belong to its cluster.
       min_peak_sep_m: two height peaks closer than this are one surface (the weaker peak
-        is suppressed); must stay below min_rise_m.
+        is suppressed); must stay below the least rise (StairPriors.rise_m).
       dist_m: inlier threshold of the plane fits (point-to-plane distance; also Open3D
         RANSAC's).
       ransac_iters: RANSAC hypotheses per plane ("ransac" method).
@@ -84,8 +86,6 @@ class BaselineConfig:
         camera optical frame (e.g. a z-up map with up=(0, 0, 1)).
 
     Which planes are steps, and their order
-      max_tread_depth_m: a horizontal plane deeper than this along the ascent direction
-        (robust 2-98 % extent) is a floor or landing, never a step.
       under_camera_m: a plane whose far edge lies less than this ahead of the camera along
         the ascent direction is under the robot (the surface it stands on).
       border_margin_deg: a plane reaches the bottom image border when its steepest ray is
@@ -100,8 +100,6 @@ class BaselineConfig:
       max_wall_top_m: see axis_agree_deg (side walls are about 0.1 m thick).
       order_tol_m: steps must get further from the camera along the ascent axis as their
         number grows, give or take this much (the heaviest such chain is kept).
-      min_rise_m, max_rise_m: plausible step rise; the rise is the median of consecutive
-        height gaps inside this range, and a staircase needs one.
       rise_frac_tol: a plane whose height above the reference surface is further than this
         fraction of a rise from a whole number of rises is not a step (tables, boxes).
       complete_steps: look for missed steps where the staircase found so far predicts them
@@ -134,15 +132,12 @@ class BaselineConfig:
     footprint_cell_m: float = 0.05
     component_cell_rad: float = 0.03
     component_cell_m: float = 0.1
-    max_tread_depth_m: float = 0.6
     under_camera_m: float = 0.25
     border_margin_deg: float = 2.0
     min_elongation: float = 1.5
     axis_agree_deg: float = 30.0
     max_wall_top_m: float = 0.2
     order_tol_m: float = 0.1
-    min_rise_m: float = 0.05
-    max_rise_m: float = 0.30
     rise_frac_tol: float = 0.3
     complete_steps: bool = True
 
@@ -168,8 +163,7 @@ def validate_config(cfg: BaselineConfig) -> None:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
     positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
                 "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m",
-                "component_cell_rad", "component_cell_m", "max_tread_depth_m", "min_rise_m",
-                "max_rise_m", "max_wall_top_m")
+                "component_cell_rad", "component_cell_m", "max_wall_top_m")
     for name in positive:
         value = getattr(cfg, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -196,11 +190,10 @@ def validate_config(cfg: BaselineConfig) -> None:
         raise _bad("min_elongation", cfg.min_elongation, "must be a number >= 1")
     if not isinstance(cfg.complete_steps, bool):
         raise _bad("complete_steps", cfg.complete_steps, "must be a bool")
-    if cfg.max_rise_m <= cfg.min_rise_m:
-        raise _bad("max_rise_m", cfg.max_rise_m, f"must exceed min_rise_m ({cfg.min_rise_m})")
-    if cfg.min_peak_sep_m >= cfg.min_rise_m:
+    if cfg.min_peak_sep_m >= PRIORS.rise_m[0]:
         raise _bad("min_peak_sep_m", cfg.min_peak_sep_m,
-                   f"must be below min_rise_m ({cfg.min_rise_m}), or steps would merge")
+                   f"must be below the least rise (StairPriors.rise_m[0] = {PRIORS.rise_m[0]}), "
+                   f"or steps would merge")
 
 
 def as_config(cfg: object) -> BaselineConfig:

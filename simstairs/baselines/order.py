@@ -10,13 +10,13 @@ Rules (frames: the camera optical frame, up given; s = horizontal coordinate alo
 ascent axis measured from the camera's foot point, robust 2-98 % quantile extents):
 
 * Ascent axis f: each elongated tread-sized surface (minor horizontal extent at most
-  max_tread_depth_m, major/minor >= min_elongation) votes for its minor axis (a tread is
+  StairPriors.tread_depth_max_m, major/minor >= min_elongation) votes for its minor axis (a tread is
   wider than deep); the axis with the most votes (ties: most points) wins, refined as the
   minor eigenvector of the agreeing surfaces' pooled scatter and signed away from the
   camera. Narrow surfaces (at most max_wall_top_m wide, at least 1.5 times that long)
   elongated across it (wall tops, rails) are rejected; in a camera frame so is any
   surface above the camera (an underside seen through open risers).
-* A surface deeper than max_tread_depth_m along f is a floor or landing; so is every
+* A surface deeper than StairPriors.tread_depth_max_m along f is a floor or landing; so is every
   surface of its height level. A surface whose far edge is within under_camera_m of the
   camera's foot is under the robot.
 * Stand surface (the floor of an ascent, the top landing of a descent, the robot's own
@@ -24,13 +24,13 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
 * Direction: up when the first step (the nearest tread-sized surface ahead) is above the
   stand surface; without a stand surface the nearest one is step 1 and the direction is
   the sign of height against s over the tread-sized surfaces.
-* Rise r: the rise in [min_rise_m, max_rise_m] that puts the most height levels (signed
+* Rise r: the rise in StairPriors.rise_m that puts the most height levels (signed
   along the direction, from the reference) on a grid of whole rises with the fewest empty
   slots (`_rise`); none: no staircase. A level u above the reference is round(u / r)
   steps from it; levels more than rise_frac_tol of a rise off the grid, or less than half
   a rise away, are not steps. Floor / landing levels use up
   their number (the truth labels skip mid landings the same way) but are labelled 0.
-* Steps must recede from the camera as their number grows, by at most max_tread_depth_m
+* Steps must recede from the camera as their number grows, by at most StairPriors.tread_depth_max_m
   a step (unless a landing lies between): the heaviest chain (by points) of candidates
   with increasing number and s so ordered (within order_tol_m) is kept,
   plus same-level surfaces overlapping a kept one along s; the rest (boxes, tables) are
@@ -43,6 +43,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from simstairs.geometry import PRIORS
 
 from .config import BaselineConfig
 from .planes import Plane, horizontal_basis
@@ -59,7 +61,7 @@ class SurfaceDesc:
     minor_axis (2,) / minor_extent / elongation of the horizontal footprint; s_lo, s_hi,
     s_mid: robust near / far edge and median along the ascent axis from the camera's foot.
     Flags: bottom (reaches the bottom image border), across (wall top / rail / underside:
-    out), big (deeper than max_tread_depth_m), level_big (some surface of its level is),
+    out), big (deeper than StairPriors.tread_depth_max_m), level_big (some surface of its level is),
     under (under the robot). role: "step", "stand", "landing" or "rejected"; step: number
     (0 none); why: reason for the role.
     """
@@ -173,7 +175,7 @@ def _measure(d: SurfaceDesc, f2: np.ndarray | None, cfg: BaselineConfig) -> None
         s = d.ab @ f2
         d.s_lo, d.s_hi = _robust_range(s)
         d.s_mid = float(np.median(s))
-        d.big = d.depth > cfg.max_tread_depth_m
+        d.big = d.depth > PRIORS.tread_depth_max_m
         d.under = d.s_hi < cfg.under_camera_m
 
 
@@ -213,7 +215,7 @@ def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
 
 def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | None:
     """(2,) ascent axis in basis coordinates (see the module docstring), or None."""
-    tread_sized = [d for d in descs if d.minor_extent <= cfg.max_tread_depth_m
+    tread_sized = [d for d in descs if d.minor_extent <= PRIORS.tread_depth_max_m
                    and not d.across]
     if not tread_sized:
         return None
@@ -256,7 +258,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
     first. A candidate is the stand surface when
       * it extends towards the robot: a floor/landing level, under the robot, or cut by
         the bottom image border;
-      * a tread-sized surface beyond it lies 1-2 rises (min_rise_m .. 2 max_rise_m) above
+      * a tread-sized surface beyond it lies 1-2 rises (StairPriors.rise_m[0] .. 2 x its [1]) above
         or below it; the nearest such is the would-be step 1 (a wall top or rail a metre
         above is not);
       * inside the stair's lateral corridor (the lateral span of the tread-sized surfaces
@@ -283,7 +285,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
         if not beyond:
             return None, None
         step1 = [d for d in beyond
-                 if cfg.min_rise_m <= abs(d.height - c.height) <= 2 * cfg.max_rise_m]
+                 if PRIORS.rise_m[0] <= abs(d.height - c.height) <= 2 * PRIORS.rise_m[1]]
         if not step1:  # nothing one or two rises away: not the stand surface
             if floorish:
                 continue
@@ -305,7 +307,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
             # the same image border would cut it (the border ray reaches a surface deeper
             # below the camera further out: s scales with the depth below the camera)
             below = any(d.big and d.level != c.level
-                        and cfg.min_rise_m <= side * (d.height - c.height) <= cfg.max_rise_m
+                        and PRIORS.rise_m[0] <= side * (d.height - c.height) <= PRIORS.rise_m[1]
                         and d.s_lo <= c.s_lo * d.height / min(c.height, -1e-3)
                         + cfg.order_tol_m for d in live)
             ok = not below and (c.depth > nxt.depth + cfg.order_tol_m
@@ -320,7 +322,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
 def _best_chain(cands: list[SurfaceDesc], landings: list[float],
                 cfg: BaselineConfig) -> set[int]:
     """ids of the candidates forming the heaviest chain (by points) with strictly
-    increasing step number and s_mid growing by 0 .. max_tread_depth_m per step (within
+    increasing step number and s_mid growing by 0 .. StairPriors.tread_depth_max_m per step (within
     order_tol_m; no upper bound across a landing: `landings` are their heights)."""
     cands = sorted(cands, key=lambda d: (d.step, d.s_mid))
     n = len(cands)
@@ -334,7 +336,7 @@ def _best_chain(cands: list[SurfaceDesc], landings: list[float],
         lo, hi = sorted((a.height, b.height))
         if any(lo < h < hi for h in landings):
             return True
-        return b.s_mid - a.s_mid <= (b.step - a.step) * cfg.max_tread_depth_m + tol
+        return b.s_mid - a.s_mid <= (b.step - a.step) * PRIORS.tread_depth_max_m + tol
 
     score = [float(d.count) for d in cands]
     prev = [-1] * n
@@ -361,7 +363,7 @@ def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
 
     u: (L,) level heights above the reference (signed along the direction, > 0).
     Candidates are the level gaps u_i - u_j and heights u_i divided by 1-3 and lying in
-    [min_rise_m, max_rise_m]. Each is refitted by least squares over its on-grid levels
+    StairPriors.rise_m. Each is refitted by least squares over its on-grid levels
     (within half of rise_frac_tol of a whole number of rises, at most 0.15) and scored by
     the number of distinct grid slots taken minus half the number of empty slots below the
     highest one (half the true rise fits every level too, and loses); ties go to the larger
@@ -375,7 +377,7 @@ def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
     diffs = np.abs(u[:, None] - u[None, :])[np.triu_indices(u.size, 1)]
     base = np.concatenate([u, diffs])
     cands = np.concatenate([base / n for n in (1, 2, 3)])
-    cands = np.unique(np.round(cands[(cands >= cfg.min_rise_m) & (cands <= cfg.max_rise_m)],
+    cands = np.unique(np.round(cands[(cands >= PRIORS.rise_m[0]) & (cands <= PRIORS.rise_m[1])],
                                4))
     best, best_key = None, None
     for r in cands.tolist():
@@ -387,7 +389,7 @@ def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
             r = float(u[on] @ n[on] / (n[on] @ n[on]))
         n = np.round(u / r)
         on = (n >= 1) & (np.abs(u / r - n) <= tol)
-        if not on.any() or not cfg.min_rise_m <= r <= cfg.max_rise_m:
+        if not on.any() or not PRIORS.rise_m[0] <= r <= PRIORS.rise_m[1]:
             continue
         slots = set(n[on].astype(int).tolist())
         if not any(k - 1 in slots or k == 1 for k in slots):
@@ -477,7 +479,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     if rise is None:
         for d in live:
             d.role = "rejected" if d.role != "stand" else d.role
-        _reject(descs, f"no height gap within [{cfg.min_rise_m}, {cfg.max_rise_m}] m: "
+        _reject(descs, f"no height gap within [{PRIORS.rise_m[0]}, {PRIORS.rise_m[1]}] m: "
                        "not a staircase")
         return descs, f3, "unknown", None
     u_arr = np.array(us)
@@ -502,7 +504,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
             continue
         d.step = step_of[d.level]
         if d.level_big:
-            d.role, d.why = "landing", "floor/landing level (deeper than max_tread_depth_m)"
+            d.role, d.why = "landing", "floor/landing level (deeper than StairPriors.tread_depth_max_m)"
         elif d.under:
             d.step, d.why = 0, "under the robot"
         else:

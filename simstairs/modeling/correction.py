@@ -36,6 +36,14 @@ __all__ = ["RiserFit", "stair_up", "centre_forward", "tread_forward", "find_rise
 
 CAM_UP = np.array([0.0, -1.0, 0.0])  # camera optical frame: y points down
 
+# the riser search (`find_riser`)
+RISER_MARGIN_FRAC = 0.15       # of the rise, off each end of the band between two treads
+RISER_LATERAL_MARGIN_M = 0.05  # beyond the treads' lateral extent
+RISER_MAX_TILT_DEG = 15.0      # of the riser's normal from horizontal
+RISER_MAX_YAW_DEG = 40.0       # of the riser's normal from the ascent direction
+RISER_MIN_INLIER_RATIO = 0.5   # of the candidates the riser plane explains
+RISER_MAX_CANDIDATES = 3       # risers tried, nearest first
+
 
 @dataclass(frozen=True, eq=False)
 class RiserFit:
@@ -57,12 +65,12 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def stair_up(normals: np.ndarray, scatters: np.ndarray, source: str,
-             consensus_deg: float, weights: np.ndarray | None = None) -> np.ndarray:
+def stair_up(normals: np.ndarray, scatters: np.ndarray, consensus_deg: float,
+             weights: np.ndarray | None = None) -> np.ndarray:
     """Stair up axis from tread planes (rows ordered nearest tread first).
 
     normals: (K, 3) unit normals already oriented up; scatters: (K, 3, 3) inlier scatter
-    matrices. source "nearest": normals[0]. "pooled": one normal for the consistent treads:
+    matrices. One normal for the consistent treads:
     those within `consensus_deg` of the tread normal with the most support (the summed
     `weights`, else scatter traces, of the treads within consensus_deg of it; the nearest
     tread wins ties), so that one or two tilted near "treads" (a ramp, a bench, a patch of
@@ -73,7 +81,7 @@ def stair_up(normals: np.ndarray, scatters: np.ndarray, source: str,
     vector with the orientation of normals[0].
     """
     n0 = normals[0]
-    if source == "nearest" or normals.shape[0] == 1:
+    if normals.shape[0] == 1:
         return n0.copy()
     cos_min = np.cos(np.radians(consensus_deg))
     agree = normals @ normals.T >= cos_min
@@ -266,10 +274,15 @@ def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np
     along the lateral axis cross(u, f). u: stair up; f: forward from the centres (unit,
     orthogonal to u). cfg: ModelingConfig (riser_* fields, plane fit settings).
     Candidates, nearest first: the riser in front of tread 1, then those between
-    consecutive treads whose indices differ by 1; at most cfg.riser_max_candidates.
+    consecutive treads whose indices differ by 1; at most RISER_MAX_CANDIDATES. Candidate
+    points lie inside the height band between the two treads shrunk by RISER_MARGIN_FRAC of
+    the rise at each end and within the treads' lateral extent widened by
+    RISER_LATERAL_MARGIN_M; a plane is a riser when it explains RISER_MIN_INLIER_RATIO of
+    them, is within RISER_MAX_TILT_DEG of vertical and within RISER_MAX_YAW_DEG of facing
+    along f (a side wall or stringer is vertical too).
     """
     k = tread_centres.shape[0]
-    if k < 2 or points0.shape[0] < cfg.riser_min_points or cfg.riser_max_candidates == 0:
+    if k < 2 or points0.shape[0] < cfg.min_points:
         return None
     lat_axis = np.cross(u, f)
     h0, s0, l0 = points0 @ u, points0 @ f, points0 @ lat_axis
@@ -288,34 +301,30 @@ def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np
             cands.append(((int(tread_indices[i]), int(tread_indices[i + 1])),
                           (hc[i], hc[i + 1]), (sc[i], sc[i + 1]), lat))
 
-    max_tilt = np.sin(np.radians(cfg.riser_max_tilt_deg))
-    min_facing = np.cos(np.radians(cfg.riser_max_yaw_deg))
-    for between, hb, sb, lb in cands[: cfg.riser_max_candidates]:
+    max_tilt = np.sin(np.radians(RISER_MAX_TILT_DEG))
+    min_facing = np.cos(np.radians(RISER_MAX_YAW_DEG))
+    for between, hb, sb, lb in cands[: RISER_MAX_CANDIDATES]:
         h_lo, h_hi = min(hb), max(hb)
-        margin = cfg.riser_margin_frac * (h_hi - h_lo)
+        margin = RISER_MARGIN_FRAC * (h_hi - h_lo)
         s_lo, s_hi = min(sb), max(sb)
         mask = ((h0 > h_lo + margin) & (h0 < h_hi - margin)
                 & (s0 > s_lo) & (s0 < s_hi)
-                & (l0 > lb[0] - cfg.riser_lateral_margin_m)
-                & (l0 < lb[1] + cfg.riser_lateral_margin_m))
+                & (l0 > lb[0] - RISER_LATERAL_MARGIN_M)
+                & (l0 < lb[1] + RISER_LATERAL_MARGIN_M))
         ncand = int(mask.sum())
-        if ncand < cfg.riser_min_points:
+        if ncand < cfg.min_points:
             continue
         fit: PlaneFit | None = fit_plane(points0[mask], dist_m=cfg.plane_dist_m,
                                          iters=cfg.ransac_iters, rng=rng,
                                          method=cfg.plane_method,
-                                         score_points=cfg.ransac_score_points,
-                                         refine_iters=cfg.refine_iters,
-                                         confidence=cfg.ransac_confidence,
+
                                          # "auto" is model_stairs' to resolve; called
                                          # directly, the frame is unknown: euclidean
                                          space=("euclidean" if cfg.plane_space == "auto"
-                                                else cfg.plane_space),
-                                         disparity_trim=cfg.disparity_trim,
-                                         disparity_band_m=cfg.disparity_band_m)
-        if fit is None or fit.num_inliers < cfg.riser_min_points:
+                                                else cfg.plane_space))
+        if fit is None or fit.num_inliers < cfg.min_points:
             continue
-        if fit.num_inliers < cfg.riser_min_inlier_ratio * ncand:
+        if fit.num_inliers < RISER_MIN_INLIER_RATIO * ncand:
             continue
         n = fit.normal if fit.normal @ f < 0 else -fit.normal  # face the stair's start
         if abs(n @ u) > max_tilt or -(n @ f) < min_facing:

@@ -1,10 +1,16 @@
-"""Stair modeling from labelled points: `model_stairs` -> `StairModel` (DESIGN §6).
+"""Stair modeling from labelled points: `model_stairs` -> `StairModel` (design §6).
 
-Pipeline: validate -> group by label (drop tiny groups) -> RANSAC + least-squares plane per
-group (split groups holding two height clusters) -> orient normals up -> measurement
-correction R (Eq. 7) -> completion of missed treads where the flight puts them
-(`completion`) -> tread growing over unlabelled coplanar points (`growing`) ->
-corrected centres R c (Eq. 8) -> step height and depth (Eq. 5/6).
+The core, in order:
+  validate -> group by label (tiny groups dropped) -> RANSAC + least-squares plane per group
+  (in a camera frame, a plane facing the camera from below the horizon is a riser under the
+  tread's label: refitted on the rest or dropped; two height clusters split; a piece deeper
+  than any tread is a floor or landing) -> the stair's up (the treads' pooled normal,
+  checked against an IMU's up or from the cloud alone against the floor or landing) and
+  ascent axis (a riser, the nosing edges, the treads' shape, the centres' line) -> the
+  measurement correction R (Eq. 7) -> pieces off the stair's up refitted to their level ->
+  the listed refinements (`refine`: completion, growing) -> corrected centres R c (Eq. 8)
+  -> the global staircase fit (`lattice`: h, d and each tread's integer) -> the paper's
+  per-pair Eq. 5/6 and the edge method's values beside it.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from .growing import grow_treads
 from .lattice import LatticeFit, fit_lattice
 from .params import step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
+from .refine import build_refinements
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
 
@@ -47,14 +54,15 @@ def _frozen(a) -> np.ndarray:
 class Tread:
     """One modelled tread, in the input frame of `model_stairs`.
 
-    index: step order after grouping/splitting (the label, shifted up by one for every tread
-      split off below it, and by one when completion found a step 1). label: the input label
-      the tread's points carried; 0 for a tread found by completion
-      (ModelingConfig.complete_treads).
-    center: (3,) m, mean of the plane inliers and the grown points (ModelingConfig.grow_treads),
+    index: step order: the global fit's integer (offset so that the first kept tread keeps
+      its label's number), else the label shifted by the split pieces and completion.
+      label: the input label the tread's points carried; 0 for a tread found by the
+      `complete` refinement.
+    center: (3,) m, mean of the plane inliers and the grown points (the `grow` refinement),
       projected onto the tread's own plane.
-    normal: (3,) unit, oriented up: the stair's up axis (StairModel.up) when
-    ModelingConfig.tread_normals is "shared", else fit_normal. fit_normal: (3,) unit, the
+    normal: (3,) unit, oriented up: the stair's up axis (StairModel.up; the treads of a
+    flight are parallel, and a far tread's own fit tilts with the depth noise), or
+    fit_normal without a correction. fit_normal: (3,) unit, the
     tread's own plane fit, oriented up. offset: plane normal . p + offset = 0 (m), through
     the centre. num_points: points in the group; num_inliers, inlier_ratio = num_inliers /
     num_points. plane_rms_m: RMS inlier distance to the plane (its own fit).
@@ -100,8 +108,8 @@ class StairModel:
     riser_normal: (3,) normal of the riser used for the correction, or None.
     centers_corrected: (K, 3) R @ centre for each tread.
     navigation: ((centre, normal), ...) per tread, the paper's navigation list.
-    timing_s: wall time per stage (validate, grouping, plane_fit, correction, completion
-      and growing when they ran, params, total).
+    timing_s: wall time per stage (validate, grouping, plane_fit, correction, each listed
+      refinement by name, params, total).
     reason: empty when h and d are defined, else why not. notes: non-fatal remarks.
     """
 
@@ -247,11 +255,7 @@ def _orient(fit: PlaneFit, up_ref: np.ndarray) -> tuple[np.ndarray, float]:
 
 def _fit(points: np.ndarray, cfg: ModelingConfig, rng: np.random.Generator) -> PlaneFit | None:
     return fit_plane(points, dist_m=cfg.plane_dist_m, iters=cfg.ransac_iters, rng=rng,
-                     method=cfg.plane_method, score_points=cfg.ransac_score_points,
-                     refine_iters=cfg.refine_iters,
-                     confidence=cfg.ransac_confidence, space=cfg.plane_space,
-                     disparity_trim=cfg.disparity_trim,
-                     disparity_band_m=cfg.disparity_band_m)
+                     method=cfg.plane_method, space=cfg.plane_space)
 
 
 def _facing_up(fit: PlaneFit) -> float:
@@ -295,8 +299,7 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> lis
             continue
         normal, offset = _orient(fit, up_ref)
         heights = (gp - fit.center) @ normal
-        parts = split_by_height(heights, cfg.split_gap_m, cfg.min_points, cfg.split_sparse_frac,
-                                cfg.split_min_frac)
+        parts = split_by_height(heights, cfg.split_gap_m, cfg.min_points)
         pieces = None
         if len(parts) > 1:
             pieces = []
@@ -364,7 +367,7 @@ def _level_refits(pts, pieces, u, cfg, notes) -> list[_Piece]:
         counts = np.bincount(((h - lo) / 0.01).astype(np.int64))
         mode = lo + (np.argmax(np.convolve(counts, np.ones(3), mode="same")) + 0.5) * 0.01
         seed = np.flatnonzero(np.abs(h - mode) <= 2 * cfg.plane_dist_m)
-        fit = refit_plane(gp, seed, cfg.plane_dist_m, cfg.refine_iters)
+        fit = refit_plane(gp, seed, cfg.plane_dist_m)
         if fit is None or fit.num_inliers < cfg.min_points or abs(fit.normal @ u) < cos_max:
             out.append(p)
             continue
@@ -383,20 +386,20 @@ def _free(n: int, pieces: list[_Piece]) -> np.ndarray:
     return free
 
 
-def _complete(pts, pieces, inlier_pts, R, cfg, rng, notes, cam_height_m) -> list[_Piece]:
+def _complete(pts, pieces, inlier_pts, R, cfg, rc, rng, notes, cam_height_m) -> list[_Piece]:
     """pieces plus the missing treads `missing_treads` finds (label 0), renumbered so that
     a tread found before step 1 is step 1; in index order."""
     free = _free(pts.shape[0], pieces)
     lat = np.concatenate([ip @ R[0] for ip in inlier_pts])
     lo, hi = np.percentile(lat, [5.0, 95.0])
-    margin = cfg.complete_lateral_margin_m
+    margin = rc.lateral_margin_m
     found = missing_treads(pts, free, R, np.array([p.fit.center for p in pieces]),
                            np.array([p.index for p in pieces]), (lo - margin, hi + margin),
-                           band_frac=cfg.complete_band_frac, band_max_m=cfg.complete_band_max_m,
-                           min_points=cfg.min_points, cell_m=cfg.grow_cell_m,
-                           min_depth_frac=cfg.complete_min_depth_frac,
-                           max_surface_m=cfg.complete_max_surface_m,
-                           front_m=cfg.complete_front_m, front_frac=cfg.complete_front_frac,
+                           band_frac=rc.band_frac, band_max_m=rc.band_max_m,
+                           min_points=cfg.min_points, cell_m=rc.cell_m,
+                           min_depth_frac=rc.min_depth_frac,
+                           max_surface_m=PRIORS.tread_depth_max_m,
+                           front_m=rc.front_m, front_frac=rc.front_frac,
                            stand_height_m=None if cam_height_m is None else -cam_height_m)
     added = []
     for k, idx in found:
@@ -567,40 +570,40 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
     centres = np.array([p.fit.center for p in pieces])
     inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
 
-    if cfg.complete_treads and method not in ("none", "identity") and len(pieces) >= 2:
-        t = time.perf_counter()
-        completed = _complete(pts, pieces, inlier_pts, R, cfg, rng, notes,
-                              cam_height_m if camera_frame else None)
-        if completed is not pieces:  # treads were added (and maybe renumbered)
-            pieces = completed
-            centres = np.array([p.fit.center for p in pieces])
-            indices = np.array([p.index for p in pieces], dtype=np.int64)
-            inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
-        timing["completion"] = time.perf_counter() - t
-
     grown = [np.empty(0, dtype=np.int64)] * len(pieces)
-    if cfg.grow_treads and method not in ("none", "identity"):
+    corrected_ok = method not in ("none", "identity")
+    for name, rc in (build_refinements(cfg.refine) if corrected_ok else []):
         t = time.perf_counter()
-        grown = grow_treads(pts, _free(pts.shape[0], pieces),
-                            [p.idx[p.fit.inliers] for p in pieces],
-                            [(p.normal, p.offset) for p in pieces], R,
-                            band_m=cfg.grow_band_m, cell_m=cfg.grow_cell_m,
-                            forward_margin_m=cfg.grow_forward_margin_m,
-                            min_extension_m=cfg.grow_min_extension_m,
-                            edge_percentile=cfg.edge_percentile)
-        for i, (p, g) in enumerate(zip(pieces, grown)):
-            if g.size:
-                ip = np.concatenate([inlier_pts[i], pts[g]])
-                inlier_pts[i] = ip
-                # the grown set's mean, projected onto the tread's plane (as the fit's own)
-                c = ip.mean(axis=0)
-                centres[i] = c - (c @ p.normal + p.offset) * p.normal
-        timing["growing"] = time.perf_counter() - t
+        if name == "complete" and len(pieces) >= 2:
+            completed = _complete(pts, pieces, inlier_pts, R, cfg, rc, rng, notes,
+                                  cam_height_m if camera_frame else None)
+            if completed is not pieces:  # treads were added (and maybe renumbered)
+                pieces = completed
+                centres = np.array([p.fit.center for p in pieces])
+                indices = np.array([p.index for p in pieces], dtype=np.int64)
+                inlier_pts = [pts[p.idx[p.fit.inliers]] for p in pieces]
+                grown = [np.empty(0, dtype=np.int64)] * len(pieces)
+        elif name == "grow":
+            grown = grow_treads(pts, _free(pts.shape[0], pieces),
+                                [p.idx[p.fit.inliers] for p in pieces],
+                                [(p.normal, p.offset) for p in pieces], R,
+                                band_m=rc.band_m, cell_m=rc.cell_m,
+                                forward_margin_m=rc.forward_margin_m,
+                                min_extension_m=rc.min_extension_m,
+                                edge_percentile=cfg.edge_percentile)
+            for i, (p, g) in enumerate(zip(pieces, grown)):
+                if g.size:
+                    ip = np.concatenate([inlier_pts[i], pts[g]])
+                    inlier_pts[i] = ip
+                    # the grown set's mean, projected onto the tread's plane (as the fit's)
+                    c = ip.mean(axis=0)
+                    centres[i] = c - (c @ p.normal + p.offset) * p.normal
+        timing[name] = timing.get(name, 0.0) + time.perf_counter() - t
 
     t = time.perf_counter()
     # The corrected frame's up axis (-R[1]) is the pooled tread normal (or gravity); without
     # a correction there is no shared axis to report.
-    shared = cfg.tread_normals == "shared" and method not in ("none", "identity")
+    shared = method not in ("none", "identity")
     u = -R[1]
     treads = []
     for p, ip, c, g in zip(pieces, inlier_pts, centres, grown):
@@ -806,9 +809,7 @@ def _level_ground(points0: np.ndarray, u: np.ndarray, centres: np.ndarray, cfg,
         if rest.size < 10 * cfg.min_points:
             return None
         fit = fit_plane(points0[rest], dist_m=2 * cfg.plane_dist_m, iters=cfg.ransac_iters,
-                        rng=rng, method=cfg.plane_method, score_points=cfg.ransac_score_points,
-                        refine_iters=cfg.refine_iters, confidence=cfg.ransac_confidence,
-                        space="euclidean")
+                        rng=rng, method=cfg.plane_method, space="euclidean")
         if fit is None or fit.num_inliers < 10 * cfg.min_points:
             return None
         n = fit.normal if fit.normal @ u > 0 else -fit.normal
@@ -880,10 +881,10 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
         fits = [disparity_normal(p) for p in up_sets]
         normals = np.array([nf if f is None else (f if f @ nf > 0 else -f)
                             for f, nf in zip(fits, normals)])
-        u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg,
+        u = stair_up(normals, scatters, cfg.normal_consensus_deg,
                      weights=np.array([len(p) for p in up_sets], dtype=np.float64))
     else:
-        u = stair_up(normals, scatters, cfg.up_source, cfg.normal_consensus_deg)
+        u = stair_up(normals, scatters, cfg.normal_consensus_deg)
     if mode != "gravity" and cfg.up_max_dev_deg > 0:
         u = _checked_up(u, normals, inlier_pts, up_given, pts[lab == 0], centres, cfg, rng,
                         notes, use_floor)

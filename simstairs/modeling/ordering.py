@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from simstairs.geometry import PRIORS
 from simstairs.geometry.footprint import horizontal as _horizontal
 from simstairs.geometry.footprint import minor_extent as _minor_extent
 from simstairs.geometry.footprint import minor_extent_2d as _minor_extent_2d
@@ -208,7 +209,7 @@ def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int 
     return float(np.median(h[near][level]))
 
 
-MIN_RISE_M = 0.08  # no stair rises less (building codes and the generator: >= 0.10 m)
+MIN_RISE_M = PRIORS.rise_m[0]  # no stair rises less
 
 
 def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75,
@@ -315,7 +316,8 @@ def _stray_level(level_h: np.ndarray, level_s: np.ndarray, tol: float = 0.25,
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
                     *, sigma_m: float = 0.015, min_sep_m: float = 0.06,
                     min_points: int = 30, stand_tol_m: float = 0.03, stand_frac: float = 0.05,
-                    max_tread_depth_m: float = 0.6, max_surface_depth_m: float = 0.6,
+                    max_tread_depth_m: float = PRIORS.tread_depth_max_m,
+                    max_surface_depth_m: float = PRIORS.tread_depth_max_m,
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
