@@ -5,7 +5,8 @@ published result for this frame (another method's output, good to about a centim
 rise 0.109 m, going 0.278 m (means of its four steps). 06 (D435 elevation map,
 ori-drs/plane_seg) - a hand fit of its tread and riser planes: rise about 0.17 m, going about
 0.30 m. Both clouds are gravity-aligned, not camera frames, so they are modelled with the
-up of their frame given; skipped when ../shared is absent.
+up of their frame given; 0001's depth image (the camera's own frame, intrinsics fitted in
+shared/realdata/README.md) is the cloud-only case. Skipped when ../shared is absent.
 """
 
 from __future__ import annotations
@@ -22,37 +23,50 @@ CASES = {
 }
 
 
-def _model(name: str):
-    from simstairs.apps.predict import predict_cloud, read_input
+def _predict(path: Path, segmenter: str = "baseline", **kw) -> dict:
+    """`simstairs predict` as a user runs it; the model's JSON."""
+    import json
+    import tempfile
 
-    path, up, _, _ = CASES[name]
+    from simstairs.apps.predict import PredictConfig, run
+
     if not path.is_file():
         pytest.skip(f"real capture {path} is absent (the shared/realdata folder beside the repo)")
-    cloud = read_input(str(path), 0, up)
-    _, model, _ = predict_cloud(cloud.points, segmenter="baseline", up=up)
-    return model
+    with tempfile.TemporaryDirectory() as tmp:
+        run(PredictConfig(input=str(path), segmenter=segmenter, out=f"{tmp}/m.json", **kw))
+        m = json.loads(Path(f"{tmp}/m.json").read_text())
+    return m.get("model", m)
+
+
+def _model(name: str, segmenter: str = "baseline") -> dict:
+    path, up, _, _ = CASES[name]
+    return _predict(path, segmenter, up=up)
+
+
+def _within(m: dict, name: str) -> None:
+    (h_ref, h_tol), (d_ref, d_tol) = CASES[name][2:]
+    h, d = m["step_height_m"], m["step_depth_m"]
+    assert h is not None and abs(h - h_ref) <= h_tol, h
+    assert d is not None and abs(d - d_ref) <= d_tol, d
 
 
 def test_kinect_0001_baseline_with_up_matches_its_reference():
     m = _model("0001")
-    (h_ref, h_tol), (d_ref, d_tol) = CASES["0001"][2:]
-    assert abs(m.step_height_m - h_ref) <= h_tol, m.step_height_m
-    assert abs(m.step_depth_m - d_ref) <= d_tol, m.step_depth_m
+    _within(m, "0001")
     # the missed tread is a gap of the lattice, not a step of two rises
-    assert m.fit is not None and len(set(m.fit.n.tolist())) == m.num_treads
-    assert max(b - a for a, b in m.pairs) >= 2
+    assert m["fit"] is not None and len(set(m["fit"]["n"])) == m["num_treads"]
+    assert max(b - a for a, b in m["pairs"]) >= 2
 
 
-def test_anymal_06_baseline_with_up_going_matches_its_reference():
-    m = _model("06")
-    d_ref, d_tol = CASES["06"][3]
-    assert abs(m.step_depth_m - d_ref) <= d_tol, m.step_depth_m
+def test_anymal_06_baseline_with_up_matches_its_reference():
+    _within(_model("06"), "06")
 
 
-@pytest.mark.xfail(strict=True, reason="06's tread planes tilt about 2 deg from the given up "
-                   "(an outdoor stair's drainage slope); rises measured along the treads' own "
-                   "up read 0.150 m, 20 mm under the hand fit (issue 18 item 5)")
-def test_anymal_06_baseline_with_up_rise_matches_its_reference():
-    m = _model("06")
-    h_ref, h_tol = CASES["06"][2]
-    assert abs(m.step_height_m - h_ref) <= h_tol, m.step_height_m
+def test_kinect_0001_pointnet2_with_up_matches_its_reference():
+    m = _model("0001", "pointnet2")
+    _within(m, "0001")
+
+
+def test_kinect_0001_depth_image_cloud_only_matches_its_reference():
+    depth = REAL / "shiaoming-stair-perception" / "0001_depth.png"
+    _within(_predict(depth, fx=365.3, fy=365.3, cx=254.7, cy=208.6), "0001")
