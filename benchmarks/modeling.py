@@ -1,11 +1,14 @@
 """Benchmark of stair modeling alone (no segmentation), run by hand:
 
-    python3 benchmarks/modeling.py [--repeats 200] [--trials 100]
+    python3 benchmarks/modeling.py [--repeats 200] [--trials 100] [--rev GIT_REV]
 
 1. Plane fit back ends (numpy RANSAC vs Open3D segment_plane) on 500-3000 point treads
    with 20 % uniform outliers and 3 mm noise: median time, normal error, failures.
 2. `model_stairs` on a ~10k-point analytic frame (5 steps, risers, floor, 3 mm noise,
-   camera 1.2 m high, 35 deg down, 20 deg yaw) for each plane method: median / p95 time.
+   camera 1.2 m high, 35 deg down, 20 deg yaw) for each plane method, and the core alone
+   (the paper's estimator, no refinements): median / p95 time and the ratio to the first
+   row. `--rev` also times the `model_stairs` of an older revision of this repository on
+   the same frame, in a subprocess on a temporary git worktree.
 Prints markdown tables naming the machine. Target: <= 10 ms median per frame.
 """
 
@@ -85,8 +88,11 @@ def bench_frame(repeats: int) -> list[str]:
     rows = ["| plane_method | points | median ms | p95 ms | plane_fit ms | correction "
             "| h err mm | d err mm |",
             "|---|---:|---:|---:|---:|---|---:|---:|"]
-    for method in _methods():
-        cfg = ModelingConfig(plane_method=method)
+    variants = [(m, ModelingConfig(plane_method=m)) for m in _methods()]
+    variants.append(("numpy, core only (estimator=paper, refine=[])",
+                     ModelingConfig(estimator="paper", refine=[])))
+    first = None
+    for method, cfg in variants:
         for i in range(5):  # warm-up (imports, caches)
             model_stairs(cloud.points, cloud.labels, cfg=cfg, rng=np.random.default_rng(i))
         totals, fits = [], []
@@ -95,11 +101,51 @@ def bench_frame(repeats: int) -> list[str]:
             m = model_stairs(cloud.points, cloud.labels, cfg=cfg, rng=np.random.default_rng(i))
             totals.append(time.perf_counter() - t)
             fits.append(m.timing_s["plane_fit"])
+        first = first or float(np.median(totals))
         rows.append(f"| {method} | {len(cloud.points)} | {np.median(totals) * 1e3:.2f} "
+                    f"({np.median(totals) / first:.2f}x) "
                     f"| {np.percentile(totals, 95) * 1e3:.2f} | {np.median(fits) * 1e3:.2f} "
                     f"| {m.correction_method} | {abs(m.step_height_m - cloud.rise_m) * 1e3:.2f} "
                     f"| {abs(m.step_depth_m - cloud.going_m) * 1e3:.2f} |")
     return rows
+
+
+_OLD = """
+import sys, time, numpy as np
+sys.path.insert(0, sys.argv[1])
+from simstairs.modeling import model_stairs
+from simstairs.modeling.synthetic import analytic_stair_cloud
+c = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35, rng=np.random.default_rng(0))
+for i in range(5):
+    model_stairs(c.points, c.labels, rng=np.random.default_rng(i))
+t = []
+for i in range(int(sys.argv[2])):
+    t0 = time.perf_counter()
+    model_stairs(c.points, c.labels, rng=np.random.default_rng(i))
+    t.append(time.perf_counter() - t0)
+print(np.median(t), np.percentile(t, 95))
+"""
+
+
+def bench_rev(rev: str, repeats: int, reference_s: float) -> str:
+    """One table row: the default `model_stairs` of revision `rev` on the analytic frame."""
+    import subprocess
+    import tempfile
+
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(tree), rev],
+                       check=True, capture_output=True)
+        try:
+            out = subprocess.run([sys.executable, "-c", _OLD, str(tree), str(repeats)],
+                                 check=True, capture_output=True, text=True).stdout.split()
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)],
+                           capture_output=True)
+    med, p95 = float(out[0]), float(out[1])
+    return (f"| numpy, revision {rev} | - | {med * 1e3:.2f} ({med / reference_s:.2f}x) | "
+            f"{p95 * 1e3:.2f} | - | - | - | - |")
 
 
 def bench_pipeline(frames: int) -> list[str]:
@@ -141,12 +187,17 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=200, help="model_stairs runs per method")
     ap.add_argument("--trials", type=int, default=100, help="plane fits per size and method")
     ap.add_argument("--frames", type=int, default=30, help="generated frames for the pipeline")
+    ap.add_argument("--rev", default="", help="also time this git revision's model_stairs")
     args = ap.parse_args()
     print(f"Machine: {_machine()}\n")
     print("Plane fit, 20 % outliers, 3 mm noise, dist 0.01 m, <= 100 hypotheses:\n")
     print("\n".join(bench_plane_fit(args.trials)))
     print("\nmodel_stairs on one analytic frame (defaults otherwise):\n")
-    print("\n".join(bench_frame(args.repeats)))
+    rows = bench_frame(args.repeats)
+    if args.rev:
+        ref = float(rows[2].split("|")[3].split()[0]) / 1e3
+        rows.append(bench_rev(args.rev, args.repeats, ref))
+    print("\n".join(rows))
     print("\nBaseline segmentation + modeling, generated d455 frames of 10k points:\n")
     print("\n".join(bench_pipeline(args.frames)))
 

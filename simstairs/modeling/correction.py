@@ -169,20 +169,23 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
     if nb < 5:
         return None
     b = np.clip(((a - lo) / EDGE_BIN_M).astype(np.int64), 0, nb - 1)
-    xs, ys = [], []
-    for k in range(nb):
-        sel = np.flatnonzero(b == k)
-        if sel.size < 3:
-            continue
-        sk = s[sel]
-        if border is not None:
-            e = p[sel[np.argmin(sk) if nosing_low else np.argmax(sk)]]
-            tx, ty = e[0] / e[2], e[1] / e[2]
-            if (tx <= border[0] + border_tan or tx >= border[1] - border_tan
-                    or ty <= border[2] + border_tan or ty >= border[3] - border_tan):
-                continue
-        xs.append(lo + (k + 0.5) * EDGE_BIN_M)
-        ys.append(np.percentile(sk, 5.0 if nosing_low else 95.0))
+    order = np.lexsort((s, b))  # by bin, then along f
+    bs, ss = b[order], s[order]
+    counts = np.bincount(bs, minlength=nb)
+    start = np.r_[0, np.cumsum(counts)[:-1]]
+    full = np.flatnonzero(counts >= 3)
+    # each bin's 5th / 95th percentile along f (nearest rank), and its outermost point
+    q = 0.05 if nosing_low else 0.95
+    rank = start[full] + np.floor(q * (counts[full] - 1)).astype(np.int64)
+    outer = start[full] if nosing_low else start[full] + counts[full] - 1
+    keep = np.ones(full.size, dtype=bool)
+    if border is not None:
+        e = p[order[outer]]
+        tx, ty = e[:, 0] / e[:, 2], e[:, 1] / e[:, 2]
+        keep = ~((tx <= border[0] + border_tan) | (tx >= border[1] - border_tan)
+                 | (ty <= border[2] + border_tan) | (ty >= border[3] - border_tan))
+    xs = list(lo + (full[keep] + 0.5) * EDGE_BIN_M)
+    ys = list(ss[rank[keep]])
     if len(xs) < 5:
         return None
     xs, ys = np.array(xs), np.array(ys)

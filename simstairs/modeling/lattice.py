@@ -162,28 +162,34 @@ def _enough(n, series, use) -> bool:
 def _depth_ransac(n, y, series, lo, hi) -> np.ndarray | None:
     """(M,) bool: the observations on the line whose slope, from a pair of one series, lies
     in [lo, hi] and puts the most observations of all series within TOL_FRAC of it (ties:
-    the smaller median residual of those); None without such a pair."""
-    best, key = None, None
-    for kk in np.unique(series):
-        idx = np.flatnonzero(series == kk)
-        i, j = np.triu_indices(idx.size, 1)
-        i, j = idx[i], idx[j]
-        dn = n[j] - n[i]
-        ok = dn != 0
-        for a, b, step in zip(i[ok], j[ok], dn[ok]):
-            slope = (y[b] - y[a]) / step
-            if not lo <= abs(slope) <= hi:
-                continue
-            seed = np.zeros(y.size, dtype=bool)
-            seed[[a, b]] = True
-            res = np.abs(_series_residuals(n, y, series, slope, seed))
-            on = res <= TOL_FRAC * abs(slope)
-            k = (int(on.sum()), -float(np.median(res[on])))
-            if key is None or k > key:
-                best, key = on, k
-    if best is None or not _enough(n, series, best):
+    the smaller median residual of those); None without such a pair. Each series' offset
+    is the seed pair's mean for its own series, the median of the others'."""
+    i, j = np.triu_indices(y.size, 1)
+    ok = (series[i] == series[j]) & (n[i] != n[j])
+    i, j = i[ok], j[ok]
+    if i.size == 0:
         return None
-    return best
+    slope = (y[j] - y[i]) / (n[j] - n[i])
+    sel = (np.abs(slope) >= lo) & (np.abs(slope) <= hi)
+    i, j, slope = i[sel], j[sel], slope[sel]
+    if slope.size == 0:
+        return None
+    r = y[None, :] - slope[:, None] * n[None, :]  # (C, M) before the offsets
+    off = np.empty_like(r)
+    for kk in np.unique(series):
+        cols = series == kk
+        off[:, cols] = np.median(r[:, cols], axis=1)[:, None]
+    own = series[i]
+    seed_off = 0.5 * (r[np.arange(i.size), i] + r[np.arange(i.size), j])
+    off = np.where(series[None, :] == own[:, None], seed_off[:, None], off)
+    res = np.abs(r - off)
+    on = res <= TOL_FRAC * np.abs(slope)[:, None]
+    count = on.sum(axis=1)
+    med = np.array([np.median(res[c, on[c]]) for c in range(slope.size)])
+    best = int(np.lexsort((med, -count))[0])
+    if not _enough(n, series, on[best]):
+        return None
+    return on[best]
 
 
 def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):

@@ -720,7 +720,8 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
                    | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN))
             if cut.mean() > 0.5:
                 continue
-            use = ~np.isin(b, b[first[cut]])
+            if cut.any():
+                use = ~np.isin(b, b[first[cut]])
         out[i] = float(np.percentile(z[use], q))
     return out
 
@@ -832,6 +833,13 @@ def _level_ground(points0: np.ndarray, u: np.ndarray, centres: np.ndarray, cfg,
     return None
 
 
+def _narrow_var(p: np.ndarray, n: np.ndarray) -> float:
+    """Variance (m^2) of points p (M, 3) along the narrow axis of their footprint in the
+    plane of normal n (the smaller in-plane eigenvalue; L^2 / 12 for a strip L wide)."""
+    xy = horizontal(p, n)
+    return float(np.linalg.eigvalsh(np.cov(xy.T))[0])
+
+
 def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
                 notes, use_floor=True) -> np.ndarray:
     """The treads' up `u` checked against an independent one: an IMU's `up_given` (error
@@ -860,7 +868,7 @@ def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
     k_eff = w.sum() ** 2 / float(w @ w)
     # the pooled fit's own variance: a plane's normal errs by about rms sqrt(12 / N) / L
     # (L its narrow extent); the spread of the treads' normals when they disagree more
-    inv = [len(p) * (minor_extent(p, n) ** 2) / (12.0 * max(float(np.var(p @ n)), 1e-30))
+    inv = [len(p) * _narrow_var(p, n) / max(float(np.var(p @ n)), 1e-30)
            for p, n in zip(inlier_pts, normals) if len(p) >= 3]
     var_t = max(spread ** 2 / k_eff, 1.0 / max(sum(inv), 1e-30))
     sigma = cfg.up_sigma_deg if up_given is not None else FLOOR_SIGMA_DEG
