@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -18,27 +18,16 @@ from simstairs.baselines import BaselineConfig
 from simstairs.dataset.format import write_ply_arrays, write_txt_arrays
 from simstairs.io_utils import ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
-from simstairs.apps.predict import check_scale, read_input
+from simstairs.apps.predict import InputKeys, check_scale, read_input
 from simstairs.segmenters import get_segmenter
 
 
 @dataclass
-class LabelConfig:
+class LabelConfig(InputKeys):
     #: a cloud file (.pcd .ply .txt), our shard / dataset folder, or a depth image (.png .npy,
     #: with fx fy cx cy or camera)
     input: str = ""
     index: int = 0
-    #: metres per unit of the file's coordinates (0.001 for millimetres)
-    scale: float = 1.0
-    #: a depth image's intrinsics (px), or camera: a sensor preset (conf/sensor)
-    fx: Optional[float] = None
-    fy: Optional[float] = None
-    cx: Optional[float] = None
-    cy: Optional[float] = None
-    camera: str = ""
-    depth_scale_m: float = 0.001
-    #: a depth image's IMU attitude [roll_deg, pitch_deg], for up
-    attitude: Optional[list[float]] = None
     segmenter: str = "baseline"
     checkpoint: str = ""
     #: gravity-up in the cloud's frame (empty: the file's own, else the camera frame's)

@@ -18,13 +18,9 @@ from simstairs.segmenters import get_segmenter
 
 
 @dataclass
-class PredictConfig:
-    """Segment + model one cloud file (structured-config schema)."""
+class InputKeys:
+    """How a command reads its `input=` beyond the file itself (shared by predict, label)."""
 
-    #: our shard (.npz) or dataset folder (with `index`), .ply, .pcd, .txt (the paper's
-    #: format), or a depth image .png (16-bit) / .npy (with fx fy cx cy or camera)
-    input: str = ""
-    index: int = 0
     #: metres per unit of the file's coordinates (0.001 for a cloud in millimetres); a cloud
     #: implausible for metres is refused with a hint
     scale: float = 1.0
@@ -38,6 +34,16 @@ class PredictConfig:
     depth_scale_m: float = 0.001
     #: a depth image's IMU attitude [roll_deg, pitch_deg] (simstairs.dataset.depth), for up
     attitude: Optional[list[float]] = None
+
+
+@dataclass
+class PredictConfig(InputKeys):
+    """Segment + model one cloud file (structured-config schema)."""
+
+    #: our shard (.npz) or dataset folder (with `index`), .ply, .pcd, .txt (the paper's
+    #: format), or a depth image .png (16-bit) / .npy (with fx fy cx cy or camera)
+    input: str = ""
+    index: int = 0
     segmenter: str = "baseline"
     #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
     checkpoint: str = ""
