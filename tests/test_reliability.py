@@ -461,6 +461,13 @@ def test_checkpoint_with_a_segmenter_that_has_none_gives_a_note(tiny_reference, 
                                 checkpoint="net.pt", out=str(tmp_path / "m.json")))
     assert "checkpoint='net.pt' is not used: segmenter='oracle'" in res["note"]
     assert "is not used" in json.loads((tmp_path / "m.json").read_text())["input"]["notes"][0]
+    # label says so too, in its JSON
+    from simstairs.apps.label import LabelConfig, run as label
+
+    paths = label(LabelConfig(input=str(tiny_reference), segmenter="oracle", checkpoint="net.pt",
+                              out=str(tmp_path / "lab")))
+    notes = json.loads(open(paths["json"]).read())["input"]["notes"]
+    assert any("checkpoint='net.pt' is not used" in n for n in notes)
 
 
 def test_unknown_key_is_named_with_the_valid_keys_not_a_plus_suggestion(tmp_path):

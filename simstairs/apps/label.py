@@ -18,7 +18,7 @@ from simstairs.baselines import BaselineConfig
 from simstairs.dataset.format import write_ply_arrays, write_txt_arrays
 from simstairs.io_utils import ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
-from simstairs.apps.predict import InputKeys, check_scale, read_input
+from simstairs.apps.predict import InputKeys, check_scale, read_input, unused_checkpoint
 from simstairs.segmenters import get_segmenter
 
 
@@ -64,6 +64,9 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
         raise ValueError(f"max_points must be an integer >= 0 (0 = every point), got "
                          f"{cfg.max_points!r}")
     check_scale(cfg.scale)
+    notes = unused_checkpoint(cfg.segmenter, cfg.checkpoint)
+    for note in notes:
+        print(f"note: {note}")
     cloud = read_input(cfg.input, cfg.index, cfg.up, scale=cfg.scale, depth=cfg)
     out = ensure_out_dir(cfg.out)  # after the checks and the read: a bad input makes no folder
     name = cfg.name or Path(cloud.source).stem
@@ -91,7 +94,7 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
         t["review"] = c < cfg.review_below
     res["input"] = {"source": cloud.source, "num_points": int(len(pts)), "scale": cfg.scale,
                     "segmenter": cfg.segmenter, "up": None if cloud.up is None else
-                    [float(v) for v in cloud.up]}
+                    [float(v) for v in cloud.up], "notes": notes}
     paths = {
         "txt": write_txt_arrays(out / f"{name}.txt", pts, labels, normals, cloud.colors),
         "ply": write_ply_arrays(out / f"{name}.ply", pts, normals, labels),

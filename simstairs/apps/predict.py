@@ -133,6 +133,14 @@ class _DepthArgs:
     camera: str = ""
 
 
+def unused_checkpoint(segmenter: str, checkpoint: str) -> list[str]:
+    """The note for a checkpoint= given to a segmenter that loads none ([] otherwise)."""
+    if checkpoint and segmenter != "pointnet2":
+        return [f"checkpoint={checkpoint!r} is not used: segmenter={segmenter!r} has no "
+                f"checkpoint (only segmenter=pointnet2 loads one)"]
+    return []
+
+
 def check_scale(scale: Any, name: str = "scale") -> float:
     if (not isinstance(scale, (int, float)) or isinstance(scale, bool)
             or not math.isfinite(scale) or scale <= 0):
@@ -199,10 +207,7 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
     check_writable_file(cfg.out, "out")
     if cfg.png:
         check_writable_file(cfg.png, "png")
-    notes = []
-    if cfg.checkpoint and cfg.segmenter != "pointnet2":
-        notes.append(f"checkpoint={cfg.checkpoint!r} is not used: segmenter={cfg.segmenter!r} "
-                     f"has no checkpoint (only segmenter=pointnet2 loads one)")
+    notes = unused_checkpoint(cfg.segmenter, cfg.checkpoint)
     t0 = time.perf_counter()
     cloud = read_input(cfg.input, cfg.index, cfg.up, scale=cfg.scale, depth=cfg)
     t_read = time.perf_counter() - t0
