@@ -1,0 +1,79 @@
+"""The global staircase fit (simstairs.modeling.lattice) on exact and perturbed lattices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simstairs.modeling import fit_lattice
+
+H, D = 0.17, 0.29
+
+
+def _flight(n, noise=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    n = np.asarray(n)
+    return (n * H + rng.normal(0, noise, n.size), 0.1 + n * D + rng.normal(0, noise, n.size))
+
+
+def test_exact_flight_and_standard_errors():
+    t, s = _flight(range(6), noise=0.004)
+    f = fit_lattice(t, s)
+    assert f.n.tolist() == list(range(6)) and f.cue == "nosing" and not f.rejected
+    assert abs(f.h_m - H) < 3 * f.h_se_m + 1e-3 and abs(f.d_m - D) < 3 * f.d_se_m + 2e-3
+    assert 0 < f.h_se_m < 0.003 and 0 < f.d_se_m < 0.005
+
+
+def test_a_missed_tread_is_a_gap_not_a_step():
+    t, s = _flight([0, 1, 3, 4])
+    f = fit_lattice(t, s)
+    assert f.n.tolist() == [0, 1, 3, 4]
+    assert abs(f.h_m - H) < 1e-9 and abs(f.d_m - D) < 1e-9
+
+
+def test_two_treads_two_rises_apart_the_going_prior_decides():
+    # 2h = 0.34 m is no rise (StairPriors.rise_m) and 2d no going: one missed tread
+    t, s = _flight([0, 2])
+    f = fit_lattice(t, s)
+    assert f.n.tolist() == [0, 2] and abs(f.h_m - H) < 1e-9 and abs(f.d_m - D) < 1e-9
+    # a low, shallow stair: 2h and 2d are both plausible, the fewer gaps win (the limit)
+    g = fit_lattice(np.array([0.0, 0.24]), np.array([0.0, 0.44]))
+    assert g.n.tolist() == [0, 1] and abs(g.h_m - 0.24) < 1e-9
+
+
+def test_off_lattice_and_duplicate_treads_are_rejected_with_a_reason():
+    t, s = _flight(range(5))
+    t = np.r_[t, 0.5 * H + 0.03, 2 * H + 0.002]  # a table top; a second piece of tread 2
+    s = np.r_[s, 0.4, s[2] + 0.01]
+    f = fit_lattice(t, s, weights=np.r_[np.full(5, 500), 200, 50])
+    why = dict(f.rejected)
+    assert "off the lattice" in why[5] and "same lattice step as tread 2" in why[6]
+    assert f.n[:5].tolist() == list(range(5)) and f.n[5] == -1 and f.n[6] == -1
+    assert abs(f.h_m - H) < 1e-6 and abs(f.d_m - D) < 0.003
+
+
+def test_a_partly_seen_tread_leaves_only_the_depth():
+    t, s = _flight(range(4))
+    s[2] += 0.15  # its nosing is gone: the cut is half a going further
+    f = fit_lattice(t, s)
+    assert f.height_inlier.all() and f.depth_inlier.tolist() == [True, True, False, True]
+    assert abs(f.d_m - D) < 1e-9
+
+
+def test_risers_and_back_edges_are_series_of_their_own():
+    t, s = _flight(range(3))
+    s[1] = np.nan  # one nosing not seen
+    risers = np.c_[(np.arange(3) - 0.5) * H, 0.1 - 0.02 + np.arange(3) * D]
+    backs = 0.1 + np.arange(3) * D + D + 0.02
+    f = fit_lattice(t, s, backs=backs, risers=risers)
+    assert f.cue == "nosing+riser+back" and f.riser_inlier.all() and f.back_inlier.all()
+    assert abs(f.d_m - D) < 1e-9
+
+
+def test_no_answer_and_bad_input():
+    assert fit_lattice([0.1], [0.2]).h_m is None
+    assert fit_lattice([0.0, 0.05], [0.0, 0.3]).h_m is None  # 5 cm: under any rise (the prior)
+    f = fit_lattice([0.0, H], None)
+    assert abs(f.h_m - H) < 1e-9 and f.d_m is None and f.cue == "none"
+    with pytest.raises(ValueError, match="one entry per height"):
+        fit_lattice([0.0, H, 2 * H], [0.0, D])
