@@ -71,3 +71,12 @@ ablation_views:
 - pitched45
 - yawed30
 out: regress
+# The failure-mode suite (schema: simstairs.eval.failures.FailureConfig): the exact labels
+# corrupted as segmenters fail, over views drawn across the generator's ranges, two cameras,
+# clean and d455 noise, imu and cloud_only. The gated kinds decide the exit code; the others
+# are reported until they meet their targets.
+failures:
+  enabled: true
+  seed: 0
+  views_per_camera: 10
+  gate: [drop_one, merge]
