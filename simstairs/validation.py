@@ -34,6 +34,22 @@ def count_at_least_one(value: Any, name: str) -> int:
     return value
 
 
+def check_numbers(obj: Any, names, *, gt: float | None = None, ge: float | None = None,
+                  lt: float | None = None, le: float | None = None) -> None:
+    """Each field `names` of dataclass `obj` a finite real number (not a bool) within the
+    bounds given (> gt, >= ge, < lt, <= le); ValueError naming `<Class>.<field>`, the
+    bounds and the value otherwise."""
+    for name in names:
+        v = getattr(obj, name)
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        ok = ok and (gt is None or v > gt) and (ge is None or v >= ge) \
+            and (lt is None or v < lt) and (le is None or v <= le)
+        if not ok:
+            bound = " and ".join(f"{op} {b}" for op, b in
+                                 ((">", gt), (">=", ge), ("<", lt), ("<=", le)) if b is not None)
+            raise ValueError(f"{type(obj).__name__}.{name} must be {bound}; got {v!r}")
+
+
 def coerce_config(schema: type[T], cfg: Any, validate: Callable[[T], None]) -> T:
     """Accept a `schema` instance (re-validated: plain dataclasses can be mutated), None
     (defaults) or any mapping such as an OmegaConf DictConfig (unknown keys are errors)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from simstairs.validation import coerce_config
+from simstairs.validation import check_numbers, coerce_config
 
 from .planes import PLANE_SPACES
 from .refine import build_refinements, default_refine
@@ -103,21 +103,16 @@ def validate_config(cfg: ModelingConfig) -> None:
         value = getattr(cfg, name)
         if value not in allowed:
             raise ValueError(f"ModelingConfig.{name} must be one of {allowed}; got {value!r}")
-    num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
-    if not (num(cfg.edge_percentile) and 0 <= cfg.edge_percentile <= 50):
-        raise ValueError(f"ModelingConfig.edge_percentile must be in [0, 50]; got "
-                         f"{cfg.edge_percentile!r}")
+    check_numbers(cfg, ("edge_percentile",), ge=0, le=50)
     for name in ("min_points", "ransac_iters"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise ValueError(f"ModelingConfig.{name} must be an int >= 1; got {value!r}")
-    for name in ("split_gap_m", "plane_dist_m", "normal_consensus_deg", "up_sigma_deg"):
-        value = getattr(cfg, name)
-        if not (num(value) and value > 0):
-            raise ValueError(f"ModelingConfig.{name} must be > 0; got {value!r}")
-    if not (num(cfg.up_max_dev_deg) and 0 <= cfg.up_max_dev_deg < 90):
-        raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got "
-                         f"{cfg.up_max_dev_deg!r}")
+    check_numbers(cfg, ("split_gap_m", "plane_dist_m", "normal_consensus_deg", "up_sigma_deg"),
+                  gt=0)
+    dev = cfg.up_max_dev_deg
+    if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
+        raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")
     build_refinements(cfg.refine)
 
 

@@ -27,15 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
+from simstairs.validation import check_numbers
+
 __all__ = ["CompleteConfig", "GrowConfig", "REFINEMENTS", "build_refinements",
            "default_refine"]
-
-
-def _non_negative(obj, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be >= 0; got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -58,9 +53,8 @@ class CompleteConfig:
     front_frac: float = 0.3
 
     def __post_init__(self) -> None:
-        _non_negative(self, *(f.name for f in fields(self)))
-        if self.cell_m <= 0:
-            raise ValueError(f"CompleteConfig.cell_m must be > 0; got {self.cell_m!r}")
+        check_numbers(self, ("cell_m",), gt=0)
+        check_numbers(self, [f.name for f in fields(self)], ge=0)
 
 
 @dataclass(frozen=True)
@@ -76,10 +70,8 @@ class GrowConfig:
     min_extension_m: float = 0.15
 
     def __post_init__(self) -> None:
-        _non_negative(self, *(f.name for f in fields(self)))
-        for name in ("band_m", "cell_m"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"GrowConfig.{name} must be > 0; got {getattr(self, name)!r}")
+        check_numbers(self, ("band_m", "cell_m"), gt=0)
+        check_numbers(self, [f.name for f in fields(self)], ge=0)
 
 
 REFINEMENTS: dict[str, type] = {"complete": CompleteConfig, "grow": GrowConfig}
