@@ -24,6 +24,9 @@ NORMAL_BACKENDS = ("auto", "open3d", "scipy")
 class BaselineConfig:
     """Parameters of `simstairs.baselines.segment_baseline` (metres; degrees where `_deg`).
 
+    Names in lower case are the config's fields; those in CAPITALS are module constants of
+    `simstairs.baselines.config` (the numbers the stages use internally, each in one place).
+
     Points and normals
       voxel_size_m: voxel down-sampling before normals and plane extraction (every input
         point still gets a label: it inherits its voxel's); 0 disables it. The default 0
@@ -35,23 +38,23 @@ class BaselineConfig:
         batched numpy eigen-solve), or "auto" (Open3D when importable).
 
     Up axis (only used when the caller passes up=None)
-      up_prior_deg: up is searched among normals within this angle of the camera's up axis
+      UP_PRIOR_DEG: up is searched among normals within this angle of the camera's up axis
         (-y of the optical frame): a robot camera pitches at most ~60 deg down and rolls a
         few degrees, so the true up lies inside a 75 deg cone about -y.
-      up_support_deg: a candidate up direction is supported by the point normals within
+      UP_SUPPORT_DEG: a candidate up direction is supported by the point normals within
         this angle of it; the best supported candidate wins (ties: the closer to -y).
-      up_candidates: how many point normals (randomly drawn from the cone) are tried.
+      UP_CANDIDATES: how many point normals (randomly drawn from the cone) are tried.
 
     Tread candidates and planes
-      plane_method: "height" (default): candidates (normal within `max_normal_tilt_deg` of
+      plane_method: "height" (default): candidates (normal within `MAX_NORMAL_TILT_DEG` of
         up) are clustered by height along up with a 1-D histogram (peaks at least
         `min_peak_sep_m` apart, points within `height_tol_m` of a peak: a one-point
         RANSAC in height). "ransac": Open3D `segment_plane` run iteratively on the
-        candidates (largest plane first, at most `max_planes`; a winner tilted by more
-        than `max_plane_tilt_deg`, typically the slope plane through all nosings, is split
+        candidates (largest plane first, at most `MAX_PLANES`; a winner tilted by more
+        than `MAX_PLANE_TILT_DEG`, typically the slope plane through all nosings, is split
         back into its heights). Either way each plane is then fitted with its normal fixed
         to up: its height is the mean of the cluster points within `dist_m`.
-      max_normal_tilt_deg: a point is a tread candidate when its normal is within this
+      MAX_NORMAL_TILT_DEG: a point is a tread candidate when its normal is within this
         angle of up (estimated normals on a D455 cloud scatter by 10-20 deg at range).
       height_bin_m: histogram bin of the height clustering.
       height_tol_m: candidates within this of a height peak belong to its cluster.
@@ -60,47 +63,47 @@ class BaselineConfig:
       dist_m: inlier threshold of the plane fits (point-to-plane distance; also Open3D
         RANSAC's).
       ransac_iters: RANSAC hypotheses per plane ("ransac" method).
-      max_planes: most planes the "ransac" method extracts.
+      MAX_PLANES: most planes the "ransac" method extracts.
       min_plane_points: a plane with fewer inliers (or a final label with fewer points) is
         dropped.
-      max_plane_tilt_deg: "ransac" method: a RANSAC plane is horizontal (kept as one
+      MAX_PLANE_TILT_DEG: "ransac" method: a RANSAC plane is horizontal (kept as one
         level) when its normal is within this angle of up.
 
     Assigning points to a plane (the labels)
-      assign_sigma, assign_min_m: a point belongs to a plane when its distance to the plane
-        is within max(assign_min_m, assign_sigma * the robust (MAD) spread of the plane's
+      ASSIGN_SIGMA, ASSIGN_MIN_M: a point belongs to a plane when its distance to the plane
+        is within max(ASSIGN_MIN_M, ASSIGN_SIGMA * the robust (MAD) spread of the plane's
         candidates) (a noise-scaled band: tight on clean data, so little of the risers and
         slab sides below a tread's edges gets in), ...
-      assign_max_frac: ... capped at this fraction of the height gap to the nearest other
+      ASSIGN_MAX_FRAC: ... capped at this fraction of the height gap to the nearest other
         plane (bands of two planes never overlap) ...
-      assign_max_tilt_deg: ... when its normal is within this angle of up (or undefined;
-        looser than max_normal_tilt_deg so edge points count, strict enough to keep riser
+      ASSIGN_MAX_TILT_DEG: ... when its normal is within this angle of up (or undefined;
+        looser than MAX_NORMAL_TILT_DEG so edge points count, strict enough to keep riser
         and wall points out) ...
-      footprint_cell_m: ... and when it falls in the plane's horizontal footprint: the grid
+      FOOTPRINT_CELL_M: ... and when it falls in the plane's horizontal footprint: the grid
         cells of this size holding the plane's inliers, dilated by one cell.
-      component_cell_rad: a plane's points are split into surfaces connected in the image:
+      COMPONENT_CELL_RAD: a plane's points are split into surfaces connected in the image:
         cells of this size in the tangent plane (x / z, y / z; 0.03 is about 13 px of a
         D455 at 848 px), 8-neighbourhood, so a box top at a tread's height is a surface of
         its own while a tread stays whole at any range.
-      component_cell_m: the same on a horizontal grid (m), for clouds that are not in a
+      COMPONENT_CELL_M: the same on a horizontal grid (m), for clouds that are not in a
         camera optical frame (e.g. a z-up map with up=(0, 0, 1)).
 
     Which planes are steps, and their order
-      under_camera_m: a plane whose far edge lies less than this ahead of the camera along
+      UNDER_CAMERA_M: a plane whose far edge lies less than this ahead of the camera along
         the ascent direction is under the robot (the surface it stands on).
-      border_margin_deg: a plane reaches the bottom image border when its steepest ray is
+      BORDER_MARGIN_DEG: a plane reaches the bottom image border when its steepest ray is
         within this angle of the cloud's steepest ray (the cloud's own bottom edge, "down"
         being -up projected on the image; camera optical frames only).
-      min_elongation: a tread-sized plane votes for the ascent axis (its horizontal minor
+      MIN_ELONGATION: a tread-sized plane votes for the ascent axis (its horizontal minor
         axis) only when its major extent is at least this times its minor extent.
-      axis_agree_deg: minor axes within this angle agree; an elongated plane at most
-        max_wall_top_m wide and at least 1.5 max_wall_top_m long whose minor axis is
+      AXIS_AGREE_DEG: minor axes within this angle agree; an elongated plane at most
+        MAX_WALL_TOP_M wide and at least 1.5 MAX_WALL_TOP_M long whose minor axis is
         further than this from the ascent axis (a wall top, rail or stringer top running
         along the stair) is not a step.
-      max_wall_top_m: see axis_agree_deg (side walls are about 0.1 m thick).
-      order_tol_m: steps must get further from the camera along the ascent axis as their
+      MAX_WALL_TOP_M: see AXIS_AGREE_DEG (side walls are about 0.1 m thick).
+      ORDER_TOL_M: steps must get further from the camera along the ascent axis as their
         number grows, give or take this much (the heaviest such chain is kept).
-      rise_frac_tol: a plane whose height above the reference surface is further than this
+      RISE_FRAC_TOL: a plane whose height above the reference surface is further than this
         fraction of a rise from a whole number of rises is not a step (tables, boxes).
       complete_steps: look for missed steps where the staircase found so far predicts them
         (gaps inside the flight and beyond its last step; `order.complete_steps`): far
@@ -112,37 +115,40 @@ class BaselineConfig:
     normal_knn: int = 10
     normal_radius_m: float = 0.1
     normal_backend: str = "auto"
-    up_prior_deg: float = 75.0
-    up_support_deg: float = 10.0
-    up_candidates: int = 200
     plane_method: str = "height"
-    max_normal_tilt_deg: float = 25.0
     height_bin_m: float = 0.005
     height_tol_m: float = 0.03
     min_peak_sep_m: float = 0.04
     dist_m: float = 0.015
     ransac_iters: int = 100
-    max_planes: int = 15
     min_plane_points: int = 30
-    max_plane_tilt_deg: float = 10.0
-    assign_sigma: float = 2.5
-    assign_min_m: float = 0.006
-    assign_max_frac: float = 0.45
-    assign_max_tilt_deg: float = 60.0
-    footprint_cell_m: float = 0.05
-    component_cell_rad: float = 0.03
-    component_cell_m: float = 0.1
-    under_camera_m: float = 0.25
-    border_margin_deg: float = 2.0
-    min_elongation: float = 1.5
-    axis_agree_deg: float = 30.0
-    max_wall_top_m: float = 0.2
-    order_tol_m: float = 0.1
-    rise_frac_tol: float = 0.3
     complete_steps: bool = True
 
     def __post_init__(self) -> None:
         validate_config(self)
+
+
+# the segmenter's internal numbers (documented in BaselineConfig's docstring)
+UP_PRIOR_DEG = 75.0
+UP_SUPPORT_DEG = 10.0
+UP_CANDIDATES = 200
+MAX_NORMAL_TILT_DEG = 25.0
+MAX_PLANES = 15
+MAX_PLANE_TILT_DEG = 10.0
+ASSIGN_SIGMA = 2.5
+ASSIGN_MIN_M = 0.006
+ASSIGN_MAX_FRAC = 0.45
+ASSIGN_MAX_TILT_DEG = 60.0
+FOOTPRINT_CELL_M = 0.05
+COMPONENT_CELL_RAD = 0.03
+COMPONENT_CELL_M = 0.1
+UNDER_CAMERA_M = 0.25
+BORDER_MARGIN_DEG = 2.0
+MIN_ELONGATION = 1.5
+AXIS_AGREE_DEG = 30.0
+MAX_WALL_TOP_M = 0.2
+ORDER_TOL_M = 0.1
+RISE_FRAC_TOL = 0.3
 
 
 def _bad(name: str, value: object, why: str) -> ValueError:
@@ -155,39 +161,21 @@ def validate_config(cfg: BaselineConfig) -> None:
         value = getattr(cfg, name)
         if value not in allowed:
             raise _bad(name, value, f"must be one of {allowed}")
-    for name in ("normal_knn", "up_candidates", "ransac_iters", "max_planes", "min_plane_points"):
+    for name in ("normal_knn", "ransac_iters", "min_plane_points"):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise _bad(name, value, "must be an int >= 1")
     if cfg.normal_knn < 3:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
-    positive = ("normal_radius_m", "up_support_deg", "height_bin_m", "height_tol_m",
-                "min_peak_sep_m", "dist_m", "assign_sigma", "assign_min_m", "footprint_cell_m",
-                "component_cell_rad", "component_cell_m", "max_wall_top_m")
-    for name in positive:
+    for name in ("normal_radius_m", "height_bin_m", "height_tol_m", "min_peak_sep_m", "dist_m"):
         value = getattr(cfg, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value) or value <= 0:
             raise _bad(name, value, "must be a finite number > 0")
-    for name in ("voxel_size_m", "under_camera_m", "border_margin_deg", "order_tol_m"):
-        value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value < 0:
-            raise _bad(name, value, "must be a finite number >= 0")
-    for name in ("up_prior_deg", "max_normal_tilt_deg", "max_plane_tilt_deg",
-                 "assign_max_tilt_deg", "axis_agree_deg"):
-        value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not 0 < value < 90:
-            raise _bad(name, value, "must be in (0, 90) degrees")
-    for name in ("assign_max_frac", "rise_frac_tol"):
-        value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not 0 < value <= 0.5:
-            raise _bad(name, value, "must be in (0, 0.5]")
-    if isinstance(cfg.min_elongation, bool) or not isinstance(cfg.min_elongation, (int, float)) \
-            or not cfg.min_elongation >= 1:
-        raise _bad("min_elongation", cfg.min_elongation, "must be a number >= 1")
+    value = cfg.voxel_size_m
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value < 0:
+        raise _bad("voxel_size_m", value, "must be a finite number >= 0")
     if not isinstance(cfg.complete_steps, bool):
         raise _bad("complete_steps", cfg.complete_steps, "must be a bool")
     if cfg.min_peak_sep_m >= PRIORS.rise_m[0]:

@@ -46,7 +46,10 @@ import numpy as np
 
 from simstairs.geometry import PRIORS
 
-from .config import BaselineConfig
+from .config import (ASSIGN_SIGMA, ASSIGN_MIN_M, ASSIGN_MAX_TILT_DEG, COMPONENT_CELL_RAD,
+                     COMPONENT_CELL_M, UNDER_CAMERA_M, BORDER_MARGIN_DEG, MIN_ELONGATION,
+                     AXIS_AGREE_DEG, MAX_WALL_TOP_M, ORDER_TOL_M, RISE_FRAC_TOL,
+                     BaselineConfig)
 from .planes import Plane, horizontal_basis
 
 __all__ = ["SurfaceDesc", "image_down", "split_components", "order_surfaces", "complete_steps"]
@@ -137,11 +140,11 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
     order = np.argsort(owner, kind="stable")
     levels, starts, counts = np.unique(owner[order], return_index=True, return_counts=True)
     if image_down(points, up) is not None:
-        cell = cfg.component_cell_rad
+        cell = COMPONENT_CELL_RAD
         # points (nearly) beside or behind the sensor are clipped to the image's rim
         plane_xy = np.clip(points[:, :2] / np.maximum(points[:, 2:3], 1e-6), -5.0, 5.0)
     else:
-        cell = cfg.component_cell_m
+        cell = COMPONENT_CELL_M
         plane_xy = points @ basis.T
     for j, start, cnt in zip(levels.tolist(), starts.tolist(), counts.tolist()):
         if j < 0 or cnt < cfg.min_plane_points:
@@ -176,7 +179,7 @@ def _measure(d: SurfaceDesc, f2: np.ndarray | None, cfg: BaselineConfig) -> None
         d.s_lo, d.s_hi = _robust_range(s)
         d.s_mid = float(np.median(s))
         d.big = d.depth > PRIORS.tread_depth_max_m
-        d.under = d.s_hi < cfg.under_camera_m
+        d.under = d.s_hi < UNDER_CAMERA_M
 
 
 def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
@@ -198,7 +201,7 @@ def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
         spans.sort(key=lambda t: t[0])
         groups: list[list] = []
         for lo, hi, d in spans:
-            if groups and lo <= groups[-1][1] + cfg.order_tol_m:
+            if groups and lo <= groups[-1][1] + ORDER_TOL_M:
                 groups[-1][1] = max(groups[-1][1], hi)
                 groups[-1][2].append(d)
             else:
@@ -219,8 +222,8 @@ def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | 
                    and not d.across]
     if not tread_sized:
         return None
-    voters = [d for d in tread_sized if d.elongation >= cfg.min_elongation] or tread_sized
-    cos_a = math.cos(math.radians(cfg.axis_agree_deg))
+    voters = [d for d in tread_sized if d.elongation >= MIN_ELONGATION] or tread_sized
+    cos_a = math.cos(math.radians(AXIS_AGREE_DEG))
     best, best_key = voters[0], (-1, -1)
     for d in voters:
         agree = [e for e in voters if abs(float(e.minor_axis @ d.minor_axis)) >= cos_a]
@@ -239,9 +242,9 @@ def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | 
     if f2 @ toward < 0:
         f2 = -f2
     for d in tread_sized:
-        if d.elongation >= cfg.min_elongation and abs(float(d.minor_axis @ f2)) < cos_a \
-                and d.minor_extent <= cfg.max_wall_top_m \
-                and d.elongation * d.minor_extent >= 1.5 * cfg.max_wall_top_m:
+        if d.elongation >= MIN_ELONGATION and abs(float(d.minor_axis @ f2)) < cos_a \
+                and d.minor_extent <= MAX_WALL_TOP_M \
+                and d.elongation * d.minor_extent >= 1.5 * MAX_WALL_TOP_M:
             d.why = "elongated along the ascent axis (wall top, rail, ...): not a tread"
             d.across = True
     return f2
@@ -278,7 +281,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
     """
     perp = np.array([-f2[1], f2[0]])
     sized = [d for d in live if not d.big and not d.level_big and not d.under]
-    near = [d for d in live if d.s_hi >= 0 and d.s_mid >= -0.5 * cfg.under_camera_m]
+    near = [d for d in live if d.s_hi >= 0 and d.s_mid >= -0.5 * UNDER_CAMERA_M]
     for c in sorted(near, key=lambda d: d.s_lo):
         floorish = c.big or c.level_big
         beyond = [d for d in sized if d.level != c.level and d.s_mid > c.s_lo]
@@ -298,7 +301,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
             for d in beyond:  # in front of some tread-sized surface, inside its lateral span
                 x = d.ab @ perp
                 front |= (cl >= np.quantile(x, 0.02)) & (cl <= np.quantile(x, 0.98)) & \
-                    (cs <= d.s_lo + cfg.order_tol_m)
+                    (cs <= d.s_lo + ORDER_TOL_M)
             ok = int(front.sum()) >= max(3, cfg.min_plane_points // 2)
         if ok and not floorish and not c.under:
             going = nxt.s_hi - c.s_hi  # far edge to far edge: one going either way
@@ -309,9 +312,9 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
             below = any(d.big and d.level != c.level
                         and PRIORS.rise_m[0] <= side * (d.height - c.height) <= PRIORS.rise_m[1]
                         and d.s_lo <= c.s_lo * d.height / min(c.height, -1e-3)
-                        + cfg.order_tol_m for d in live)
-            ok = not below and (c.depth > nxt.depth + cfg.order_tol_m
-                                or c.s_hi > 1.5 * going + cfg.order_tol_m)
+                        + ORDER_TOL_M for d in live)
+            ok = not below and (c.depth > nxt.depth + ORDER_TOL_M
+                                or c.s_hi > 1.5 * going + ORDER_TOL_M)
         if ok:
             return c, nxt
         if not floorish:
@@ -328,7 +331,7 @@ def _best_chain(cands: list[SurfaceDesc], landings: list[float],
     n = len(cands)
     if n == 0:
         return set()
-    tol = cfg.order_tol_m
+    tol = ORDER_TOL_M
 
     def linked(a: SurfaceDesc, b: SurfaceDesc) -> bool:
         if a.step >= b.step or a.s_mid > b.s_mid + tol:
@@ -373,7 +376,7 @@ def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
     """
     if u.size == 0:
         return None
-    tol = min(0.15, 0.5 * cfg.rise_frac_tol)
+    tol = min(0.15, 0.5 * RISE_FRAC_TOL)
     diffs = np.abs(u[:, None] - u[None, :])[np.triu_indices(u.size, 1)]
     base = np.concatenate([u, diffs])
     cands = np.concatenate([base / n for n in (1, 2, 3)])
@@ -427,7 +430,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
         return descs, None, "unknown", None
     f3 = f2 @ basis
     down = image_down(points, up)
-    margin = math.radians(cfg.border_margin_deg)
+    margin = math.radians(BORDER_MARGIN_DEG)
     if down is not None:
         # the bottom image border: the image edge (+-x or +-y of the image plane) nearest
         # to "down" (with roll, the y edge of a level camera), at the cloud's extreme ray
@@ -490,7 +493,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
         q = u / rise
         if nr < 1:
             why_level[lv] = "less than a rise from the reference surface"
-        elif abs(q - nr) > cfg.rise_frac_tol:
+        elif abs(q - nr) > RISE_FRAC_TOL:
             why_level[lv] = f"{q:.2f} rises from the reference surface: off the step grid"
         else:
             step_of[lv] = k_ref + int(nr)
@@ -512,8 +515,8 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     chain = _best_chain(cands, [d.height for d in live if d.level_big], cfg)
     kept = [d for d in cands if id(d) in chain]
     for d in cands:
-        sibling = any(e.level == d.level and e.s_lo - cfg.order_tol_m <= d.s_mid
-                      <= e.s_hi + cfg.order_tol_m for e in kept)
+        sibling = any(e.level == d.level and e.s_lo - ORDER_TOL_M <= d.s_mid
+                      <= e.s_hi + ORDER_TOL_M for e in kept)
         if id(d) in chain or sibling:
             d.role, d.why = "step", ""
         else:
@@ -564,9 +567,9 @@ def complete_steps(points: np.ndarray, normals: np.ndarray, owner: np.ndarray,
     ab = points[free] @ basis.T
     s_f, l_f, h_f = ab @ f2, ab @ perp, points[free] @ up
     with np.errstate(invalid="ignore"):
-        flat = ~(np.abs(normals[free] @ up) < math.cos(math.radians(cfg.assign_max_tilt_deg)))
-    lat_lo = min(float(np.quantile(d.ab @ perp, 0.02)) for d in steps) - cfg.order_tol_m
-    lat_hi = max(float(np.quantile(d.ab @ perp, 0.98)) for d in steps) + cfg.order_tol_m
+        flat = ~(np.abs(normals[free] @ up) < math.cos(math.radians(ASSIGN_MAX_TILT_DEG)))
+    lat_lo = min(float(np.quantile(d.ab @ perp, 0.02)) for d in steps) - ORDER_TOL_M
+    lat_hi = max(float(np.quantile(d.ab @ perp, 0.98)) for d in steps) + ORDER_TOL_M
     ok_f = flat & (l_f >= lat_lo) & (l_f <= lat_hi)
     taken = np.zeros(free.size, dtype=bool)
     out = labels.copy()
@@ -584,7 +587,7 @@ def complete_steps(points: np.ndarray, normals: np.ndarray, owner: np.ndarray,
         return cand, h0
 
     def band_of(d: SurfaceDesc) -> float:
-        return min(max(cfg.assign_min_m, cfg.assign_sigma * d.plane.spread_m),
+        return min(max(ASSIGN_MIN_M, ASSIGN_SIGMA * d.plane.spread_m),
                    0.4 * rise)
 
     # gaps inside the flight, then beyond its last step

@@ -17,7 +17,9 @@ import numpy as np
 
 from simstairs.modeling.planes import refit_plane
 
-from .config import BaselineConfig
+from .config import (UP_PRIOR_DEG, UP_SUPPORT_DEG, UP_CANDIDATES, MAX_NORMAL_TILT_DEG,
+                     MAX_PLANES, MAX_PLANE_TILT_DEG, ASSIGN_SIGMA, ASSIGN_MIN_M,
+                     ASSIGN_MAX_FRAC, ASSIGN_MAX_TILT_DEG, FOOTPRINT_CELL_M, BaselineConfig)
 
 __all__ = ["Plane", "voxel_downsample", "estimate_normals", "estimate_up", "horizontal_basis",
            "extract_planes", "assign_points", "pooled_up"]
@@ -129,14 +131,14 @@ def estimate_up(normals: np.ndarray, cfg: BaselineConfig,
     """
     ok = np.isfinite(normals).all(axis=1)
     nrm = normals[ok]
-    cone = nrm @ CAM_UP >= math.cos(math.radians(cfg.up_prior_deg))
+    cone = nrm @ CAM_UP >= math.cos(math.radians(UP_PRIOR_DEG))
     nrm = nrm[cone]
     if nrm.shape[0] < 3:
         return CAM_UP.copy(), 0
-    cos_s = math.cos(math.radians(cfg.up_support_deg))
+    cos_s = math.cos(math.radians(UP_SUPPORT_DEG))
     score_set = nrm if nrm.shape[0] <= 4000 else nrm[rng.choice(nrm.shape[0], 4000,
                                                                 replace=False)]
-    m = min(cfg.up_candidates, nrm.shape[0])
+    m = min(UP_CANDIDATES, nrm.shape[0])
     cand = nrm[rng.choice(nrm.shape[0], m, replace=False)]
     support = np.count_nonzero(cand @ score_set.T >= cos_s, axis=1).astype(np.float64)
     best = cand[int(np.argmax(support + 1e-3 * (cand @ CAM_UP)))]
@@ -230,7 +232,7 @@ def _level_plane(points: np.ndarray, idx: np.ndarray, seed: np.ndarray, up: np.n
 
 
 def _planes_height(points, normals, up, cfg, rng) -> list[Plane]:
-    cand = _candidates(normals, up, cfg.max_normal_tilt_deg)
+    cand = _candidates(normals, up, MAX_NORMAL_TILT_DEG)
     if cand.size < cfg.min_plane_points:
         return []
     h = points[cand] @ up
@@ -264,11 +266,11 @@ def _planes_ransac(points, normals, up, cfg, rng) -> list[Plane]:
     """
     import open3d as o3d  # heavy optional import at the edge
 
-    remaining = _candidates(normals, up, cfg.max_normal_tilt_deg)
+    remaining = _candidates(normals, up, MAX_NORMAL_TILT_DEG)
     planes: list[Plane] = []
     o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
-    cos_t = math.cos(math.radians(cfg.max_plane_tilt_deg))
-    for _ in range(cfg.max_planes):
+    cos_t = math.cos(math.radians(MAX_PLANE_TILT_DEG))
+    for _ in range(MAX_PLANES):
         if remaining.size < cfg.min_plane_points:
             break
         sub = points[remaining]
@@ -359,14 +361,14 @@ def assign_points(points: np.ndarray, normals: np.ndarray, up: np.ndarray,
     basis = horizontal_basis(up)
     ab = points @ basis.T
     with np.errstate(invalid="ignore"):
-        tilt_ok = ~(np.abs(normals @ up) < math.cos(math.radians(cfg.assign_max_tilt_deg)))
+        tilt_ok = ~(np.abs(normals @ up) < math.cos(math.radians(ASSIGN_MAX_TILT_DEG)))
     heights = np.array([p.height_m for p in planes])
-    cell = cfg.footprint_cell_m
+    cell = FOOTPRINT_CELL_M
     for j, p in enumerate(planes):
-        band = max(cfg.assign_min_m, cfg.assign_sigma * p.spread_m)
+        band = max(ASSIGN_MIN_M, ASSIGN_SIGMA * p.spread_m)
         gaps = np.abs(np.delete(heights, j) - p.height_m)
         if gaps.size:
-            band = min(band, cfg.assign_max_frac * float(gaps.min()))
+            band = min(band, ASSIGN_MAX_FRAC * float(gaps.min()))
         d = np.abs(points @ p.normal + p.offset)
         sel = np.flatnonzero((d < band) & tilt_ok)
         if sel.size == 0:

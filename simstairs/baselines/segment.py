@@ -50,7 +50,7 @@ import numpy as np
 
 from simstairs.validation import unit_vector
 
-from .config import BaselineConfig, as_config
+from .config import (UP_PRIOR_DEG, BaselineConfig, as_config)
 from .order import complete_steps, order_surfaces, split_components
 from .planes import (assign_points, estimate_normals, estimate_up, extract_planes, pooled_up,
                      voxel_downsample)
@@ -215,7 +215,7 @@ def segment_baseline(points, *, up=None, cfg: BaselineConfig | None = None,
       sensor works (the origin defines "nearest" and the camera's foot point).
     up: optional (3,) gravity-up vector in the points' frame (e.g. an IMU's; samples store
       `up_cam`). None: estimated from the cloud (the dominant camera-facing normal within
-      `cfg.up_prior_deg` of -y, refined by the horizontal planes).
+      `UP_PRIOR_DEG` of -y, refined by the horizontal planes).
     cfg: BaselineConfig (None: defaults) or a mapping of its fields.
     rng: Generator for the random choices (up candidates, Open3D's RANSAC seed); None uses
       np.random.default_rng(0), so results are reproducible without touching global state.
