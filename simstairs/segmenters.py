@@ -8,6 +8,9 @@ Each returns (N,) int16 labels in the paper's convention (0 = non-step, k >= 1 =
   `model.order=height` net would give if its tread / non-step call were perfect);
 - `baseline`: the learning-free plane-segmentation method (simstairs.baselines);
 - `pointnet2`: the learned PointNet++ segmenter from a checkpoint (simstairs.nn).
+`info`: an optional dict the segmenter fills with the up it used: `up_source` "given" (the
+caller's), "estimated" (from the cloud: `simstairs.baselines.up`, baseline and pointnet2),
+"camera" (no level surface seen: the camera's -y) or "none" (not used), and `up`.
 `cam_height_m`: the camera's height (m) above the surface the robot stands on, where the
 robot knows it (leg kinematics); the segmenters that number treads by `order_by_height`
 (`oracle_height`, `pointnet2` with model.order=height) then use it for the stand height
@@ -35,8 +38,17 @@ class SegmenterError(ValueError):
     pass
 
 
+def _report(info: dict | None, source: str, up, note: str = "") -> None:
+    """Fill a caller's `info` dict (if any) with the up the segmenter used."""
+    if info is not None:
+        info["up_source"] = source
+        info["up"] = None if up is None else [float(v) for v in np.asarray(up, float)]
+        if note:
+            info["up_note"] = note
+
+
 def _oracle(points: np.ndarray, *, up=None, labels=None, rng=None,
-            cam_height_m=None) -> np.ndarray:
+            cam_height_m=None, info=None) -> np.ndarray:
     if labels is None:
         raise SegmenterError("segmenter=oracle needs ground-truth labels: use one of our samples, "
                              "a PLY with a `label` property or the paper's TXT")
@@ -84,30 +96,45 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     if name == "oracle_height":
         from simstairs.modeling.ordering import order_by_height
 
-        def _oracle_height(points, *, up=None, labels=None, rng=None, cam_height_m=None):
+        def _oracle_height(points, *, up=None, labels=None, rng=None, cam_height_m=None,
+                           info=None):
             return order_by_height(points, _oracle(points, labels=labels) > 0, up,
                                    cam_height_m=cam_height_m)
 
         return _oracle_height
     if name == "baseline":
-        from simstairs.baselines import BaselineConfig, segment_baseline
+        from simstairs.baselines import BaselineConfig, segment_baseline, segment_baseline_result
 
         bcfg = baseline if baseline is not None else BaselineConfig()
 
-        def _baseline(points, *, up=None, labels=None, rng=None, cam_height_m=None):
-            return segment_baseline(points, up=up, cfg=bcfg, rng=rng)
+        def _baseline(points, *, up=None, labels=None, rng=None, cam_height_m=None,
+                      info=None):
+            if info is None:
+                return segment_baseline(points, up=up, cfg=bcfg, rng=rng)
+            res = segment_baseline_result(points, up=up, cfg=bcfg, rng=rng)
+            _report(info, res.up_source, res.up)
+            return res.labels
 
         return _baseline
     if name == "pointnet2":
         import torch
 
+        from simstairs.baselines.up import estimate_cloud_up
         from simstairs.nn.pointnet2 import predict_labels, up_alignment
 
         model, mcfg, _ = _load(str(_resolve_checkpoint(checkpoint)), device)
 
-        def _net(points, *, up=None, labels=None, rng=None, normals=None, cam_height_m=None):
-            # without an up vector the cloud is taken as camera-frame, level-ish: no rotation
-            R = up_alignment(up) if mcfg.align_up else np.eye(3)
+        def _net(points, *, up=None, labels=None, rng=None, normals=None, cam_height_m=None,
+                 info=None):
+            # the net was trained on gravity-aligned clouds: without an up vector the
+            # camera-frame cloud is aligned by the up estimated from its level surfaces
+            if up is None and mcfg.align_up:
+                est = estimate_cloud_up(points, rng=np.random.default_rng(0))
+                _report(info, est.source, est.up, est.note)
+                R = up_alignment(est.up)
+            else:
+                _report(info, "given" if up is not None else "none", up)
+                R = up_alignment(up) if mcfg.align_up else np.eye(3)
             pts = np.asarray(points, dtype=np.float64) @ R.T
             nrm = None if normals is None else np.asarray(normals) @ R.T
             # gravity up in the net's frame (aligned: the optical frame's up)

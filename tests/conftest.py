@@ -14,7 +14,7 @@ def height_spy():
     seen = []
 
     def fake(name, *a, **k):
-        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None):
+        def seg(points, *, up=None, labels=None, rng=None, cam_height_m=None, info=None):
             seen.append(cam_height_m)
             return np.asarray(labels, np.int16)
         return seg

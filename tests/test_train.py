@@ -244,3 +244,23 @@ def test_model_presets():
     assert compose("train", ["model=lite"]).model == PointNet2Config(width="lite")
     assert compose("train", ["model=ssg"]).model == PointNet2Config(width="ssg")
     assert tread_model().order == "height" and PointNet2Config().order == "net"
+
+
+def test_predict_without_up_aligns_the_net_by_the_estimate(sources, tmp_path):
+    import json
+
+    from simstairs.apps.predict import PredictConfig, run
+
+    sim, _ = sources
+    up_cam = SimDataset(sim)[0].cloud.up_cam
+    for use_up, source in ((False, "estimated"), (True, "given")):
+        out = tmp_path / f"p{use_up}.json"
+        run(PredictConfig(input=str(sim), segmenter="pointnet2", use_sample_up=use_up,
+                          out=str(out)))
+        d = json.loads(out.read_text())["input"]
+        assert d["up_source"] == source
+        used = np.asarray(d["segmenter_up"])
+        assert np.degrees(np.arccos(np.clip(used @ up_cam, -1, 1))) < 3.0
+    out = tmp_path / "o.json"
+    run(PredictConfig(input=str(sim), segmenter="oracle", use_sample_up=False, out=str(out)))
+    assert json.loads(out.read_text())["input"]["up_source"] == "none"

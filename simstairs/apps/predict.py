@@ -97,14 +97,15 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
                   rng: np.random.Generator | None = None, checkpoint: str = "",
                   device: str = "cpu", camera_frame: bool | None = None,
                   cam_height_m: float | None = None, passes: int = 1,
-                  timing: dict[str, float] | None = None):
+                  timing: dict[str, float] | None = None, info: dict | None = None):
     """(labels, StairModel, segment seconds) for one cloud. camera_frame: the points are in
     the depth camera's optical frame (`model_stairs`; None: when up is None); cam_height_m:
     the camera's height above the robot's stand surface, None if unknown (segmenters, and
     the modeling's tread completion); passes: pointnet2's forward passes (`get_segmenter`).
     The segment seconds are the per-frame cost: loading the segmenter (a checkpoint) and the
     one-off imports / compilation of a first call come before, in `timing["setup"]` when a
-    dict is given."""
+    dict is given. info: a dict the segmenter fills with the up it used (`up_source`,
+    `up`: simstairs.segmenters)."""
     t0 = time.perf_counter()
     seg = get_segmenter(segmenter, baseline, checkpoint, device, passes=passes)
     _warm_up(segmenter, seg, baseline, modeling, points, up=up, labels=labels,
@@ -112,7 +113,7 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
     if timing is not None:
         timing["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    pred = seg(points, up=up, labels=labels, rng=rng, cam_height_m=cam_height_m)
+    pred = seg(points, up=up, labels=labels, rng=rng, cam_height_m=cam_height_m, info=info)
     t_seg = time.perf_counter() - t0
     model = model_stairs(points, pred, up=up, cfg=modeling, rng=rng, camera_frame=camera_frame,
                          cam_height_m=cam_height_m)
@@ -220,12 +221,13 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
         pts = pts[keep]
         labels = None if labels is None else labels[keep]
     timing: dict[str, float] = {}
+    seg_info: dict[str, Any] = {}
     pred, model, t_seg = predict_cloud(pts, segmenter=cfg.segmenter, up=up, labels=labels,
                                        modeling=cfg.modeling, baseline=cfg.baseline, rng=rng,
                                        checkpoint=cfg.checkpoint, device=cfg.device,
                                        camera_frame=cloud.frame == "camera",
                                        cam_height_m=cfg.cam_height_m or None,
-                                       passes=cfg.passes, timing=timing)
+                                       passes=cfg.passes, timing=timing, info=seg_info)
     out = model.to_json_dict()
     out["timing_s"] = {**out.get("timing_s", {}), "read": t_read, "setup": timing["setup"],
                        "segment": t_seg,
@@ -234,7 +236,14 @@ def run(cfg: PredictConfig) -> dict[str, Any]:
                     "num_points_file": int(cloud.num_points),
                     "num_invalid_dropped": int(cloud.num_invalid_dropped),
                     "scale": cfg.scale, "segmenter": cfg.segmenter,
-                    "up": None if up is None else [float(v) for v in up]}
+                    "up": None if up is None else [float(v) for v in up],
+                    # the up the segmenter used: given, estimated from the cloud, the
+                    # camera's -y (no level surface seen), or none (oracle labels)
+                    "up_source": seg_info.get("up_source", "given" if up is not None
+                                              else "none"),
+                    "segmenter_up": seg_info.get("up")}
+    if seg_info.get("up_note"):
+        notes.append(seg_info["up_note"])
     if notes:
         out["input"]["notes"] = notes
     if cloud.truth is not None:

@@ -41,6 +41,9 @@ class BaselineConfig:
       UP_PRIOR_DEG: up is searched among normals within this angle of the camera's up axis
         (-y of the optical frame): a robot camera pitches at most ~60 deg down and rolls a
         few degrees, so the true up lies inside a 75 deg cone about -y.
+      UP_MAX_ROLL_DEG: ... and rolled at most this far about the optical axis (the angle of
+        up's image-plane part from -y): a side wall seen by a camera pitched steeply down
+        faces it from inside the cone, but at a roll no standing robot has.
       UP_SUPPORT_DEG: a candidate up direction is supported by the point normals within
         this angle of it; the best supported candidate wins (ties: the closer to -y).
       UP_CANDIDATES: how many point normals (randomly drawn from the cone) are tried.
@@ -130,6 +133,7 @@ class BaselineConfig:
 
 # the segmenter's internal numbers (documented in BaselineConfig's docstring)
 UP_PRIOR_DEG = 75.0
+UP_MAX_ROLL_DEG = 30.0
 UP_SUPPORT_DEG = 10.0
 UP_CANDIDATES = 200
 MAX_NORMAL_TILT_DEG = 25.0

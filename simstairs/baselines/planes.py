@@ -17,7 +17,7 @@ import numpy as np
 
 from simstairs.modeling.planes import refit_plane
 
-from .config import (UP_PRIOR_DEG, UP_SUPPORT_DEG, UP_CANDIDATES, MAX_NORMAL_TILT_DEG,
+from .config import (UP_PRIOR_DEG, UP_MAX_ROLL_DEG, UP_SUPPORT_DEG, UP_CANDIDATES, MAX_NORMAL_TILT_DEG,
                      MAX_PLANES, MAX_PLANE_TILT_DEG, ASSIGN_SIGMA, ASSIGN_MIN_M,
                      ASSIGN_MAX_FRAC, ASSIGN_MAX_TILT_DEG, FOOTPRINT_CELL_M, BaselineConfig)
 
@@ -55,10 +55,14 @@ def voxel_downsample(points: np.ndarray, voxel_m: float) -> tuple[np.ndarray, np
     inverse[i]). Voxels are ordered by their integer key, so the result is deterministic.
     """
     keys = np.floor(points / voxel_m).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    keys -= keys.min(axis=0)
+    dims = keys.max(axis=0) + 1
+    # one int64 per voxel, ordered like the (x, y, z) keys: a 1-D unique, not a row sort
+    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
-    sums = np.zeros((counts.size, 3))
-    np.add.at(sums, inverse, points)
+    sums = np.stack([np.bincount(inverse, weights=points[:, j], minlength=counts.size)
+                     for j in range(3)], axis=1)
     return sums / counts[:, None], inverse
 
 
@@ -121,9 +125,10 @@ def estimate_up(normals: np.ndarray, cfg: BaselineConfig,
     Every visible upward surface (floor, treads, landings) lies below the camera, faces it
     and shares one normal, up. Risers face the camera horizontally: for a camera pitched
     down their camera-oriented normals point below the optical horizon, more than 90 deg
-    from -y; side walls' normals are horizontal, about 90 deg from -y (less the roll). So
-    inside the cone the upward surfaces dominate whenever a camera pitched down by less than
-    up_prior_deg sees them at all.
+    from -y; side walls' normals are horizontal, about 90 deg from -y, but one receding
+    from a camera pitched steeply down faces it from inside the cone, at a large roll: the
+    cone is cut to rolls within UP_MAX_ROLL_DEG. So inside it the upward surfaces dominate
+    whenever a camera pitched down by less than up_prior_deg sees them at all.
     `up_candidates` normals drawn from the cone are scored by how many normals lie within
     `up_support_deg` of them (ties: the closer to -y); the winner is refined by averaging
     its supporters twice. Returns (up (3,) unit, support count); (-y, 0) when the cone holds
@@ -132,6 +137,7 @@ def estimate_up(normals: np.ndarray, cfg: BaselineConfig,
     ok = np.isfinite(normals).all(axis=1)
     nrm = normals[ok]
     cone = nrm @ CAM_UP >= math.cos(math.radians(UP_PRIOR_DEG))
+    cone &= np.abs(nrm[:, 0]) <= math.tan(math.radians(UP_MAX_ROLL_DEG)) * -nrm[:, 1]
     nrm = nrm[cone]
     if nrm.shape[0] < 3:
         return CAM_UP.copy(), 0

@@ -52,8 +52,8 @@ from simstairs.validation import unit_vector
 
 from .config import (UP_PRIOR_DEG, BaselineConfig, as_config)
 from .order import complete_steps, order_surfaces, split_components
-from .planes import (assign_points, estimate_normals, estimate_up, extract_planes, pooled_up,
-                     voxel_downsample)
+from .planes import assign_points, estimate_normals, extract_planes, voxel_downsample
+from .up import up_and_planes
 
 __all__ = ["Surface", "BaselineResult", "segment_baseline", "segment_baseline_result"]
 
@@ -160,14 +160,8 @@ def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = Non
         u, source = up_given, "given"
         planes = extract_planes(work, normals, u, cfg, rng)
     else:
-        u0, _ = estimate_up(normals, cfg, rng)
+        u, planes, _ = up_and_planes(work, normals, cfg, rng)
         source = "estimated"
-        planes = extract_planes(work, normals, u0, cfg, rng)
-        u = u0
-        if planes:
-            # refine: the normal all horizontal planes share, then extract again with it
-            u = pooled_up(planes, u0)
-            planes = extract_planes(work, normals, u, cfg, rng)
     timing["planes"] = time.perf_counter() - t
 
     t = time.perf_counter()
