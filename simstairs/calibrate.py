@@ -213,7 +213,7 @@ def camera_for(intr, name: str, baseline_m: float, min_range_m: float, max_range
 
 def scene_config(est: dict[str, Any], camera, noise, cfg: CalibrateConfig):
     """The GenerateConfig of the simulated frames (clean or with `noise`)."""
-    from procgen.spec import StairRanges
+    from simstairs.procgen.spec import StairRanges
     from simstairs.dataset.generate import GenerateConfig
     from simstairs.sensor.config import SensorConfig
     from simstairs.sensor.viewpoint import ViewpointConfig

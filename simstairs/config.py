@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 
 from omegaconf import OmegaConf
 
-from procgen.spec import StairRanges
+from simstairs.procgen.spec import StairRanges
 
 T = TypeVar("T")
 

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from procgen.spec import StairRanges
 from simstairs.baselines import BaselineConfig, segment_baseline, segment_baseline_result
 from simstairs.dataset.generate import GenerateConfig, SampleMaker
 from simstairs.modeling import model_stairs
 from simstairs.modeling.synthetic import analytic_stair_cloud, camera_rotation
+from simstairs.procgen.spec import StairRanges
 from simstairs.sensor.config import sensor_preset
 from simstairs.sensor.viewpoint import ViewpointConfig
 

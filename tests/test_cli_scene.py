@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from procgen.spec import StairRanges, StairSpec
 from simstairs.apps import scene
 from simstairs.cli import compose, main
 from simstairs.config import ConfigError, SceneConfig, conf_dir, load_preset
+from simstairs.procgen.spec import StairRanges, StairSpec
 
 
 def test_default_preset_equals_schema_defaults():

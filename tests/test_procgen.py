@@ -1,4 +1,5 @@
-"""procgen: geometry and truth against the spec, analytically (the spec is the oracle)."""
+"""simstairs.procgen: geometry and truth against the spec, analytically (the spec is the
+oracle)."""
 
 from __future__ import annotations
 
@@ -12,11 +13,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from procgen.geometry import FLOOR, RISER, SIDE, TREAD, build_geometry
-from procgen.mesh import export_mesh, scene_mesh
-from procgen.mjcf import compile_model, labels_from_model, write_mjcf
-from procgen.spec import SpecError, StairRanges, StairSpec, regular_spec, sample_spec
-from procgen.truth import StairTruth, stair_truth
+from simstairs.procgen.geometry import FLOOR, RISER, SIDE, TREAD, build_geometry
+from simstairs.procgen.mesh import export_mesh, scene_mesh
+from simstairs.procgen.mjcf import compile_model, labels_from_model, write_mjcf
+from simstairs.procgen.spec import SpecError, StairRanges, StairSpec, regular_spec, sample_spec
+from simstairs.procgen.truth import StairTruth, stair_truth
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

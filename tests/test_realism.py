@@ -99,7 +99,7 @@ def _capture(tmp_path, noise, cam, seed=5):
     """A simulated 'real' depth PNG of a staircase, its intrinsics and up."""
     from PIL import Image
 
-    from procgen.spec import StairRanges
+    from simstairs.procgen.spec import StairRanges
     from simstairs.dataset.generate import GenerateConfig, SampleMaker
     from simstairs.sensor.viewpoint import ViewpointConfig
 

@@ -74,7 +74,7 @@ def test_failure_mode_suite_tables_per_kind(shipped):
 
 
 def test_corruptions_do_what_they_say():
-    from procgen.spec import regular_spec
+    from simstairs.procgen.spec import regular_spec
     from simstairs.eval.failures import CORRUPTIONS
     from simstairs.sensor.config import sensor_preset
     from simstairs.sensor.pipeline import render_cloud

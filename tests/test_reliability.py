@@ -214,7 +214,7 @@ def test_rejected_config_leaves_nothing_behind(tmp_path):
 
 
 def _ranges(**kw):
-    from procgen.spec import StairRanges
+    from simstairs.procgen.spec import StairRanges
 
     return StairRanges(**kw)
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from procgen.geometry import RISER, TREAD, build_geometry
-from procgen.spec import StairRanges, regular_spec, sample_spec
-from procgen.truth import stair_truth
+from simstairs.procgen.geometry import RISER, TREAD, build_geometry
+from simstairs.procgen.spec import StairRanges, regular_spec, sample_spec
+from simstairs.procgen.truth import stair_truth
 from simstairs.sensor.camera import camera_preset, intrinsics
 from simstairs.sensor.cloud import CloudError, make_cloud
 from simstairs.sensor.config import sensor_preset

@@ -1,4 +1,4 @@
-# Default ranges (schema: procgen.spec.StairRanges; these equal its dataclass defaults)
+# Default ranges (schema: simstairs.procgen.spec.StairRanges; these equal its dataclass defaults)
 num_steps: [2, 15]
 rise_m: [0.10, 0.22]
 going_m: [0.20, 0.40]

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from procgen.geometry import build_geometry
-from procgen.mesh import export_mesh
-from procgen.mjcf import compile_model, write_mjcf
-from procgen.spec import sample_spec, validate_ranges
-from procgen.truth import stair_truth
 from simstairs.config import SceneConfig
 from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
+from simstairs.procgen.geometry import build_geometry
+from simstairs.procgen.mesh import export_mesh
+from simstairs.procgen.mjcf import compile_model, write_mjcf
+from simstairs.procgen.spec import sample_spec, validate_ranges
+from simstairs.procgen.truth import stair_truth
 from simstairs.versions import package_versions
 
 
@@ -42,7 +42,7 @@ def run(cfg: SceneConfig) -> dict[str, Path]:
             "versions": package_versions()}
     paths["config"] = atomic_write_bytes(out / "config.yaml", OmegaConf.to_yaml(meta).encode())
     if cfg.render:
-        from procgen.preview import render_preview
+        from simstairs.procgen.preview import render_preview
         from simstairs.viz import save_rgb
 
         model, _ = compile_model(geom)

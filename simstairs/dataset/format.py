@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from procgen.truth import StairTruth
+from simstairs.procgen.truth import StairTruth
 from simstairs.sensor.camera import Intrinsics
 from simstairs.sensor.cloud import LabeledCloud
 

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from omegaconf import OmegaConf
 
-from procgen.geometry import build_geometry
-from procgen.spec import StairRanges, sample_spec, validate_ranges
-from procgen.truth import stair_truth
+from simstairs.procgen.geometry import build_geometry
+from simstairs.procgen.spec import StairRanges, sample_spec, validate_ranges
+from simstairs.procgen.truth import stair_truth
 from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
 from simstairs.io_utils import (atomic_write_bytes, ensure_out_dir, remove_stale_temps,
                                 temp_path)

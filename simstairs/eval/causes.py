@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from procgen.geometry import CLASS_NAMES, TREAD
+from simstairs.procgen.geometry import CLASS_NAMES, TREAD
 
 __all__ = ["frame_causes", "aggregate_causes"]
 

@@ -32,12 +32,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from procgen.geometry import RISER
-from procgen.spec import StairRanges, sample_spec
-from procgen.truth import stair_truth
 from simstairs.eval.metrics import frame_errors
 from simstairs.eval.truth import frame_truth, visible_steps
 from simstairs.modeling import ModelingConfig, model_stairs
+from simstairs.procgen.geometry import RISER
+from simstairs.procgen.spec import StairRanges, sample_spec
+from simstairs.procgen.truth import stair_truth
 from simstairs.sensor.camera import CameraConfig
 from simstairs.sensor.config import SensorConfig, sensor_preset
 from simstairs.sensor.pipeline import render_cloud

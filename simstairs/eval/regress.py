@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from procgen.spec import regular_spec
 from simstairs.eval.failures import FailureConfig
 from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.modeling import ModelingConfig, model_stairs
+from simstairs.procgen.spec import regular_spec
 from simstairs.sensor.config import sensor_preset
 from simstairs.sensor.pipeline import render_cloud
 from simstairs.sensor.viewpoint import Viewpoint, camera_pose

@@ -68,7 +68,7 @@ class AblateConfig:
 def _make_set(s: AblateSet, path: Path, workers: int, progress: bool) -> Path:
     from simstairs.dataset.generate import GenerateConfig, run
     from simstairs.sensor.config import sensor_preset
-    from procgen.spec import StairRanges
+    from simstairs.procgen.spec import StairRanges
 
     stairs = load_preset(StairRanges, conf_dir() / "stairs" / f"{s.stairs}.yaml")
     run(GenerateConfig(n=s.n, out=str(path), seed=s.seed, workers=workers, shard_size=32,

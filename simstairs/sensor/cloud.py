@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from procgen.geometry import RISER, TREAD
-from procgen.spec import MATERIALS
-from procgen.truth import StairTruth, approach_step_maps
+from simstairs.procgen.geometry import RISER, TREAD
+from simstairs.procgen.spec import MATERIALS
+from simstairs.procgen.truth import StairTruth, approach_step_maps
 from simstairs.sensor.camera import Intrinsics
 from simstairs.sensor.noise import NoiseConfig, NoisyDepth, apply_noise
 from simstairs.sensor.render import RenderOut, SceneModel, hit_labels

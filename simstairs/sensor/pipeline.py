@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from procgen.geometry import build_geometry
-from procgen.spec import StairSpec
-from procgen.truth import stair_truth
+from simstairs.procgen.geometry import build_geometry
+from simstairs.procgen.spec import StairSpec
+from simstairs.procgen.truth import stair_truth
 from simstairs.sensor.camera import intrinsics
 from simstairs.sensor.cloud import LabeledCloud, make_cloud
 from simstairs.sensor.config import SensorConfig

@@ -21,8 +21,8 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
-from procgen.geometry import StairGeometry  # noqa: E402
-from procgen.mjcf import GeomLabels, build_mjspec, geom_labels  # noqa: E402
+from simstairs.procgen.geometry import StairGeometry  # noqa: E402
+from simstairs.procgen.mjcf import GeomLabels, build_mjspec, geom_labels  # noqa: E402
 from simstairs.sensor.camera import Intrinsics  # noqa: E402
 
 # optical frame (x right, y down, z forward) -> MuJoCo camera frame (x right, y up, looks -z)
@@ -201,7 +201,7 @@ class Open3DRenderer:
     def set_scene(self, sm: SceneModel) -> None:
         import open3d as o3d
 
-        from procgen.mesh import scene_mesh
+        from simstairs.procgen.mesh import scene_mesh
 
         self.sm = sm
         mesh = scene_mesh(sm.geometry)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from procgen.truth import StairTruth
+from simstairs.procgen.truth import StairTruth
 
 
 @dataclass
