@@ -14,7 +14,10 @@ import mujoco
 
 def render_preview(model: mujoco.MjModel, geom: StairGeometry, width: int = 960,
                    height: int = 640) -> np.ndarray:
-    """(H, W, 3) uint8 view from the front-left of the stair, looking at its middle."""
+    """(H, W, 3) uint8 view from the front-left of the stair, looking at its middle.
+
+    Needs an OpenGL context: without a display, set `MUJOCO_GL=egl` (or osmesa) before
+    `mujoco` is first imported; this package does not set it."""
     pts = np.array([b.center for b in geom.boxes if b.name.split("_")[0] in
                     ("tread", "landing", "riser")])
     centre = pts.mean(0) if len(pts) else geom.T_world_stair[:3, 3]

@@ -6,6 +6,7 @@ is validated against the command's structured-config dataclass and passed to `ru
 
 from __future__ import annotations
 
+import os
 import sys
 from importlib import import_module
 
@@ -130,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(usage())
         return 0
+    # MuJoCo reads MUJOCO_GL when it is first imported (below, by the command): offscreen
+    # rendering without a display through Mesa's EGL unless the caller chose another back end
+    os.environ.setdefault("MUJOCO_GL", "egl")
     command, overrides = argv[0], argv[1:]
     show = "--cfg" in overrides
     overrides = [o for o in overrides if o != "--cfg"]

@@ -1,5 +1,5 @@
 """Packaging: procgen/ is `simstairs.procgen` (no top-level `procgen` module, a PyPI name of
-its own)."""
+its own), and importing simstairs sets no environment variable."""
 
 from __future__ import annotations
 
@@ -28,32 +28,49 @@ import simstairs
 import simstairs.procgen
 import simstairs.procgen.spec
 import simstairs.cli
+mujoco_by_cli = "mujoco" in sys.modules
 import simstairs.config
 import simstairs.sensor.render
 print(json.dumps({
+    "MUJOCO_GL": os.environ.get("MUJOCO_GL"),
     "root_on_path": root_on_path,
     "procgen_spec": importlib.util.find_spec("procgen") is not None,
     "procgen_in_modules": "procgen" in sys.modules,
+    "mujoco_by_cli": mujoco_by_cli,
     "spec_file": simstairs.procgen.spec.__file__,
 }))
 """
 
 
 def _probe(tmp_path: Path) -> dict:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYTHONPATH")}
     out = subprocess.run([sys.executable, "-c", _PROBE, str(ROOT)], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def test_no_top_level_procgen_is_installed(tmp_path):
+def test_imports_leave_mujoco_gl_unset_and_install_no_procgen(tmp_path):
     seen = _probe(tmp_path)
+    assert seen["MUJOCO_GL"] is None  # no import-time side effect on the environment
+    assert not seen["mujoco_by_cli"]  # so the CLI can still choose the GL back end
     assert not seen["procgen_in_modules"]
     assert Path(seen["spec_file"]).resolve() == ROOT / "procgen" / "spec.py"
     if seen["root_on_path"]:
         pytest.skip("the repository root is on sys.path: its procgen/ folder is importable")
     assert not seen["procgen_spec"], "a top-level `procgen` module is importable"
+
+
+def test_cli_sets_mujoco_gl_only_when_unset(monkeypatch, capsys):
+    from simstairs.cli import main
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    assert main(["view", "--cfg"]) == 0
+    assert os.environ["MUJOCO_GL"] == "egl"
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    assert main(["view", "--cfg"]) == 0
+    assert os.environ["MUJOCO_GL"] == "osmesa"  # the caller's choice stands
+    capsys.readouterr()
 
 
 def test_no_source_module_imports_top_level_procgen():

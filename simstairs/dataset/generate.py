@@ -372,7 +372,6 @@ def _run_ray(cfg: GenerateConfig, cfg_yaml: str, tasks, out: Path, bar) -> None:
         @ray.remote(num_cpus=1)
         class ShardActor:
             def __init__(self, yaml: str):
-                os.environ.setdefault("MUJOCO_GL", "egl")
                 os.environ["LP_NUM_THREADS"] = "1"
                 c = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
                                                         OmegaConf.create(yaml)))
@@ -381,7 +380,12 @@ def _run_ray(cfg: GenerateConfig, cfg_yaml: str, tasks, out: Path, bar) -> None:
             def make(self, start: int, stop: int) -> bytes:
                 return shard_bytes([self.maker.make(i) for i in range(start, stop)])
 
-        actors = [ShardActor.remote(cfg_yaml) for _ in range(min(cfg.workers, len(tasks)))]
+        # A worker imports mujoco (which reads MUJOCO_GL then) as it unpickles this class, and
+        # a cluster's workers do not inherit this process's environment: their GL back end is
+        # set here, the driver's MUJOCO_GL, egl (headless) when unset.
+        gl = {"env_vars": {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}}
+        actors = [ShardActor.options(runtime_env=gl).remote(cfg_yaml)
+                  for _ in range(min(cfg.workers, len(tasks)))]
         pending = {actors[j % len(actors)].make.remote(start, stop): (shard, stop - start)
                    for j, (shard, start, stop, _) in enumerate(tasks)}
         while pending:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+# MUJOCO_GL (egl when headless) is the caller's to set before mujoco is imported; the CLI sets it
 import mujoco  # noqa: E402
 
 from simstairs.procgen.geometry import StairGeometry  # noqa: E402
