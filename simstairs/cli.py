@@ -2,6 +2,8 @@
 
 Hydra composes `conf/<command>.yaml` (with its groups, e.g. `stairs=residential`); the result
 is validated against the command's structured-config dataclass and passed to `run(cfg)`.
+`simstairs <command> --help` (or -h) lists the command's keys with their defaults and docs
+(`simstairs.cli_help`); an unknown key is an error naming the nearest known ones.
 """
 
 from __future__ import annotations
@@ -39,6 +41,14 @@ COMMANDS = {
     "regress": ("simstairs.apps.regress", "simstairs.eval.regress:RegressConfig",
                 "known-geometry regression suite; exit 1 when outside tolerance"),
 }
+
+
+def unknown_command(command: str) -> str:
+    import difflib
+
+    near = difflib.get_close_matches(command, list(COMMANDS), n=2, cutoff=0.6)
+    hint = f"did you mean {' or '.join(repr(c) for c in near)}? " if near else ""
+    return f"unknown command {command!r}; {hint}commands: {', '.join(COMMANDS)}"
 
 
 def _schema(dotted: str):
@@ -79,11 +89,17 @@ def check_override_keys(command: str, schema, overrides: list[str]) -> None:
             continue
         bad = _schema_node(schema, key)
         if bad is not None:
+            from simstairs.cli_help import nearest_keys
+
             part, where, valid = bad
             scope = f"{schema.__name__}.{where}" if where else schema.__name__
+            near = nearest_keys(key, [f"{where}.{v}" if where else v for v in valid], schema)
+            hint = (f"did you mean {' or '.join(repr(k) for k in near)}? " if near
+                    else "no known key is close; ")
             raise ConfigError(f"{command}: unknown key {key!r} ({part!r} is not a field of "
-                              f"{scope}); valid keys{' under ' + where if where else ''}: "
-                              f"{', '.join(valid)}")
+                              f"{scope}); {hint}valid keys{' under ' + where if where else ''}: "
+                              f"{', '.join(valid)} (`simstairs {command} --help` lists them all "
+                              f"with their defaults)")
 
 
 def compose(command: str, overrides: list[str]):
@@ -98,7 +114,7 @@ def compose(command: str, overrides: list[str]):
     from omegaconf.errors import OmegaConfBaseException
 
     if command not in COMMANDS:
-        raise ConfigError(f"unknown command {command!r}; commands: {', '.join(COMMANDS)}")
+        raise ConfigError(unknown_command(command))
     schema = _schema(COMMANDS[command][1])
     check_override_keys(command, schema, overrides)
     groups = {d.name for d in conf_dir().iterdir() if d.is_dir()}
@@ -122,19 +138,68 @@ def compose(command: str, overrides: list[str]):
 def usage() -> str:
     lines = ["usage: simstairs <command> [key=value ...]   (Hydra overrides)", "", "commands:"]
     lines += [f"  {name:10s} {h}" for name, (_, _, h) in COMMANDS.items()]
-    lines += ["", "show a command's resolved config: simstairs <command> --cfg"]
+    lines += ["", "a command's keys, defaults and docs: simstairs <command> --help",
+              "show a command's resolved config: simstairs <command> --cfg"]
     return "\n".join(lines)
+
+
+def _preset_groups(command: str, overrides: list[str]) -> dict[str, tuple[str, list[str]]]:
+    """Config group -> (chosen preset, all its presets) for the groups in the defaults list of
+    conf/<command>.yaml; `group=preset` overrides choose."""
+    from omegaconf import OmegaConf
+
+    root = conf_dir()
+    defaults = OmegaConf.to_container(OmegaConf.load(root / f"{command}.yaml")).get("defaults", [])
+    chosen = {k: str(v) for d in defaults if isinstance(d, dict) for k, v in d.items()}
+    for o in overrides:
+        k, sep, v = o.partition("=")
+        if sep and k in chosen:
+            chosen[k] = v
+    return {g: (c, sorted(f.stem for f in (root / g).glob("*.yaml")))
+            for g, c in chosen.items() if (root / g).is_dir()}
+
+
+def command_help(command: str, overrides: list[str] | None = None) -> str:
+    """The text of `simstairs <command> --help` (defaults: the composed config, with any
+    `overrides` given before --help applied)."""
+    from simstairs.cli_help import command_help as text
+    from simstairs.cli_help import yaml_comments
+
+    if command not in COMMANDS:
+        raise ConfigError(unknown_command(command))
+    module, dotted, one_line = COMMANDS[command]
+    overrides = list(overrides or [])
+    cfg = compose(command, overrides)
+    groups = _preset_groups(command, overrides)
+    docs = yaml_comments(conf_dir() / f"{command}.yaml")
+    for g, (chosen, _) in groups.items():
+        docs.update({f"{g}.{k}": c for k, c in
+                     yaml_comments(conf_dir() / g / f"{chosen}.yaml").items()})
+    return text(command, module, one_line, _schema(dotted), cfg, groups, docs)
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help", "help"):
+    if not argv or argv[0] in ("-h", "--help"):
         print(usage())
         return 0
+    if argv[0] == "help":  # `simstairs help [command]`: `simstairs <command> --help`
+        if len(argv) == 1:
+            print(usage())
+            return 0
+        argv = [argv[1], "--help"]
     # MuJoCo reads MUJOCO_GL when it is first imported (below, by the command): offscreen
     # rendering without a display through Mesa's EGL unless the caller chose another back end
     os.environ.setdefault("MUJOCO_GL", "egl")
     command, overrides = argv[0], argv[1:]
+    if "-h" in overrides or "--help" in overrides:  # before Hydra, which cannot parse them
+        try:
+            print(command_help(command, [o for o in overrides
+                                         if o not in ("-h", "--help", "--cfg")]))
+        except (ConfigError, ValueError, LookupError, OSError, RuntimeError) as e:
+            print(f"simstairs {command}: error: {e}", file=sys.stderr)
+            return 2
+        return 0
     show = "--cfg" in overrides
     overrides = [o for o in overrides if o != "--cfg"]
     try:
