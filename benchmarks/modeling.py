@@ -32,7 +32,7 @@ from simstairs.modeling.synthetic import analytic_stair_cloud  # noqa: E402
 def _methods() -> list[str]:
     try:
         import open3d  # noqa: F401
-    except ImportError:
+    except (ImportError, OSError):  # absent, or a broken install (its system library missing)
         return ["numpy"]
     return ["numpy", "open3d"]
 

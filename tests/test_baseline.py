@@ -118,6 +118,7 @@ def test_clean_frames_with_estimated_up(level_frames):
     assert sum(checked) >= len(level_frames) // 2
 
 
+@pytest.mark.requires_open3d
 def test_ransac_plane_method(clean_frames):
     """Iterative Open3D segment_plane (tilted winners split back into heights) does as well
     on the first frames."""
@@ -212,12 +213,14 @@ def test_floor_and_wall_give_zeros():
 
 # ----------------------------------------------------------------------------- behaviour
 
-def test_deterministic_with_seed(clean_frames):
+@pytest.mark.parametrize("plane_method",
+                         ["height", pytest.param("ransac", marks=pytest.mark.requires_open3d)])
+def test_deterministic_with_seed(clean_frames, plane_method):
     c = clean_frames[0]
-    for cfg in (BaselineConfig(), BaselineConfig(plane_method="ransac")):
-        a = segment_baseline(c.points, cfg=cfg, rng=np.random.default_rng(7))
-        b = segment_baseline(c.points, cfg=cfg, rng=np.random.default_rng(7))
-        np.testing.assert_array_equal(a, b)
+    cfg = BaselineConfig(plane_method=plane_method)
+    a = segment_baseline(c.points, cfg=cfg, rng=np.random.default_rng(7))
+    b = segment_baseline(c.points, cfg=cfg, rng=np.random.default_rng(7))
+    np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(segment_baseline(c.points), segment_baseline(c.points))
 
 
@@ -298,6 +301,7 @@ def test_bad_cfg_and_rng():
         segment_baseline(pts, rng=42)
 
 
+@pytest.mark.requires_open3d  # the "ransac" method is Open3D's segment_plane
 def test_mapping_cfg_accepted():
     pts, up = _floor_cloud(n=3000)
     assert not segment_baseline(pts, up=up, cfg={"plane_method": "ransac"}).any()

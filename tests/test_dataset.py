@@ -78,11 +78,9 @@ def test_dataset_contents_manifest_and_config(reference):
         ds[6]
 
 
-def test_ply_and_paper_txt_round_trip(reference, tmp_path):
+def test_ply_and_paper_txt_round_trip(reference, tmp_path, o3d):
     c = SimDataset(reference)[0].cloud
     ply = write_ply(tmp_path / "c.ply", c)
-    import open3d as o3d
-
     pcd = o3d.io.read_point_cloud(str(ply))
     np.testing.assert_allclose(np.asarray(pcd.points), c.points, atol=1e-6)
     np.testing.assert_allclose(np.asarray(pcd.normals), c.normals, atol=1e-6)

@@ -76,8 +76,8 @@ def test_noise_3mm(seed):
         assert t.normal @ c.up > 0.9999
 
 
+@pytest.mark.requires_open3d
 def test_outliers_20pct_both_plane_methods():
-    pytest.importorskip("open3d")
     rng = np.random.default_rng(5)
     c = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35, rng=rng)
     pts, labs = _with_outliers(c, 0.2, rng)
@@ -91,8 +91,8 @@ def test_outliers_20pct_both_plane_methods():
             assert t.normal @ c.up > 0.9999
 
 
+@pytest.mark.requires_open3d
 def test_open3d_matches_numpy_on_clean_cloud():
-    pytest.importorskip("open3d")
     c = analytic_stair_cloud(yaw_deg=15)
     a = model_stairs(c.points, c.labels, cfg=ModelingConfig(plane_method="numpy"))
     b = model_stairs(c.points, c.labels, cfg=ModelingConfig(plane_method="open3d"))
@@ -446,11 +446,10 @@ def test_group_by_label_and_split_units():
     assert len(spread) == 1  # uniform outliers are not a tread
 
 
-@pytest.mark.parametrize("method", ["numpy", "open3d"])
+@pytest.mark.parametrize("method", ["numpy",
+                                    pytest.param("open3d", marks=pytest.mark.requires_open3d)])
 @pytest.mark.parametrize("n", [500, 3000])
 def test_fit_plane_robust(method, n):
-    if method == "open3d":
-        pytest.importorskip("open3d")
     rng = np.random.default_rng(n)
     q = _random_rotation(rng)
     pts = np.c_[rng.uniform(-0.5, 0.5, n), rng.uniform(-0.15, 0.15, n), rng.normal(0, 0.003, n)]

@@ -16,8 +16,6 @@ from simstairs.dataset.readers import (InputCloud, ReadError, attitude_to_up, re
 from simstairs.dataset.pcd import lzf_compress, lzf_decompress, read_pcd, write_pcd
 from simstairs.sensor.camera import Intrinsics
 
-o3d = pytest.importorskip("open3d")
-
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
 KINECT = REAL / "shiaoming-stair-perception"
 ANYMAL = REAL / "ori-drs-plane_seg"
@@ -127,7 +125,7 @@ def _ply(path, fmt, pts, colors, inten, faces=True):
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
-def test_ply_formats_with_faces(tmp_path, fmt):
+def test_ply_formats_with_faces(tmp_path, fmt, o3d):
     pts, fields, colors, _ = _cloud_arrays()
     f = _ply(tmp_path / "m.ply", fmt, pts, colors, fields["intensity"])
     c = read_cloud(f)
@@ -188,7 +186,7 @@ def test_plain_txt_columns_and_errors(tmp_path):
 
 @pytest.mark.parametrize("data", ["ascii", "binary", "binary_compressed"])
 @pytest.mark.parametrize("organized", [False, True])
-def test_pcd_round_trip_and_open3d(tmp_path, data, organized):
+def test_pcd_round_trip_and_open3d(tmp_path, data, organized, o3d):
     pts, fields, colors, normals = _cloud_arrays()
     f = write_pcd(tmp_path / "a.pcd", pts, fields, data=data, colors=colors, normals=normals,
                   organized_shape=(6, 10) if organized else None)
@@ -214,7 +212,7 @@ def test_pcd_round_trip_and_open3d(tmp_path, data, organized):
 
 
 @pytest.mark.parametrize("ascii_, compressed", [(True, False), (False, False), (False, True)])
-def test_pcd_written_by_open3d(tmp_path, ascii_, compressed):
+def test_pcd_written_by_open3d(tmp_path, ascii_, compressed, o3d):
     pts, _, colors, normals = _cloud_arrays(seed=3)
     pts = pts[VALID]
     o = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
@@ -275,7 +273,7 @@ def test_lzf_round_trip_property(chunks):
 # The real captures
 
 
-def test_real_anymal_binary_compressed():
+def test_real_anymal_binary_compressed(o3d):
     f = _need(ANYMAL / "06.pcd")
     c = read_cloud(f)
     assert c.num_points == 107772 and c.num_invalid_dropped == 0 and c.organized_shape is None
@@ -292,7 +290,7 @@ def test_real_anymal_binary_compressed():
     assert 1.0 < np.ptp(c.points[:, 2]) < 2.0 and np.ptp(c.points[:, 0]) > 3.0
 
 
-def test_real_kinect_binary_organized():
+def test_real_kinect_binary_organized(o3d):
     f = _need(KINECT / "0001_cloud.pcd")
     c = read_cloud(f)
     assert c.organized_shape == (424, 512)

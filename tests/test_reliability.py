@@ -520,7 +520,6 @@ def test_depth_image_from_the_cli(tmp_path):
 
 def test_one_off_costs_are_setup_not_segment(tiny_reference, tmp_path, monkeypatch):
     import json
-    import sys
     import time
 
     import simstairs.apps.predict as pr
@@ -529,7 +528,13 @@ def test_one_off_costs_are_setup_not_segment(tiny_reference, tmp_path, monkeypat
     pr.run(pr.PredictConfig(input=str(tiny_reference), segmenter="oracle", out=str(tmp_path / "m.json")))
     t = json.loads((tmp_path / "m.json").read_text())["timing_s"]
     assert t["setup"] >= 0.3 and t["segment"] < 0.1 and "read" in t
-    monkeypatch.undo()
+
+
+@pytest.mark.requires_open3d
+def test_warm_up_imports_open3d_for_the_baseline_normals():
+    import sys
+
+    import simstairs.apps.predict as pr
     from simstairs.baselines import BaselineConfig
 
     pr._warm_up("baseline", None, BaselineConfig(), None)

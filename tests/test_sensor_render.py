@@ -159,6 +159,7 @@ def test_viewpoints_respect_ranges_and_are_seeded():
         sample_viewpoint(truth, ViewpointConfig(height_m=[2.0, 1.0]), np.random.default_rng(0))
 
 
+@pytest.mark.requires_open3d
 def test_open3d_peer_backend_agrees(stair, gl):
     from simstairs.sensor.render import Open3DRenderer
 

@@ -83,8 +83,8 @@ def _warm_up(segmenter: str, seg, baseline: BaselineConfig | None, modeling, poi
     for m in mods:
         try:
             importlib.import_module(m)
-        except ImportError:
-            pass
+        except (ImportError, OSError):  # absent or broken (a missing system library): the
+            pass  # real call falls back or reports it
     if segmenter == "pointnet2" and points is not None:
         try:
             seg(points, rng=np.random.default_rng(0), **call)

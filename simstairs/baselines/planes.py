@@ -104,7 +104,7 @@ def estimate_normals(points: np.ndarray, cfg: BaselineConfig) -> np.ndarray:
         try:
             import open3d  # noqa: F401
             backend = "open3d"
-        except ImportError:
+        except (ImportError, OSError):  # absent, or a broken install (its system library missing)
             backend = "scipy"
     if points.shape[0] < 3:
         return np.full(points.shape, np.nan)
