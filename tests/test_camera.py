@@ -26,9 +26,10 @@ def test_presets_have_square_pixels_and_consistent_focal_length(name):
     intr = intrinsics(cfg)
     assert (intr.width, intr.height) == (cfg.width, cfg.height)
     assert intr.fy == pytest.approx(intr.fx, rel=1e-3)
-    # All modes come from one 1280-wide imager with f = 674.4 px, scaled per mode.
-    scale = {"d455": 848 / 1280, "d455_640": 0.6, "d455_1280": 1.0}[name]
-    assert intr.fx == pytest.approx(674.42 * scale, rel=1e-3)
+    # The D455 modes come from one 1280-wide imager with f = 674.4 px, scaled per mode.
+    scale = {"d455": 848 / 1280, "d455_640": 0.6, "d455_1280": 1.0}.get(name)
+    if scale is not None:
+        assert intr.fx == pytest.approx(674.42 * scale, rel=1e-3)
 
 
 def test_preset_sizes_and_unknown_name():
@@ -39,8 +40,11 @@ def test_preset_sizes_and_unknown_name():
     a = camera_preset("d455")
     a.width = 10  # a fresh copy each call: mutating it must not leak into the preset
     assert camera_preset("d455").width == 848
-    with pytest.raises(ValueError, match="d435.*d455"):
-        camera_preset("d435")
+    assert [(camera_preset(n).width, camera_preset(n).height) for n in
+            ("d435", "kinect_v1", "kinect_v2", "l515")] == [(848, 480), (640, 480), (512, 424),
+                                                            (1024, 768)]
+    with pytest.raises(ValueError, match="d999.*d455"):
+        camera_preset("d999")
 
 
 def test_K_matrix():

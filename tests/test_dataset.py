@@ -169,3 +169,23 @@ def test_views_only_count_treads_inside_the_sensor_range():
     far = ahead_tread_pixels(out, sm, vp, (np.nextafter(noise.max_range_m, 99), np.inf))
     assert near + inside + far == total
     maker.close()
+
+
+def test_mixed_sensor_draws_a_camera_per_frame(tmp_path):
+    out = tmp_path / "mixed"
+    run(_cfg(out, n=6, shard_size=6, seed=3, sensor=sensor_preset("mixed")))
+    ds = SimDataset(out)
+    seen = set()
+    for s in ds:
+        c = s.cloud
+        preset = s.meta["sensor_preset"]
+        cam = sensor_preset(preset).camera
+        seen.add(preset)
+        assert s.meta["sensor"] == cam.name and c.intr.width == cam.width
+        assert c.depth_mm.shape == (cam.height, cam.width)  # one member per image size
+        # the mounting jitter is in the stored pose: its up agrees with the stored pitch
+        pitch = np.degrees(np.arcsin(np.clip(-c.up_cam[2], -1, 1)))
+        assert abs(pitch - s.meta["viewpoint"]["pitch_deg"]) < 0.5
+    assert len(seen) >= 2
+    run(_cfg(tmp_path / "again", n=6, shard_size=6, seed=3, sensor=sensor_preset("mixed")))
+    assert _digest(out) == _digest(tmp_path / "again")

@@ -10,7 +10,8 @@ from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError
 
 from simstairs.sensor.camera import Intrinsics, camera_preset, intrinsics
-from simstairs.sensor.config import SENSOR_PRESETS, SensorConfig, sensor_config, sensor_preset
+from simstairs.sensor.config import (SENSOR_PRESETS, SensorConfig, SensorMix, draw_sensor,
+                                     sensor_config, sensor_preset)
 from simstairs.sensor.noise import (MASK_NAMES, NOISE_PRESETS, NoiseConfig, apply_noise,
                                     noise_preset)
 
@@ -364,8 +365,8 @@ def test_presets():
     p = noise_preset("d455")
     p.material_dropout["metal"] = 1.0  # fresh copies: no aliasing between calls
     assert noise_preset("d455").material_dropout["metal"] == 0.3
-    with pytest.raises(ValueError, match="d435.*clean"):
-        noise_preset("d435")
+    with pytest.raises(ValueError, match="d999.*clean"):
+        noise_preset("d999")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -379,7 +380,8 @@ def test_presets():
     ("max_range_m", 0.0), ("max_disparity_px", 0.0), ("flying_pixels_prob", 1.5),
     ("flying_pixel_jump_m", 0.0), ("dropout_fraction", 1.5), ("dropout_fraction", -0.1),
     ("dropout_blob_scale_px", -3.0), ("material_blob_scale_px", 0.0), ("enabled", "yes"),
-    ("left_band", 1),
+    ("left_band", 1), ("model", "lidar"), ("tof_sigma_m", -0.001), ("tof_sigma_frac", -1.0),
+    ("multipath_m", float("nan")), ("multipath_materials", "metal"),
 ])
 def test_bad_config_values_raise_naming_the_field(field, value):
     with pytest.raises(ValueError, match=rf"NoiseConfig\.{field}.*got"):
@@ -444,9 +446,12 @@ def test_yaml_presets_mirror_python_presets(name):
     path = CONF_DIR / f"{name}.yaml"
     raw = OmegaConf.load(path)
     # Complete: every schema field spelled out, so the YAML alone documents the preset.
-    assert set(raw.keys()) == {"camera", "noise"}
+    assert set(raw.keys()) == ({"camera", "noise", "mix"} if name == "mixed"
+                               else {"camera", "noise"})
     assert set(raw.camera.keys()) == {f.name for f in dataclasses.fields(SensorConfig().camera)}
     assert set(raw.noise.keys()) == {f.name for f in dataclasses.fields(NoiseConfig)}
+    if name == "mixed":
+        assert set(raw.mix.keys()) == {f.name for f in dataclasses.fields(SensorMix)}
     merged = OmegaConf.merge(OmegaConf.structured(SensorConfig), raw)
     loaded = OmegaConf.to_object(merged)
     assert isinstance(loaded, SensorConfig) and isinstance(loaded.noise, NoiseConfig)
@@ -473,3 +478,97 @@ def test_yaml_bad_value_raises_value_error_naming_the_field():
         sensor_config({"noise": {"dropout_fraction": 1.5}})
     with pytest.raises(ValueError, match="baseline_m"):
         sensor_config({"camera": {"baseline_m": -1.0}})
+
+
+# ---------------------------------------------------------------------------------------------
+# Other cameras: each preset's noise law, on a wall inside its range
+
+
+def _law_cfg(noise: NoiseConfig) -> NoiseConfig:
+    """The preset's per-pixel noise and quantisation alone (no undulation, holes, flying)."""
+    return dataclasses.replace(noise, undulation_px=0.0, flying_pixels_prob=0.0,
+                               dropout_fraction=0.0, material_dropout={}, stereo_shadow=False,
+                               left_band=False, multipath_m=0.0)
+
+
+@pytest.mark.parametrize("name", ["d455", "d435", "kinect_v1", "kinect_v2_tof", "l515"])
+def test_each_camera_preset_follows_its_noise_law(name):
+    sensor = sensor_preset(name)
+    intr = intrinsics(sensor.camera)
+    cfg = _law_cfg(sensor.noise)
+    fB = intr.fx * sensor.camera.baseline_m
+    lo_z, hi_z = max(sensor.noise.min_range_m, 0.5), min(sensor.noise.max_range_m, 4.0)
+    for z in (lo_z + 0.2, 0.5 * (lo_z + hi_z), hi_z - 0.3):
+        nd = apply_noise(np.full(intr.shape, z, np.float32), intr, sensor.camera.baseline_m,
+                         cfg, np.random.default_rng(3))
+        zv = nd.depth_m[nd.valid].astype(np.float64)
+        assert zv.size > 0.95 * intr.width * intr.height
+        q = cfg.depth_unit_m ** 2 / 12
+        if cfg.model == "stereo":
+            sig = math.sqrt(nd.sigma_d_px ** 2 + cfg.subpixel_px ** 2 / 12)
+            expected = math.sqrt((z * z * sig / fB) ** 2 + q)
+        else:
+            expected = math.sqrt((cfg.tof_sigma_m + cfg.tof_sigma_frac * z) ** 2 + q)
+        # coarse disparity steps (kinect_v1's 1/8 px) make the error a few levels wide: the
+        # uniform-quantisation variance holds to ~10 % there
+        assert zv.std() == pytest.approx(expected, rel=0.12), (name, z)
+        assert abs(zv.mean() - z) < 3 * expected + 0.002, (name, z)
+
+
+def test_kinect_v1_matches_the_published_axial_noise():
+    # Nguyen et al. 2012: sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m
+    sensor = sensor_preset("kinect_v1")
+    intr = intrinsics(sensor.camera)
+    mid = float(np.mean(sensor.noise.sigma_d_px_range))
+    cfg = dataclasses.replace(_law_cfg(sensor.noise), sigma_d_px_range=(mid, mid))
+    for z in (1.5, 2.5, 3.5):
+        d = apply_noise(np.full(intr.shape, z, np.float32), intr, 0.075, cfg,
+                        np.random.default_rng(0)).depth_m
+        got = d[d > 0].std()
+        assert got == pytest.approx(0.0012 + 0.0019 * (z - 0.4) ** 2, rel=0.15), z
+
+
+def test_tof_has_no_stereo_artefacts_and_multipath_only_on_its_materials():
+    sensor = sensor_preset("kinect_v2_tof")
+    intr = intrinsics(sensor.camera)
+    depth = np.full(intr.shape, 3.0, np.float32)
+    depth[100:300, 150:350] = 1.0
+    ids = np.zeros(intr.shape, np.int64)  # concrete
+    ids[:, 256:] = 2                      # metal (a multipath material)
+    cfg = dataclasses.replace(_law_cfg(sensor.noise), tof_sigma_m=0.0, tof_sigma_frac=0.0,
+                              depth_unit_m=0.0)
+    nd = apply_noise(depth, intr, sensor.camera.baseline_m,
+                     dataclasses.replace(cfg, multipath_m=0.03), np.random.default_rng(0),
+                     material_ids=ids, material_names=NAMES)
+    assert not nd.masks["shadow"].any() and not nd.masks["left_band"].any()
+    err = nd.depth_m - depth
+    plain, shiny = err[:, :256][nd.valid[:, :256]], err[:, 256:][nd.valid[:, 256:]]
+    assert np.abs(plain).max() < 1e-5
+    assert shiny.min() >= -1e-5 and 0.005 < shiny.mean() < 0.025 and shiny.max() <= 0.0301
+    with pytest.raises(ValueError, match="stereo_shadow"):
+        dataclasses.replace(cfg, stereo_shadow=True)
+
+
+def test_mixed_draws_presets_by_weight_and_jitters_within_bounds():
+    mixed = sensor_preset("mixed")
+    rng = np.random.default_rng(0)
+    drawn = [draw_sensor(mixed, rng) for _ in range(400)]
+    names = [d.preset for d in drawn]
+    share = {n: names.count(n) / len(names) for n in mixed.mix.presets}
+    for n, w in mixed.mix.presets.items():
+        assert share[n] == pytest.approx(w / sum(mixed.mix.presets.values()), abs=0.07), n
+    for d in drawn:
+        base = sensor_preset(d.preset)
+        f0, f1 = intrinsics(base.camera).fx, intrinsics(d.sensor.camera).fx
+        assert abs(f1 / f0 - 1) <= mixed.mix.focal_jitter_frac + 1e-9
+        assert abs(math.degrees(d.pitch_offset_rad)) <= mixed.mix.pitch_jitter_deg
+        assert abs(math.degrees(d.roll_offset_rad)) <= mixed.mix.roll_jitter_deg
+        assert not d.sensor.mix.presets and d.sensor.noise.model == base.noise.model
+    # no mixture: the config itself, and rng untouched
+    r = np.random.default_rng(1)
+    d = draw_sensor(sensor_preset("d455"), r)
+    assert d.sensor == sensor_preset("d455") and r.random() == np.random.default_rng(1).random()
+    with pytest.raises(ValueError, match="presets: unknown sensor preset 'kinect_v9'"):
+        SensorMix(presets={"kinect_v9": 1.0})
+    with pytest.raises(ValueError, match="pitch_jitter_deg"):
+        SensorMix(pitch_jitter_deg=-1.0)

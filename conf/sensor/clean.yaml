@@ -29,3 +29,8 @@ noise:
   material_dropout: {concrete: 0.0, wood: 0.0, carpet: 0.0, tile: 0.0, painted: 0.0,
                      metal: 0.0, stone: 0.0, plaster: 0.0}
   material_blob_scale_px: 6.0
+  model: stereo
+  tof_sigma_m: 0.0
+  tof_sigma_frac: 0.0
+  multipath_m: 0.0
+  multipath_materials: []

@@ -81,7 +81,10 @@ def shard_bytes(samples: list[Sample], path: str | os.PathLike = "shard") -> byt
         "meta": np.array([_cloud_meta(c, s.meta) for c, s in zip(cs, samples)]),
     }
     if all(c.depth_mm is not None for c in cs):
-        arrays["depth_mm"] = np.stack([c.depth_mm for c in cs])
+        if len({c.depth_mm.shape for c in cs}) == 1:
+            arrays["depth_mm"] = np.stack([c.depth_mm for c in cs])
+        else:  # cameras of several image sizes (sensor=mixed): one member per sample
+            arrays.update({f"depth_mm.{i}": c.depth_mm for i, c in enumerate(cs)})
     return _zip_arrays(arrays)
 
 
@@ -132,7 +135,8 @@ def read_shard(path: str | os.PathLike) -> list[Sample]:
             up_cam=a["up_cam"][i], intr=Intrinsics(int(w), int(h), fx, fy, cx, cy),
             truth=StairTruth.from_dict(d["truth"]), visible_center=vc,
             visible_count=np.asarray(d["visible_count"], np.int64), approach=d["approach"],
-            stand_k=int(d["stand_k"]), depth_mm=a["depth_mm"][i] if "depth_mm" in a else None)
+            stand_k=int(d["stand_k"]),
+            depth_mm=a["depth_mm"][i] if "depth_mm" in a else a.get(f"depth_mm.{i}"))
         out.append(Sample(cloud, d["meta"]))
     return out
 

@@ -29,9 +29,9 @@ from simstairs.io_utils import (atomic_write_bytes, ensure_out_dir, remove_stale
                                 temp_path)
 from simstairs.sensor.camera import Intrinsics, intrinsics
 from simstairs.sensor.cloud import CloudError, ahead_tread_pixels, make_cloud
-from simstairs.sensor.config import SensorConfig
+from simstairs.sensor.config import DrawnSensor, SensorConfig, draw_sensor, sensor_preset
 from simstairs.sensor.render import BACKENDS, MultiRayRenderer, make_renderer, scene_model
-from simstairs.sensor.viewpoint import APPROACHES, ViewpointConfig, sample_viewpoint
+from simstairs.sensor.viewpoint import APPROACHES, ViewpointConfig, mounted, sample_viewpoint
 from simstairs.versions import package_versions
 
 
@@ -116,10 +116,15 @@ def validate(cfg: GenerateConfig) -> None:
     validate_ranges(cfg.stairs)
     cfg.sensor.camera.validate()
     cfg.sensor.noise.validate()
-    intr = intrinsics(cfg.sensor.camera)
-    if cfg.n_points > intr.width * intr.height:
-        raise ValueError(f"GenerateConfig.n_points={cfg.n_points} is more than the "
-                         f"{intr.width}x{intr.height} camera's {intr.width * intr.height} pixels")
+    cfg.sensor.mix.validate()
+    cams = ([sensor_preset(n).camera for n in cfg.sensor.mix.presets] if cfg.sensor.mix.presets
+            else [cfg.sensor.camera])
+    for cam in cams:
+        intr = intrinsics(cam)
+        if cfg.n_points > intr.width * intr.height:
+            raise ValueError(f"GenerateConfig.n_points={cfg.n_points} is more than the "
+                             f"{intr.width}x{intr.height} camera {cam.name!r}'s "
+                             f"{intr.width * intr.height} pixels")
     _validate_viewpoint(cfg.viewpoint)
 
 
@@ -131,19 +136,24 @@ class SampleMaker:
         self.cfg = cfg
         self.intr = intrinsics(cfg.sensor.camera)
         self._renderer = None
-        self._scene_key: int | None = None
+        self._scene_key: tuple | None = None
 
-    def _scene(self, scene_index: int, attempt: int = 0):
-        if self._scene_key != (scene_index, attempt):
+    def _scene(self, scene_index: int, attempt: int = 0, intr: Intrinsics | None = None):
+        intr = self.intr if intr is None else intr
+        if self._scene_key != (scene_index, attempt, intr):
             key = [self.cfg.seed, 0, scene_index] + ([attempt] if attempt else [])
             rng = np.random.default_rng(key)
             spec = sample_spec(self.cfg.stairs, rng)
             geom = build_geometry(spec)
-            sm = scene_model(geom, self.intr)
+            sm = scene_model(geom, intr)
+            if self._renderer is not None:
+                try:
+                    self._renderer.set_scene(sm)
+                except ValueError:  # a larger image than its buffer (sensor=mixed)
+                    self._renderer.close()
+                    self._renderer = None
             if self._renderer is None:
                 self._renderer = make_renderer(self.cfg.backend, sm)
-            else:
-                self._renderer.set_scene(sm)
             # GL-free coarse probe (every 8th pixel) to reject views that see no tread cheaply
             s = _PROBE_STRIDE
             i = sm.intr
@@ -151,16 +161,17 @@ class SampleMaker:
                                 (i.cx + 0.5) / s - 0.5, (i.cy + 0.5) / s - 0.5)
             self._probe = MultiRayRenderer(replace(sm, intr=coarse))
             self._cur = (spec, sm, stair_truth(spec))
-            self._scene_key = (scene_index, attempt)
+            self._scene_key = (scene_index, attempt, intr)
         return self._cur
 
-    def _view(self, sm, truth, rng):
+    def _view(self, sm, truth, rng, drawn: DrawnSensor):
         """A viewpoint that sees enough treads ahead and its render, or None."""
         need = self.cfg.viewpoint.min_tread_pixels
-        noise = self.cfg.sensor.noise
+        noise = drawn.sensor.noise
         span = (noise.min_range_m, noise.max_range_m)  # treads outside it give no points
         for tries in range(1, self.cfg.viewpoint.max_tries + 1):
-            vp = sample_viewpoint(truth, self.cfg.viewpoint, rng)
+            vp = mounted(sample_viewpoint(truth, self.cfg.viewpoint, rng),
+                         drawn.pitch_offset_rad, drawn.roll_offset_rad)
             probe = self._probe.render(vp.T_world_cam)
             if ahead_tread_pixels(probe, sm, vp, span) * _PROBE_STRIDE**2 < 0.5 * need:
                 continue
@@ -172,16 +183,19 @@ class SampleMaker:
     def make(self, index: int) -> Sample:
         cfg = self.cfg
         rng = np.random.default_rng([cfg.seed, 1, index])
+        # its own stream: a mixture's draws leave the views and noise of the rest unchanged
+        drawn = draw_sensor(cfg.sensor, np.random.default_rng([cfg.seed, 3, index]))
+        intr = intrinsics(drawn.sensor.camera)
         # a staircase no view can see enough of (e.g. one narrow tread) is redrawn, seeded
         for attempt in range(cfg.max_scene_tries):
-            spec, sm, truth = self._scene(index // cfg.views_per_scene, attempt)
-            found = self._view(sm, truth, rng)
+            spec, sm, truth = self._scene(index // cfg.views_per_scene, attempt, intr)
+            found = self._view(sm, truth, rng, drawn)
             if found is None:
                 continue
             vp, out, tries = found
             try:
-                cloud = make_cloud(out, sm, truth, vp, cfg.sensor.noise,
-                                   cfg.sensor.camera.baseline_m, cfg.n_points, rng,
+                cloud = make_cloud(out, sm, truth, vp, drawn.sensor.noise,
+                                   drawn.sensor.camera.baseline_m, cfg.n_points, rng,
                                    keep_depth=cfg.keep_depth)
                 break
             except CloudError:  # the noise left fewer valid pixels than n_points
@@ -195,7 +209,9 @@ class SampleMaker:
         meta = {"index": index, "seed": cfg.seed, "scene_index": index // cfg.views_per_scene,
                 "spec": spec.to_dict(), "viewpoint": vp.to_dict(), "view_tries": tries,
                 "scene_attempt": attempt,
-                "backend": cfg.backend, "sensor": cfg.sensor.camera.name}
+                "backend": cfg.backend, "sensor": drawn.sensor.camera.name}
+        if cfg.sensor.mix.presets:
+            meta["sensor_preset"] = drawn.preset
         return Sample(cloud, meta)
 
     def close(self) -> None:

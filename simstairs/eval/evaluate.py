@@ -67,7 +67,7 @@ class EvalConfig:
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
 
 
-GROUP_KEYS = ("approach", "kind", "open_risers")
+GROUP_KEYS = ("approach", "kind", "open_risers", "sensor")
 SETTINGS = ("imu", "cloud_only")
 COLUMNS = [("DE_m", "DE (m)", 4), ("HE_m", "HE (m)", 4), ("FP_pct", "FP (%)", 1),
            ("FN_pct", "FN (%)", 1), ("CPE_visible_m", "CPE vis (m)", 3),
@@ -146,13 +146,19 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                                       cfg.min_visible_points)
                 frames.append({"dataset": name, "index": i, "seed": seed, "setting": setting,
                                "approach": c.approach, "kind": spec.get("kind"),
+                               "sensor": s.meta.get("sensor_preset", s.meta.get("sensor")),
                                "open_risers": spec.get("open_risers"), "TC_s": tc,
                                "reason": model.reason, "frame": fe, "causes": causes})
     groups: dict[str, list[dict]] = {}
+    # a dataset of several cameras (sensor=mixed) is also shown per camera
+    keys = list(cfg.group_by)
+    if "sensor" not in keys and len({(f["dataset"], f["sensor"]) for f in frames}) > len(
+            {f["dataset"] for f in frames}):
+        keys.append("sensor")
     for f in frames:
         pre = f"{f['setting']} | "
         groups.setdefault(f"{pre}{f['dataset']}", []).append(f)
-        for key in cfg.group_by:
+        for key in keys:
             groups.setdefault(f"{pre}{f['dataset']} / {key}={f[key]}", []).append(f)
         if len(seeds) > 1:
             groups.setdefault(f"{pre}{f['dataset']} / seed={f['seed']}", []).append(f)

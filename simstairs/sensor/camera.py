@@ -190,11 +190,35 @@ _CAMERA_PRESETS: dict[str, CameraConfig] = {
     "d455_1280": CameraConfig(name="d455_1280", width=1280, height=720,
                               hfov_deg=87.0, vfov_deg=56.19, min_range_m=0.6),
 }
+# Other cameras, from their published specifications; each VFOV is the one that gives
+# square pixels at the published HFOV (as for the D455), within the published VFOV's
+# tolerance:
+# - D435: the D4xx depth imager (848x480, 87 x 58 deg -> 56.48), 50 mm baseline; minimum Z
+#   f*B/126 px = 0.18 m, 0.2 m quoted.
+# - Kinect v1: structured light, 640x480 depth, 57 x 43 deg -> 44.31 (fx = 589 px, as
+#   calibrated units give 580-590), 75 mm projector-camera baseline, 0.8-4.0 m.
+# - Kinect v2: time of flight, 512x424, 70.6 x 60 deg -> 60.77 (fx = 362 px, as its
+#   factory intrinsics), 0.5-4.5 m (baseline: a nominal 0.1 m that only scales the
+#   disparity-domain parts the noise model shares, the undulation and flying pixels).
+# - L515: a LiDAR (MEMS-scanned ToF) camera, 1024x768, 70 x 55 deg -> 55.41, 0.25-9 m
+#   (nominal baseline as for the Kinect v2).
+_CAMERA_PRESETS.update({
+    "d435": CameraConfig(name="d435", baseline_m=0.050, min_range_m=0.2),
+    "kinect_v1": CameraConfig(name="kinect_v1", width=640, height=480, hfov_deg=57.0,
+                              vfov_deg=44.31, baseline_m=0.075, min_range_m=0.8,
+                              max_range_m=4.0),
+    "kinect_v2": CameraConfig(name="kinect_v2", width=512, height=424, hfov_deg=70.6,
+                              vfov_deg=60.77, baseline_m=0.1, min_range_m=0.5,
+                              max_range_m=4.5),
+    "l515": CameraConfig(name="l515", width=1024, height=768, hfov_deg=70.0, vfov_deg=55.41,
+                         baseline_m=0.1, min_range_m=0.25, max_range_m=9.0),
+})
 CAMERA_PRESETS: tuple[str, ...] = tuple(_CAMERA_PRESETS)
 
 
 def camera_preset(name: str) -> CameraConfig:
-    """A fresh CameraConfig for a named preset: "d455" (848x480), "d455_640", "d455_1280"."""
+    """A fresh CameraConfig for a named preset: "d455" (848x480), "d455_640", "d455_1280",
+    "d435", "kinect_v1", "kinect_v2", "l515"."""
     if name not in _CAMERA_PRESETS:
         raise ValueError(f"unknown camera preset name={name!r}; known: {', '.join(CAMERA_PRESETS)}")
     return replace(_CAMERA_PRESETS[name])

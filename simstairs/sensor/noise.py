@@ -26,6 +26,14 @@ D4xx camera would output, in the disparity domain, for one frame:
    pixel drops with probability exactly `dropout_fraction`; per-material dropout likewise
    with a second field and a per-pixel threshold from `material_dropout`.
 
+Time-of-flight cameras (`model="tof"`: Kinect v2, L515-like) have no stereo geometry: no
+occlusion shadow or left band, no disparity quantisation. Steps 2 and 5 are the same; step 3
+becomes a depth-domain error z' = z + e + m with e ~ N(0, tof_sigma_m + tof_sigma_frac * z)
+i.i.d. per pixel (range-proportional, as a phase error is) plus the undulation field (in
+disparity px, turned into depth through the nominal f*B, as for stereo), and m >= 0 a
+multipath excess range: on the materials in `multipath_materials` (dark or shiny surfaces,
+where a second optical path adds light), `multipath_m` times a smooth field in [0, 1].
+
 Randomness: only the `rng` argument. Each call draws exactly one fixed-size block from it
 (seeds for independent per-component streams), whatever the config, so the caller's later
 draws do not depend on the noise settings, and toggling one artefact leaves the others'
@@ -48,6 +56,7 @@ from .camera import Intrinsics
 
 __all__ = [
     "MASK_NAMES",
+    "NOISE_MODELS",
     "NOISE_PRESETS",
     "NoiseConfig",
     "NoisyDepth",
@@ -55,11 +64,14 @@ __all__ = [
     "noise_preset",
 ]
 
+#: noise models (NoiseConfig.model)
+NOISE_MODELS: tuple[str, ...] = ("stereo", "tof")
+
 # Keys of NoisyDepth.masks. All but `flying` are causes of invalidity; they may overlap.
 MASK_NAMES: tuple[str, ...] = ("no_surface", "out_of_range", "shadow", "left_band", "dropout",
                                "material", "flying")
 
-# Materials of procgen.spec.MATERIALS; listed in every preset because OmegaConf merges dicts
+# Materials of simstairs.procgen.spec.MATERIALS; listed in every preset because OmegaConf merges dicts
 # key by key (a preset can set a material to 0 but cannot delete a key it does not list).
 _MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
 
@@ -100,6 +112,11 @@ class NoiseConfig:
         blobs); names absent from it, and pixels without a material, never drop for this cause;
         names in it that the scene does not use are ignored.
     material_blob_scale_px: correlation length (px) of the material-dropout field.
+    model: "stereo" (active stereo / structured light: the disparity-domain model) or "tof"
+        (time of flight: the depth-domain error of the module docstring).
+    tof_sigma_m, tof_sigma_frac: tof per-pixel depth noise std = tof_sigma_m +
+        tof_sigma_frac * z (m); ignored by "stereo" (whose per-pixel noise is sigma_d_px).
+    multipath_m: tof largest multipath excess range (m) on `multipath_materials`.
     """
 
     enabled: bool = True
@@ -119,6 +136,11 @@ class NoiseConfig:
     dropout_blob_scale_px: float = 12.0
     material_dropout: dict[str, float] = field(default_factory=_d455_materials)
     material_blob_scale_px: float = 6.0
+    model: str = "stereo"
+    tof_sigma_m: float = 0.0
+    tof_sigma_frac: float = 0.0
+    multipath_m: float = 0.0
+    multipath_materials: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         # OmegaConf hands sequences and mappings over as list / dict: normalise them so that
@@ -127,6 +149,8 @@ class NoiseConfig:
             self.sigma_d_px_range = tuple(self.sigma_d_px_range)
         if isinstance(self.material_dropout, Mapping):
             self.material_dropout = dict(self.material_dropout)
+        if isinstance(self.multipath_materials, (list, tuple)):
+            self.multipath_materials = list(self.multipath_materials)
         self.validate()
 
     def validate(self) -> None:
@@ -164,6 +188,18 @@ class NoiseConfig:
                 raise ValueError(f"{o}.material_dropout keys must be str, got {k!r}")
             _probability(o, f"material_dropout[{k!r}]", v)
         _positive(o, "material_blob_scale_px", self.material_blob_scale_px)
+        if self.model not in NOISE_MODELS:
+            raise ValueError(f"{o}.model must be one of {NOISE_MODELS}, got {self.model!r}")
+        for name in ("tof_sigma_m", "tof_sigma_frac", "multipath_m"):
+            _nonneg(o, name, getattr(self, name))
+        mm = self.multipath_materials
+        if not isinstance(mm, (list, tuple)) or not all(isinstance(m, str) for m in mm):
+            raise ValueError(f"{o}.multipath_materials must be a list of material names, "
+                             f"got {mm!r}")
+        if self.model == "tof" and (self.stereo_shadow or self.left_band):
+            raise ValueError(f"{o}: model 'tof' has no stereo geometry: stereo_shadow and "
+                             f"left_band must be false, got stereo_shadow="
+                             f"{self.stereo_shadow!r}, left_band={self.left_band!r}")
 
 
 def _is_real(x) -> bool:
@@ -202,6 +238,39 @@ _NOISE_PRESETS: dict[str, NoiseConfig] = {
         material_dropout={"concrete": 0.0, "wood": 0.0, "carpet": 0.0, "tile": 0.15,
                           "painted": 0.08, "metal": 0.5, "stone": 0.0, "plaster": 0.03},
         material_blob_scale_px=8.0),
+    # D435: the same stereo matcher as the D455 (so the same disparity noise and artefacts);
+    # its 50 mm baseline makes the depth error about twice the D455's at a given range.
+    "d435": NoiseConfig(min_range_m=0.2),
+    # Kinect v1 (structured light): disparity in 1/8 px steps; sigma_d 0.04-0.08 px gives
+    # Nguyen et al.'s sigma_z = 1.2 mm + 1.9 mm (z - 0.4)^2 over 1.5-4 m to within 10 % at
+    # mid-range sigma_d (20 % low at 1 m, where their constant term dominates). The
+    # projector-camera occlusion casts a shadow like a stereo pair's; no invalid band at
+    # the image edge (the projector's pattern covers the camera's view); dropout on dark
+    # and shiny surfaces, flying pixels at edges.
+    "kinect_v1": NoiseConfig(
+        sigma_d_px_range=(0.04, 0.08), undulation_px=0.03, subpixel_px=0.125,
+        min_range_m=0.8, max_range_m=4.0, max_disparity_px=math.inf, left_band=False,
+        flying_pixels_prob=0.3, dropout_fraction=0.02,
+        material_dropout={**_d455_materials(), "metal": 0.3, "tile": 0.05}),
+    # Kinect v2 (time of flight): range-proportional noise (about 2 mm at 1 m, 5.5 mm at
+    # 3 m), strong flying pixels at depth jumps, multipath excess range up to 3 cm on shiny
+    # surfaces. (conf/sensor/kinect_v2.yaml is a disparity-model fit to one real frame.)
+    "kinect_v2_tof": NoiseConfig(
+        model="tof", sigma_d_px_range=(0.0, 0.0), undulation_px=0.02, subpixel_px=0.0,
+        min_range_m=0.5, max_range_m=4.5, max_disparity_px=math.inf, stereo_shadow=False,
+        left_band=False, flying_pixels_prob=0.6, dropout_fraction=0.02,
+        tof_sigma_m=0.0002, tof_sigma_frac=0.0018, multipath_m=0.03,
+        multipath_materials=["metal", "tile"],
+        material_dropout={**_d455_materials(), "metal": 0.2}),
+    # L515-like LiDAR camera: ~2.5 mm at 1 m to ~15 mm at 9 m, few flying pixels (a
+    # scanned spot), multipath on shiny surfaces, sunlight dropout.
+    "l515": NoiseConfig(
+        model="tof", sigma_d_px_range=(0.0, 0.0), undulation_px=0.0, subpixel_px=0.0,
+        min_range_m=0.25, max_range_m=9.0, max_disparity_px=math.inf, stereo_shadow=False,
+        left_band=False, flying_pixels_prob=0.15, dropout_fraction=0.03,
+        tof_sigma_m=0.001, tof_sigma_frac=0.0015, multipath_m=0.02,
+        multipath_materials=["metal", "tile"],
+        material_dropout={**_d455_materials(), "metal": 0.15}),
 }
 NOISE_PRESETS: tuple[str, ...] = tuple(_NOISE_PRESETS)
 
@@ -387,6 +456,27 @@ def _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids, material_na
     return depth, ids
 
 
+def _tof_error(z: np.ndarray, surface: np.ndarray, cfg: NoiseConfig, seed: int,
+               ids: np.ndarray | None, material_names) -> np.ndarray:
+    """(H, W) float32 depth z plus the time-of-flight error (module docstring) where
+    `surface`. Its streams are spawned from the pixel-noise seed, so the caller's draws from
+    rng stay one fixed block for every model."""
+    ss = np.random.SeedSequence([seed, 7])
+    pix, mp = (np.random.Generator(np.random.PCG64(c)) for c in ss.spawn(2))
+    e = pix.standard_normal(z.shape, dtype=np.float32)
+    e *= np.float32(cfg.tof_sigma_m) + np.float32(cfg.tof_sigma_frac) * z
+    out = np.where(surface, z + e, np.float32(0.0)).astype(np.float32)
+    if cfg.multipath_m > 0 and ids is not None and cfg.multipath_materials:
+        hit = np.isin(np.asarray(material_names), cfg.multipath_materials)
+        on = surface & (ids >= 0) & np.append(hit, False)[ids]
+        if on.any():
+            from scipy.special import ndtr
+
+            f = ndtr(_unit_field(z.shape, cfg.material_blob_scale_px, mp)).astype(np.float32)
+            out[on] += np.float32(cfg.multipath_m) * f[on]
+    return out
+
+
 # Independent random streams, one per component.
 _S_SIGMA, _S_PIXEL, _S_UNDUL, _S_FLY, _S_DROP, _S_MAT = range(6)
 _N_STREAMS = 6
@@ -447,16 +537,20 @@ def apply_noise(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: N
         d[fr, fc] = d_fly
 
     # Disparity noise: per-frame sigma_d, i.i.d. pixel noise, correlated undulation.
+    tof = cfg.model == "tof"
     lo, hi = (float(x) for x in cfg.sigma_d_px_range)
     sigma_d = lo + (hi - lo) * float(stream(_S_SIGMA).random())
-    dn = stream(_S_PIXEL).standard_normal(shape, dtype=np.float32)
-    dn *= np.float32(sigma_d)
-    dn += d
+    if tof:  # the per-pixel error is drawn in depth below
+        dn = d.copy() if d is disp else d
+    else:
+        dn = stream(_S_PIXEL).standard_normal(shape, dtype=np.float32)
+        dn *= np.float32(sigma_d)
+        dn += d
     if cfg.undulation_px > 0:
         u = _unit_field(shape, cfg.undulation_scale_px, stream(_S_UNDUL))
         u *= np.float32(cfg.undulation_px)
         dn += u
-    if cfg.subpixel_px > 0:
+    if cfg.subpixel_px > 0 and not tof:
         q = np.float32(cfg.subpixel_px)
         np.round(dn / q, out=dn)
         dn *= q
@@ -465,6 +559,9 @@ def apply_noise(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: N
     positive = surface & (dn > 0)
     zn = np.zeros(shape, dtype=np.float32)
     np.divide(fB, dn, out=zn, where=positive)
+    if tof:
+        zn = _tof_error(zn, positive, cfg, int(seeds[_S_PIXEL]), ids, material_names)
+        positive &= zn > 0
     if cfg.depth_unit_m > 0:
         unit = np.float32(cfg.depth_unit_m)
         np.round(zn / unit, out=zn)

@@ -13,17 +13,14 @@ so they agree pixel for pixel. Per-hit labels and exact normals come from the bo
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
-# MUJOCO_GL (egl when headless) is the caller's to set before mujoco is imported; the CLI sets it
-import mujoco  # noqa: E402
-
-from simstairs.procgen.geometry import StairGeometry  # noqa: E402
-from simstairs.procgen.mjcf import GeomLabels, build_mjspec, geom_labels  # noqa: E402
-from simstairs.sensor.camera import Intrinsics  # noqa: E402
+from simstairs.procgen.geometry import StairGeometry
+from simstairs.procgen.mjcf import GeomLabels, build_mjspec, geom_labels
+from simstairs.sensor.camera import Intrinsics
 
 # optical frame (x right, y down, z forward) -> MuJoCo camera frame (x right, y up, looks -z)
 _OPT_TO_MJ = np.diag([1.0, -1.0, -1.0])
@@ -89,6 +86,9 @@ def _box_only(model: mujoco.MjModel) -> bool:
 class MujocoGLRenderer:
     """OpenGL offscreen renderer: one pass gives the id colours and the depth buffer.
 
+    Needs an OpenGL context: without a display set MUJOCO_GL=egl before mujoco is first
+    imported (the `simstairs` command does; a library import does not).
+
     One GL context per instance (per worker process); the MuJoCo render context is rebuilt
     only when the scene changes.
     """
@@ -106,9 +106,12 @@ class MujocoGLRenderer:
         self._gl.make_current()
         self.sm = sm
         self._data = mujoco.MjData(sm.model)
-        if self._ctx is None or not _box_only(sm.model):
-            # The render context holds uploaded meshes/textures/skins; scenes made only of
-            # primitive geoms share one (rebuilding it costs ~45 ms a scene here).
+        fits = self._ctx is not None and (sm.intr.width <= self._ctx.offWidth
+                                          and sm.intr.height <= self._ctx.offHeight)
+        if not fits or not _box_only(sm.model):
+            # The render context holds uploaded meshes/textures/skins and the offscreen
+            # buffer; scenes made only of primitive geoms share one while their image fits
+            # its buffer (rebuilding it costs ~45 ms a scene here).
             if self._ctx is not None:
                 self._ctx.free()
             self._ctx = mujoco.MjrContext(sm.model, mujoco.mjtFontScale.mjFONTSCALE_100)

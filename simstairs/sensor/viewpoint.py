@@ -9,7 +9,7 @@ the stair), pitch down from horizontal, roll about the optical axis.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -171,3 +171,21 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
     T = camera_pose(position, heading, pitch, roll)
     approach = "ascending" if direction > 0 else "descending"
     return Viewpoint(T, approach, stand_k, on_stair, height, pitch, roll, yaw, dist)
+
+
+def mounted(vp: Viewpoint, pitch_offset_rad: float = 0.0, roll_offset_rad: float = 0.0
+            ) -> Viewpoint:
+    """`vp` with the camera pitched down by `pitch_offset_rad` more and rolled by
+    `roll_offset_rad` about its optical axis (a mounting that differs from the nominal);
+    `vp` itself when both are 0."""
+    if pitch_offset_rad == 0.0 and roll_offset_rad == 0.0:
+        return vp
+    cp, sp = math.cos(pitch_offset_rad), math.sin(pitch_offset_rad)
+    cr, sr = math.cos(roll_offset_rad), math.sin(roll_offset_rad)
+    # optical frame (x right, y down, z forward): pitching down turns z towards +y
+    R_pitch = np.array([[1.0, 0.0, 0.0], [0.0, cp, sp], [0.0, -sp, cp]])
+    R_roll = np.array([[cr, -sr, 0.0], [sr, cr, 0.0], [0.0, 0.0, 1.0]])
+    T = vp.T_world_cam.copy()
+    T[:3, :3] = T[:3, :3] @ R_pitch @ R_roll
+    return replace(vp, T_world_cam=T, pitch_rad=vp.pitch_rad + pitch_offset_rad,
+                   roll_rad=vp.roll_rad + roll_offset_rad)
