@@ -106,16 +106,48 @@ def view_cloud(path, cloud, title: str = "") -> Path:
     return save_figure(fig, path)
 
 
+#: the neighbourhood (m) kept around the labelled treads in the framed panels
+FRAME_MARGIN_M = 0.4
+
+
+def _framed(q: np.ndarray, lab: np.ndarray, margin: float = FRAME_MARGIN_M) -> np.ndarray:
+    """(N,) bool: the points of q (N, 3) inside the labelled treads' box (their 1st-99th
+    percentiles per axis) grown by `margin`; every point when fewer than 3 are labelled."""
+    t = q[lab > 0]
+    if len(t) < 3:
+        return np.ones(len(q), dtype=bool)
+    lo, hi = np.percentile(t, [1.0, 99.0], axis=0)
+    return ((q >= lo - margin) & (q <= hi + margin)).all(axis=1)
+
+
 def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str = "") -> Path:
-    """PNG of a modeled cloud: a 3D view with fitted treads (coloured by label), their centres
-    and normals, and the side profile in the corrected frame with h and d."""
-    fig, (a0, a1) = _figure(2, width=6.5, height=5.0, three_d=(0,))
+    """PNG of a modeled cloud in three panels: the whole cloud from above (coloured by label,
+    the framed region outlined), a 3D view of the treads and their neighbourhood (fitted
+    treads coloured by label, centres and normals), and the side profile of the same region
+    in the corrected frame with h and d."""
+    fig, (a2, a0, a1) = _figure(3, width=5.5, height=5.0, three_d=(1,))
     p = np.asarray(points, float)
     lab = np.asarray(labels)
     rng = np.random.default_rng(0)
-    show = rng.choice(len(p), size=min(len(p), 15000), replace=False) if len(p) else []
+    show = rng.choice(len(p), size=min(len(p), 15000), replace=False) if len(p) else \
+        np.zeros(0, dtype=np.int64)
     cols = _step_colors(lab[show])
-    a0.scatter(p[show, 0], p[show, 2], -p[show, 1], s=0.4, c=cols)
+    R = np.asarray(model.R)
+    q = p @ R.T
+    near = _framed(q, lab)  # framed in the corrected frame: the box follows the flight
+    a2.scatter(p[show, 0], p[show, 2], s=0.3, c=cols)
+    if len(p) and not near.all():
+        f = p[near]
+        lo, hi = f.min(axis=0), f.max(axis=0)
+        a2.plot([lo[0], hi[0], hi[0], lo[0], lo[0]], [lo[2], lo[2], hi[2], hi[2], lo[2]], "k--",
+                lw=0.8)
+    a2.set_aspect("equal", adjustable="datalim")
+    a2.set_xlabel("x (m)")
+    a2.set_ylabel("z, forward (m)")
+    a2.set_title(f"whole cloud from above ({len(p)} points), dashed: the region shown")
+    sel = show[near[show]]
+    cs = _step_colors(lab[sel])
+    a0.scatter(p[sel, 0], p[sel, 2], -p[sel, 1], s=0.6, c=cs)
     for tr in model.treads:
         c, n = np.asarray(tr.center), 0.2 * np.asarray(tr.normal)
         a0.scatter([c[0]], [c[2]], [-c[1]], c="r", s=25)
@@ -124,9 +156,7 @@ def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str =
     a0.set_ylabel("z")
     a0.set_zlabel("-y")
     a0.set_title(f"{model.num_treads} treads (colour = label), centres + normals")
-    R = np.asarray(model.R)
-    q = p @ R.T
-    a1.scatter(q[show, 2], -q[show, 1], s=0.4, c=cols)
+    a1.scatter(q[sel, 2], -q[sel, 1], s=0.6, c=cs)
     for tr, cc in zip(model.treads, np.asarray(model.centers_corrected).reshape(-1, 3)):
         a1.plot(cc[2], -cc[1], "r+", ms=10)
         a1.annotate(str(tr.index), (cc[2], -cc[1]), color="r")
@@ -136,7 +166,7 @@ def plot_model(path, points: np.ndarray, labels: np.ndarray, model, title: str =
     h, d = model.step_height_m, model.step_depth_m
     hd = (f"h = {1000 * h:.1f} mm, d = {1000 * d:.1f} mm" if h is not None and d is not None
           else model.reason or "h, d undefined")
-    a1.set_title(f"side profile after correction ({model.correction_method}): {hd}")
+    a1.set_title(f"side profile ({model.correction_method}): {hd}")
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from simstairs.apps import predict, scene, view
 from simstairs.config import SceneConfig
 from simstairs.dataset.generate import GenerateConfig
@@ -39,19 +41,37 @@ def _resolve_shipped():
         return None
 
 
+#: a tread counts as visible in the demo's pick with at least this many points
+SHOWCASE_MIN_POINTS = 200
+
+
+def _showcase(folder: Path) -> int:
+    """The first sample of the dataset that shows at least three treads (else the one that
+    shows most): the demo's pictures then show a staircase, not a step."""
+    from simstairs.dataset.store import SimDataset
+
+    ds = SimDataset(folder)
+    counts = [int((np.asarray(ds[i].cloud.visible_count) >= SHOWCASE_MIN_POINTS).sum())
+              for i in range(len(ds))]
+    good = [i for i, c in enumerate(counts) if c >= 3]
+    return good[0] if good else int(np.argmax(counts))
+
+
 def run(cfg: DemoConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     paths = scene.run(SceneConfig(seed=cfg.seed, out=str(out / "scene")))
     generate(GenerateConfig(n=cfg.n, out=str(out / "dataset"), seed=cfg.seed, workers=cfg.workers,
                             shard_size=max(1, cfg.n // 2), sensor=sensor_preset(cfg.sensor_preset),
                             progress=cfg.progress))
-    v = view.run(view.ViewConfig(path=str(out / "dataset"), index=0, out=str(out / "view-0.png")))
-    res = {"scene_png": paths["png"], "view_png": v["png"]}
+    index = _showcase(out / "dataset")
+    v = view.run(view.ViewConfig(path=str(out / "dataset"), index=index,
+                                 out=str(out / f"view-{index}.png")))
+    res = {"scene_png": paths["png"], "sample": index, "view_png": v["png"]}
     segs = [cfg.segmenter, "oracle"]
     if _resolve_shipped() is not None:
         segs.insert(1, "pointnet2")  # the shipped checkpoint: a prediction without training
     for seg in dict.fromkeys(segs):
-        p = predict.run(predict.PredictConfig(input=str(out / "dataset"), index=0, segmenter=seg,
+        p = predict.run(predict.PredictConfig(input=str(out / "dataset"), index=index, segmenter=seg,
                                               out=str(out / f"model-{seg}.json"),
                                               png=str(out / f"model-{seg}.png")))
         res[f"{seg}: model"] = p["json"]
