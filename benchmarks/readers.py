@@ -1,4 +1,4 @@
-"""Benchmark: reading real PCD frames, ours (`simstairs.dataset.readers.read_cloud`) vs Open3D
+"""Benchmark: reading real PCD frames, ours (`simstairs.io.read_cloud`) vs Open3D
 (run by hand, prints a table).
 
     python benchmarks/readers.py [--repeats 7] [--rev GIT_REV]
@@ -8,7 +8,8 @@ frame rewritten as DATA binary_compressed (by pypcd4, in a temporary folder), an
 elevation-map cloud (DATA binary_compressed, as published). For each reader: the first call
 in this process (imports and any one-off start included) and the median of `--repeats` warm
 calls. `--rev` also times the PCD reader of an older revision of this repository (its
-`simstairs/dataset/pcd.py`, loaded from git), e.g. the hand-written LZF one.
+`simstairs/io/pcd.py`, or `simstairs/dataset/pcd.py` before the move, loaded from git), e.g.
+the hand-written LZF one.
 """
 
 from __future__ import annotations
@@ -53,8 +54,16 @@ def timed(fn, path: Path, repeats: int) -> tuple[float, float, int]:
 
 
 def old_reader(rev: str):
-    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:simstairs/dataset/pcd.py"],
-                         check=True, capture_output=True, text=True).stdout
+    for path in ("simstairs/io/pcd.py", "simstairs/dataset/pcd.py"):  # before and after the move
+        got = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{path}"],
+                             capture_output=True, text=True)
+        if got.returncode == 0:
+            break
+    else:
+        raise SystemExit(f"--rev {rev}: no PCD reader found ({got.stderr.strip()})")
+    # the old module's imports, at today's paths (the helpers it uses kept their names)
+    src = (got.stdout.replace("simstairs.dataset.readers", "simstairs.io.cloud")
+           .replace("simstairs.io_utils", "simstairs.io.files"))
     tmp = Path(tempfile.mkdtemp()) / "pcd_old.py"
     tmp.write_text(src)
     spec = importlib.util.spec_from_file_location("pcd_old", tmp)
@@ -82,7 +91,7 @@ def main() -> int:
              "anymal binary_compressed": FILES["anymal binary_compressed"]}
 
     def ours(p):
-        from simstairs.dataset.readers import read_cloud
+        from simstairs.io import read_cloud
 
         return read_cloud(p).num_points
 

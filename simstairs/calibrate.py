@@ -133,7 +133,7 @@ def validate(cfg: CalibrateConfig) -> None:
 
 def _view_angles(up: np.ndarray) -> tuple[float, float]:
     """(pitch_deg, roll_deg) of a camera whose gravity-up in its optical frame is `up`
-    (inverse of simstairs.dataset.depth.attitude_to_up)."""
+    (inverse of simstairs.io.depth.attitude_to_up)."""
     u = up / np.linalg.norm(up)
     pitch = math.degrees(math.asin(max(-1.0, min(1.0, -u[2]))))
     roll = math.degrees(math.atan2(-u[0], -u[1]))
@@ -597,7 +597,7 @@ def preset_yaml(sensor, *, source: str = "", params: dict[str, float] | None = N
 
 def write_preset(path, sensor, **kw) -> Path:
     """Write `preset_yaml` to `path` and check it loads back (sensor_config) equal to `sensor`."""
-    from simstairs.io_utils import atomic_write_bytes
+    from simstairs.io.files import atomic_write_bytes
     from simstairs.sensor.config import sensor_config
 
     path = Path(path)

@@ -174,7 +174,7 @@ class CaptureConfig:
         whose camera gives them (centred principal point). Explicit fx.. win.
     depth_scale_m: metres per integer unit of a depth image.
     up: gravity-up (3,) in the capture's frame, or attitude: [roll_deg, pitch_deg] of an IMU
-        (simstairs.dataset.depth: pitch positive looking down). Neither: the sample's own
+        (simstairs.io.depth: pitch positive looking down). Neither: the sample's own
         up, else estimated from the cloud (camera frames only).
     """
 
@@ -211,7 +211,7 @@ class Capture:
 
 def _image_size(p: Path) -> tuple[int, int]:
     """(height, width) of a depth image file, or a ReadError-like ValueError naming it."""
-    from simstairs.dataset.readers import ReadError
+    from simstairs.io.cloud import ReadError
 
     try:
         if p.suffix.lower() == ".npy":
@@ -277,8 +277,8 @@ def sensor_from_preset(name: str, field_name: str = "camera"):
 
 def load_capture(cfg: CaptureConfig) -> Capture:
     """Read `cfg.real` into a Capture (ValueError / ReadError naming the field or the file)."""
-    from simstairs.dataset.readers import DEPTH_SUFFIXES, ReadError, check_up, read_cloud, \
-        read_depth_image
+    from simstairs.io.cloud import ReadError, check_up
+    from simstairs.io.readers import DEPTH_SUFFIXES, read_cloud, read_depth_image
 
     if not cfg.real:
         raise ValueError("real: no capture given (set real=FILE)")
@@ -303,7 +303,7 @@ def load_capture(cfg: CaptureConfig) -> Capture:
         depth[ic.file_index] = ic.points[:, 2]
         return Capture(ic.points, depth.reshape(intr.shape), intr, ic.up, True, str(p))
     if attitude is not None:
-        from simstairs.dataset.readers import attitude_to_up
+        from simstairs.io.depth import attitude_to_up
 
         up = attitude_to_up(*attitude)
     ic = read_cloud(p, up=up, index=cfg.real_index)
@@ -1135,7 +1135,7 @@ def write_report(out, real_stats: Mapping[str, Any], sim_stats: Mapping[str, Any
     """Write `out`/realism.json ({"real", "sim", "distances", **meta}) and, with `plots`,
     realism.png (every statistic, real vs sim) and depth.png (one real and one simulated
     depth image, when given). Returns the paths written."""
-    from simstairs.io_utils import ensure_out_dir, write_json
+    from simstairs.io.files import ensure_out_dir, write_json
 
     out = ensure_out_dir(out)
     dist = compare(real_stats, sim_stats)

@@ -9,9 +9,11 @@ import pytest
 
 from simstairs.cli import compose, main
 from simstairs.config import ConfigError
-from simstairs.dataset.format import ShardError, read_shard, write_paper_txt, write_ply
+from simstairs.dataset.format import ShardError, read_shard
 from simstairs.dataset.generate import GenerateConfig, GenerationError, run
 from simstairs.dataset.store import SimDataset
+from simstairs.io.ply import write_ply
+from simstairs.io.txt import write_paper_txt
 from simstairs.sensor.config import sensor_preset
 
 

@@ -10,7 +10,7 @@ import pytest
 from simstairs.apps.label import LabelConfig, run
 from simstairs.baselines import segment_baseline
 from simstairs.dataset.generate import GenerateConfig, SampleMaker
-from simstairs.dataset.pcd import write_pcd
+from simstairs.io.pcd import write_pcd
 from simstairs.nn.train import DataConfig, SourceConfig, load_data
 from simstairs.sensor.config import sensor_preset
 

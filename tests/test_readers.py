@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from simstairs.dataset.format import write_paper_txt, write_ply
-from simstairs.dataset.readers import (InputCloud, ReadError, attitude_to_up, read_cloud,
-                                       read_depth_image)
-from simstairs.dataset.pcd import lzf_compress, lzf_decompress, read_pcd, write_pcd
+from simstairs.io import InputCloud, ReadError, attitude_to_up, read_cloud, read_depth_image
+from simstairs.io.pcd import lzf_compress, lzf_decompress, read_pcd, write_pcd
+from simstairs.io.ply import write_ply
+from simstairs.io.txt import write_paper_txt
 from simstairs.sensor.camera import Intrinsics
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"

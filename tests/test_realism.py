@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from simstairs.calibrate import CalibrateConfig, calibrate, write_preset
-from simstairs.dataset.readers import ReadError, attitude_to_up
+from simstairs.io import ReadError, attitude_to_up
 from simstairs.realism import (CaptureConfig, StatsConfig, cloud_stats, compare, depth_stats,
                                load_capture, merge_stats)
 from simstairs.sensor.camera import CameraConfig, Intrinsics
@@ -219,7 +219,7 @@ def test_bad_inputs_name_the_field(tmp_path):
     ok = load_capture(CaptureConfig(real=str(png), fx=30.0, fy=30.0, cx=15.5, cy=11.5))
     assert ok.depth_m.shape == (24, 32) and ok.intr.width == 32  # size from the image
     # clouds that are not in a camera frame need up
-    from simstairs.dataset.readers import write_pcd
+    from simstairs.io.pcd import write_pcd
 
     pcd = tmp_path / "c.pcd"
     write_pcd(pcd, np.random.default_rng(0).normal(size=(50, 3)))

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from simstairs.dataset.generate import FAULT_KILL_ENV, GenerateConfig, run
-from simstairs.io_utils import atomic_write_bytes
+from simstairs.io.files import atomic_write_bytes
 from simstairs.sensor.config import sensor_preset
 
 TINY = ["n=4", "shard_size=2", "n_points=500", "progress=false"]
@@ -163,7 +163,7 @@ def test_atomic_write_crash_leaves_old_file_and_no_temp(tmp_path, monkeypatch, f
 
 def test_generate_crash_at_a_shard_rename_leaves_no_complete_looking_shard(
         tiny_reference, tmp_path, monkeypatch):
-    import simstairs.io_utils as iu
+    import simstairs.io.files as iu
 
     out = tmp_path / "d"
     real = os.replace
@@ -250,7 +250,7 @@ def _pcd_header(n, data):
 
 
 def test_pcd_binary_header_over_ascii_body_is_an_error(tmp_path):
-    from simstairs.dataset.readers import ReadError, read_cloud
+    from simstairs.io import ReadError, read_cloud
 
     rng = np.random.default_rng(0)
     pts = rng.uniform(-2, 2, (2000, 3)) + [0, 0, 3]
@@ -274,8 +274,8 @@ def test_pcd_binary_header_over_ascii_body_is_an_error(tmp_path):
 
 
 def test_implausible_values_are_an_error_naming_the_file(tmp_path):
-    from simstairs.dataset.pcd import write_pcd
-    from simstairs.dataset.readers import ReadError, read_cloud
+    from simstairs.io.pcd import write_pcd
+    from simstairs.io import ReadError, read_cloud
 
     rng = np.random.default_rng(1)
     tiny = rng.uniform(1, 2, (500, 3)) * 1e-30  # as bytes of another type read as float32
@@ -295,7 +295,7 @@ def test_implausible_values_are_an_error_naming_the_file(tmp_path):
 
 
 def test_ascii_ply_with_more_vertex_lines_than_its_header_is_an_error(tmp_path):
-    from simstairs.dataset.readers import ReadError, read_cloud
+    from simstairs.io import ReadError, read_cloud
 
     head = ("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
             "property float z\nend_header\n")
@@ -368,7 +368,7 @@ def test_interrupted_dataset_without_manifest_is_an_error(tiny_reference, tmp_pa
     ds = SimDataset(d, allow_partial=True)
     assert ds.by_index(5).meta["index"] == 5
     # predict input=FOLDER index=k reads sample k when its shard is there
-    from simstairs.dataset.readers import read_cloud
+    from simstairs.io import read_cloud
 
     c = read_cloud(d, index=5)
     assert c.sample.meta["index"] == 5 and "no manifest.csv" in " ".join(c.notes)
@@ -383,8 +383,8 @@ def test_cloud_in_millimetres_is_refused_with_a_hint_and_scale_fixes_it(tiny_ref
     from simstairs.apps.label import LabelConfig, run as label
     from simstairs.apps.predict import PredictConfig, run as predict
     from simstairs.apps.realism import RealismConfig, run as realism
-    from simstairs.dataset.format import write_txt_arrays
-    from simstairs.dataset.pcd import write_pcd
+    from simstairs.io.txt import write_txt_arrays
+    from simstairs.io.pcd import write_pcd
     from simstairs.dataset.store import SimDataset
 
     ds = SimDataset(tiny_reference)
@@ -441,7 +441,7 @@ def test_predict_checks_out_png_and_max_points_before_computing(tiny_reference, 
 
 def test_predict_empty_and_all_nan_clouds_name_the_file_and_the_count(tmp_path):
     from simstairs.apps.predict import PredictConfig, run as predict
-    from simstairs.dataset.pcd import write_pcd
+    from simstairs.io.pcd import write_pcd
 
     f = write_pcd(tmp_path / "nan.pcd", np.full((100, 3), np.nan), data="binary")
     with pytest.raises(ValueError, match=r"nan.pcd: no valid points: all 100 of its points were "

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from simstairs.dataset.format import write_paper_txt
+from simstairs.io.txt import write_paper_txt
 from simstairs.dataset.generate import GenerateConfig, run as generate
 from simstairs.dataset.store import SimDataset
 from simstairs.nn.pointnet2 import PointNet2Config, load_checkpoint

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from simstairs.calibrate import CalibrateConfig, calibrate, validate, write_preset
-from simstairs.io_utils import ensure_out_dir, write_json
+from simstairs.io.files import ensure_out_dir, write_json
 from simstairs.realism import load_capture, plot_depths, plot_stats, write_report
 
 __all__ = ["CalibrateConfig", "run"]

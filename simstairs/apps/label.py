@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from simstairs.baselines import BaselineConfig
-from simstairs.dataset.format import write_ply_arrays, write_txt_arrays
-from simstairs.io_utils import ensure_out_dir, write_json
+from simstairs.io.files import ensure_out_dir, write_json
+from simstairs.io.ply import write_ply_arrays
+from simstairs.io.txt import write_txt_arrays
 from simstairs.modeling import ModelingConfig, model_stairs
 from simstairs.apps.predict import InputKeys, check_scale, read_input, unused_checkpoint
 from simstairs.segmenters import get_segmenter

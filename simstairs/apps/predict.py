@@ -11,8 +11,8 @@ from typing import Any, Optional
 import numpy as np
 
 from simstairs.baselines import BaselineConfig
-from simstairs.dataset.readers import read_cloud
-from simstairs.io_utils import check_writable_file, write_json
+from simstairs.io import read_cloud
+from simstairs.io.files import check_writable_file, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
 from simstairs.segmenters import get_segmenter
 
@@ -32,7 +32,7 @@ class InputKeys:
     camera: str = ""
     #: metres per integer unit of a depth image (0.001: millimetres)
     depth_scale_m: float = 0.001
-    #: a depth image's IMU attitude [roll_deg, pitch_deg] (simstairs.dataset.depth), for up
+    #: a depth image's IMU attitude [roll_deg, pitch_deg] (simstairs.io.depth), for up
     attitude: Optional[list[float]] = None
 
 
@@ -157,7 +157,8 @@ def read_input(path: str, index: int, up: list[float], *, scale: float = 1.0, de
     with fx fy cx cy camera depth_scale_m attitude (a PredictConfig / LabelConfig) for depth
     images. A cloud with no valid point, or implausible for metres, is refused
     (`check_metric_units`), naming the file."""
-    from simstairs.dataset.readers import DEPTH_SUFFIXES, check_metric_units
+    from simstairs.io.cloud import check_metric_units
+    from simstairs.io.readers import DEPTH_SUFFIXES
 
     if not path:
         raise ValueError("input= is required (a .ply, .pcd, .txt, .npz shard, dataset folder, "

@@ -80,7 +80,7 @@ def run(cfg: RealismConfig) -> dict[str, Any]:
     from dataclasses import replace
 
     from simstairs.apps.predict import check_scale
-    from simstairs.dataset.readers import check_metric_points
+    from simstairs.io.cloud import check_metric_points
 
     scale = check_scale(cfg.scale)
     cap = load_capture(cfg)

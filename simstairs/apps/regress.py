@@ -7,7 +7,7 @@ from pathlib import Path
 
 from simstairs.eval.failures import format_failures, run_failures
 from simstairs.eval.regress import RegressConfig, format_report, run_suite
-from simstairs.io_utils import ensure_out_dir, write_json
+from simstairs.io.files import ensure_out_dir, write_json
 
 
 def run(cfg: RegressConfig, progress: bool = True) -> int:

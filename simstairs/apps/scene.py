@@ -8,7 +8,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from simstairs.config import SceneConfig
-from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
+from simstairs.io.files import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.procgen.geometry import build_geometry
 from simstairs.procgen.mesh import export_mesh
 from simstairs.procgen.mjcf import compile_model, write_mjcf

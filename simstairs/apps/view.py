@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from simstairs.dataset.store import SimDataset
-from simstairs.io_utils import check_writable_file
+from simstairs.io.files import check_writable_file
 from simstairs.viz import view_cloud
 
 

@@ -1,4 +1,4 @@
-"""On-disk formats: our shard format (read + write), PLY and the paper's TXT (write).
+"""Our shard format (read + write). PLY and the paper's TXT: `simstairs.io.ply`, `.txt`.
 
 A shard `shard-00012.npz` is a zip of `.npy` arrays (readable with `numpy.load`) holding K
 samples of equal point count N, plus `meta.npy`: one JSON string per sample (spec,
@@ -58,7 +58,7 @@ def _cloud_meta(c: LabeledCloud, meta: dict[str, Any]) -> str:
 
 def write_shard(path: str | os.PathLike, samples: list[Sample]) -> Path:
     """Write samples (equal point counts) to `path` atomically (temporary name, then rename)."""
-    from simstairs.io_utils import atomic_write_bytes
+    from simstairs.io.files import atomic_write_bytes
 
     return atomic_write_bytes(path, shard_bytes(samples, Path(path)))
 
@@ -139,63 +139,3 @@ def read_shard(path: str | os.PathLike) -> list[Sample]:
             depth_mm=a["depth_mm"][i] if "depth_mm" in a else a.get(f"depth_mm.{i}"))
         out.append(Sample(cloud, d["meta"]))
     return out
-
-
-# ---------------------------------------------------------------------------------------------
-# Exchange formats
-
-
-def write_ply(path: str | os.PathLike, cloud: LabeledCloud) -> Path:
-    """Binary little-endian PLY: x y z nx ny nz (float32), label (paper label), cls, step."""
-    return write_ply_arrays(path, cloud.points, cloud.normals, cloud.label, cloud.cls, cloud.step)
-
-
-def write_ply_arrays(path: str | os.PathLike, points: np.ndarray, normals: np.ndarray,
-                     label: np.ndarray, cls: np.ndarray | None = None,
-                     step: np.ndarray | None = None) -> Path:
-    """The PLY of `write_ply` from arrays: points/normals (N, 3), label (N,) paper label,
-    cls (N,) uint8 and step (N,) int16 (0 where unknown)."""
-    from simstairs.io_utils import atomic_write_bytes
-
-    n = len(points)
-    for name, a in (("normals", normals), ("label", label), ("cls", cls), ("step", step)):
-        if a is not None and len(a) != n:
-            raise ValueError(f"{name} has {len(a)} rows, points has {n}")
-    dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("nx", "<f4"), ("ny", "<f4"),
-                   ("nz", "<f4"), ("label", "<i2"), ("cls", "u1"), ("step", "<i2")])
-    rec = np.zeros(n, dt)
-    for i, k in enumerate("xyz"):
-        rec[k] = points[:, i]
-        rec["n" + k] = normals[:, i]
-    rec["label"] = label
-    rec["cls"] = 0 if cls is None else cls
-    rec["step"] = 0 if step is None else step
-    header = ["ply", "format binary_little_endian 1.0",
-              "comment simstairs labeled cloud, camera optical frame, metres",
-              f"element vertex {n}"]
-    ply_type = {"f": "float", "i": "short", "u": "uchar"}
-    header += [f"property {ply_type[dt[name].kind]} {name}" for name in dt.names]
-    return atomic_write_bytes(path, ("\n".join(header) + "\nend_header\n").encode() + rec.tobytes())
-
-
-def write_paper_txt(path: str | os.PathLike, cloud: LabeledCloud, rgb: np.ndarray | None = None) -> Path:
-    """The paper's text format, one point a line: `X Y Z R G B Label Nx Ny Nz`
-    (Label = step index on treads, else 0; RGB 0-255, grey when not given)."""
-    return write_txt_arrays(path, cloud.points, cloud.label, cloud.normals, rgb)
-
-
-def write_txt_arrays(path: str | os.PathLike, points: np.ndarray, label: np.ndarray,
-                     normals: np.ndarray, rgb: np.ndarray | None = None) -> Path:
-    """The paper's TXT from arrays (see `write_paper_txt`)."""
-    from simstairs.io_utils import atomic_write_bytes
-
-    n = len(points)
-    if rgb is None:
-        rgb = np.full((n, 3), 128, np.uint8)
-    rgb = np.asarray(rgb)
-    if rgb.shape != (n, 3):
-        raise ValueError(f"rgb must have shape ({n}, 3), got {rgb.shape}")
-    buf = io.StringIO()
-    table = np.column_stack([points, rgb, label, normals]).astype(np.float64)
-    np.savetxt(buf, table, fmt=["%.6f"] * 3 + ["%d"] * 4 + ["%.6f"] * 3)
-    return atomic_write_bytes(path, buf.getvalue().encode())

@@ -25,7 +25,7 @@ from simstairs.procgen.geometry import build_geometry
 from simstairs.procgen.spec import StairRanges, sample_spec, validate_ranges
 from simstairs.procgen.truth import stair_truth
 from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
-from simstairs.io_utils import (atomic_write_bytes, ensure_out_dir, remove_stale_temps,
+from simstairs.io.files import (atomic_write_bytes, ensure_out_dir, remove_stale_temps,
                                 temp_path)
 from simstairs.sensor.camera import Intrinsics, intrinsics
 from simstairs.sensor.cloud import CloudError, ahead_tread_pixels, make_cloud

@@ -17,7 +17,7 @@ from simstairs.dataset.store import SimDataset
 from simstairs.eval.causes import aggregate_causes, frame_causes
 from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
-from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
+from simstairs.io.files import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig
 from simstairs.validation import count_at_least_one
 

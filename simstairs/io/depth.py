@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simstairs.dataset.readers import InputCloud, ReadError, check_up, finish
+from simstairs.io.cloud import InputCloud, ReadError, check_up, finish
 
 __all__ = ["attitude_to_up", "read_depth_image"]
 

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simstairs.dataset.readers import InputCloud, ReadError, as_label, finish, read_bytes
+from simstairs.io.cloud import InputCloud, ReadError, as_label, finish, read_bytes
 
 __all__ = ["lzf_compress", "lzf_decompress", "read_pcd", "write_pcd"]
 
@@ -428,7 +428,7 @@ def write_pcd(path: str | os.PathLike, points, fields: dict | None = None, data:
     organized_shape: (height, width) with height * width == N, for an organized cloud.
     Written atomically (temporary name, then rename). Returns the path.
     """
-    from simstairs.io_utils import atomic_write_bytes
+    from simstairs.io.files import atomic_write_bytes
 
     p = Path(path)
     if data not in _DATA_KINDS:

@@ -1,11 +1,12 @@
-"""PLY reader: ascii, binary_little_endian and binary_big_endian, the `vertex` element.
+"""PLY reader and writer. The reader: ascii, binary_little_endian and binary_big_endian, the
+`vertex` element.
 
 The vertex element may have any fixed-size properties (char/int8, uchar/uint8, short/int16,
 ushort/uint16, int/int32, uint/uint32, float/float32, double/float64): `x y z` are the points,
 `nx ny nz` the normals, `red green blue` the colours, an integer `label` the paper labels,
 and every other property goes to InputCloud.fields under its own name (e.g. our `cls`,
 `step`). Other elements (faces, edges ...) are skipped; list properties in the vertex
-element are refused. Our writer is `simstairs.dataset.format.write_ply`.
+element are refused. Writing: `write_ply` (a LabeledCloud) and `write_ply_arrays`.
 
 The header is parsed and checked here (clear messages naming the file and line); the vertex
 data are decoded by `plyfile`. The data must match the header: an ascii file with more data
@@ -19,12 +20,16 @@ import io
 import os
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from simstairs.dataset.readers import InputCloud, ReadError, as_colors, as_label, finish, read_bytes
+from simstairs.io.cloud import InputCloud, ReadError, as_colors, as_label, finish, read_bytes
 
-__all__ = ["read_ply"]
+if TYPE_CHECKING:  # pragma: no cover
+    from simstairs.sensor.cloud import LabeledCloud
+
+__all__ = ["read_ply", "write_ply", "write_ply_arrays"]
 
 _TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
           "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4",
@@ -227,3 +232,40 @@ def read_ply(path: str | os.PathLike, *, up=None, frame: str | None = None) -> I
             del cols["label"]
     return finish(p, pts, labels=labels, normals=normals, colors=colors, fields=cols, up=up,
                   frame=frame)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+
+
+def write_ply(path: str | os.PathLike, cloud: "LabeledCloud") -> Path:
+    """Binary little-endian PLY: x y z nx ny nz (float32), label (paper label), cls, step."""
+    return write_ply_arrays(path, cloud.points, cloud.normals, cloud.label, cloud.cls, cloud.step)
+
+
+def write_ply_arrays(path: str | os.PathLike, points: np.ndarray, normals: np.ndarray,
+                     label: np.ndarray, cls: np.ndarray | None = None,
+                     step: np.ndarray | None = None) -> Path:
+    """The PLY of `write_ply` from arrays: points/normals (N, 3), label (N,) paper label,
+    cls (N,) uint8 and step (N,) int16 (0 where unknown)."""
+    from simstairs.io.files import atomic_write_bytes
+
+    n = len(points)
+    for name, a in (("normals", normals), ("label", label), ("cls", cls), ("step", step)):
+        if a is not None and len(a) != n:
+            raise ValueError(f"{name} has {len(a)} rows, points has {n}")
+    dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("nx", "<f4"), ("ny", "<f4"),
+                   ("nz", "<f4"), ("label", "<i2"), ("cls", "u1"), ("step", "<i2")])
+    rec = np.zeros(n, dt)
+    for i, k in enumerate("xyz"):
+        rec[k] = points[:, i]
+        rec["n" + k] = normals[:, i]
+    rec["label"] = label
+    rec["cls"] = 0 if cls is None else cls
+    rec["step"] = 0 if step is None else step
+    header = ["ply", "format binary_little_endian 1.0",
+              "comment simstairs labeled cloud, camera optical frame, metres",
+              f"element vertex {n}"]
+    ply_type = {"f": "float", "i": "short", "u": "uchar"}
+    header += [f"property {ply_type[dt[name].kind]} {name}" for name in dt.names]
+    return atomic_write_bytes(path, ("\n".join(header) + "\nend_header\n").encode() + rec.tobytes())

@@ -9,18 +9,25 @@ One point a line, whitespace- (or comma-) separated columns:
 X Y Z in metres; R G B integers 0-255 (fractions 0-1 are scaled by 255). Blank lines and
 lines starting with `#` or `//` (CloudCompare's header) are skipped. Every line must have
 the same number of columns: a wrong line is reported with the file and line number.
+
+Our writers: `write_paper_txt` (a LabeledCloud) and `write_txt_arrays`.
 """
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from simstairs.dataset.readers import InputCloud, ReadError, as_colors, finish, read_bytes
+from simstairs.io.cloud import InputCloud, ReadError, as_colors, finish, read_bytes
 
-__all__ = ["read_txt"]
+if TYPE_CHECKING:  # pragma: no cover
+    from simstairs.sensor.cloud import LabeledCloud
+
+__all__ = ["read_txt", "write_paper_txt", "write_txt_arrays"]
 
 _LAYOUTS = {3: "X Y Z", 6: "X Y Z R G B", 10: "X Y Z R G B Label Nx Ny Nz"}
 
@@ -81,3 +88,30 @@ def read_txt(path: str | os.PathLike, *, up=None, frame: str | None = None) -> I
         normals = tab[:, 7:10]
     return finish(p, tab[:, :3], labels=labels, normals=normals, colors=colors, up=up,
                   frame=frame)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+
+
+def write_paper_txt(path: str | os.PathLike, cloud: "LabeledCloud", rgb: np.ndarray | None = None) -> Path:
+    """The paper's text format, one point a line: `X Y Z R G B Label Nx Ny Nz`
+    (Label = step index on treads, else 0; RGB 0-255, grey when not given)."""
+    return write_txt_arrays(path, cloud.points, cloud.label, cloud.normals, rgb)
+
+
+def write_txt_arrays(path: str | os.PathLike, points: np.ndarray, label: np.ndarray,
+                     normals: np.ndarray, rgb: np.ndarray | None = None) -> Path:
+    """The paper's TXT from arrays (see `write_paper_txt`)."""
+    from simstairs.io.files import atomic_write_bytes
+
+    n = len(points)
+    if rgb is None:
+        rgb = np.full((n, 3), 128, np.uint8)
+    rgb = np.asarray(rgb)
+    if rgb.shape != (n, 3):
+        raise ValueError(f"rgb must have shape ({n}, 3), got {rgb.shape}")
+    buf = io.StringIO()
+    table = np.column_stack([points, rgb, label, normals]).astype(np.float64)
+    np.savetxt(buf, table, fmt=["%.6f"] * 3 + ["%d"] * 4 + ["%.6f"] * 3)
+    return atomic_write_bytes(path, buf.getvalue().encode())

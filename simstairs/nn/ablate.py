@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from simstairs.config import conf_dir, load_preset
-from simstairs.io_utils import atomic_write_bytes, ensure_out_dir, write_json
+from simstairs.io.files import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.nn.pointnet2 import PointNet2Config, tread_model
 from simstairs.nn.train import DataConfig, OptimConfig, SourceConfig, TrainConfig, train
 

@@ -138,7 +138,7 @@ class Cloud:
 
 
 def _load_source(i: int, src: SourceConfig) -> list[Cloud]:
-    from simstairs.dataset.readers import read_cloud
+    from simstairs.io import read_cloud
     from simstairs.dataset.store import SimDataset
 
     p = Path(src.path)
