@@ -1,5 +1,5 @@
 # simstairs calibrate: fit the depth-noise model to a real capture and write a sensor preset
-# (schema: simstairs.calibrate.CalibrateConfig; method: simstairs/calibrate.py).
+# (schema: simstairs.sim2real.calibrate.CalibrateConfig; method: simstairs/sim2real/calibrate.py).
 #
 # Defaults: the Kinect v2 sample (see conf/realism.yaml for the capture fields), a
 # time-of-flight camera, written to out/kinect_v2.yaml; conf/sensor/kinect_v2.yaml is that
@@ -40,7 +40,7 @@ notes: |
   dropout_blob_scale_px stand in for the driver's edge invalidation (thin invalid lines along
   silhouettes) and the sparse far returns, which the blob model does not reproduce in shape.
   flying_pixels_prob is the d455 value (not fitted: weakly determined by one frame).
-stats:                     # simstairs.realism.StatsConfig (docstring: each field)
+stats:                     # simstairs.sim2real.stats.StatsConfig (docstring: each field)
   range_bins_m: [0.4, 0.6, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0]
   max_points: 40000
   normal_knn: 20

@@ -1,5 +1,5 @@
 # simstairs realism: sim-to-real statistics of a real capture vs a simulated dataset
-# (schema: simstairs.apps.realism.RealismConfig; statistics: simstairs.realism).
+# (schema: simstairs.apps.realism.RealismConfig; statistics: simstairs.sim2real).
 #
 # The defaults are the Kinect v2 sample of ../shared/realdata/shiaoming-stair-perception/
 # (run from the repository root): 0001_depth.png, 512x424 16-bit millimetres, intrinsics
@@ -26,7 +26,7 @@ sim_samples: 8
 out: realism
 seed: 0
 plots: true
-stats:                     # simstairs.realism.StatsConfig (docstring: each field)
+stats:                     # simstairs.sim2real.stats.StatsConfig (docstring: each field)
   range_bins_m: [0.4, 0.6, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0]
   max_points: 40000
   normal_knn: 20

@@ -34,7 +34,7 @@ COMMANDS = {
                "the paper's Table I ablation on synthetic val + generalization sets"),
     "realism": ("simstairs.apps.realism", "simstairs.apps.realism:RealismConfig",
                 "sim-to-real statistics of a real capture vs a simulated dataset -> JSON + PNGs"),
-    "calibrate": ("simstairs.apps.calibrate", "simstairs.calibrate:CalibrateConfig",
+    "calibrate": ("simstairs.apps.calibrate", "simstairs.sim2real.calibrate:CalibrateConfig",
                   "fit the depth-noise model to a real depth capture -> sensor preset + report"),
     "label": ("simstairs.apps.label", "simstairs.apps.label:LabelConfig",
               "label a real capture for review (TXT/PLY + PNG + per-tread confidence)"),

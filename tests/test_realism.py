@@ -1,4 +1,5 @@
-"""Sim-to-real statistics (simstairs.realism) and noise calibration (simstairs.calibrate)."""
+"""Sim-to-real statistics (simstairs.sim2real.stats, .report) and noise calibration
+(simstairs.sim2real.calibrate)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from simstairs.calibrate import CalibrateConfig, calibrate, write_preset
 from simstairs.io import ReadError, attitude_to_up
-from simstairs.realism import (CaptureConfig, StatsConfig, cloud_stats, compare, depth_stats,
-                               load_capture, merge_stats)
+from simstairs.sim2real import (CalibrateConfig, CaptureConfig, StatsConfig, calibrate,
+                                cloud_stats, compare, depth_stats, load_capture, merge_stats,
+                                write_preset)
 from simstairs.sensor.camera import CameraConfig, Intrinsics
 from simstairs.sensor.config import SensorConfig, sensor_config, sensor_preset
 from simstairs.sensor.noise import NoiseConfig, apply_noise

@@ -5,7 +5,7 @@ copy it to conf/sensor/ to use it as `sensor=<name>`), out/calibration.json (fit
 objective before/after, scene estimate, every evaluation), out/before/ and out/after/
 (realism.json + realism.png + depth.png: the base preset's noise and the calibrated one on
 the same simulated scenes, each against the capture) and out/report.png (real, before and
-after in one figure). The method: `simstairs.calibrate`.
+after in one figure). The method: `simstairs.sim2real.calibrate`.
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from simstairs.calibrate import CalibrateConfig, calibrate, validate, write_preset
 from simstairs.io.files import ensure_out_dir, write_json
-from simstairs.realism import load_capture, plot_depths, plot_stats, write_report
+from simstairs.sim2real import (CalibrateConfig, calibrate, load_capture, plot_depths, plot_stats,
+                                write_preset, write_report)
+from simstairs.sim2real.calibrate import validate
 
 __all__ = ["CalibrateConfig", "run"]
 

@@ -122,7 +122,7 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
 
 @dataclass
 class _DepthArgs:
-    """What `simstairs.realism.capture_intrinsics` reads (a CaptureConfig's fields)."""
+    """What `simstairs.sim2real.capture_intrinsics` reads (a CaptureConfig's fields)."""
 
     real: str
     fx: Optional[float] = None
@@ -169,7 +169,7 @@ def read_input(path: str, index: int, up: list[float], *, scale: float = 1.0, de
     p = Path(path)
     kw: dict[str, Any] = {}
     if p.is_file() and p.suffix.lower() in DEPTH_SUFFIXES:
-        from simstairs.realism import capture_intrinsics
+        from simstairs.sim2real.capture import capture_intrinsics
 
         d = depth
         if d is None:

@@ -1,6 +1,6 @@
 """`simstairs realism real=FILE sim=DATASET out=DIR`: sim-to-real statistics, real vs sim.
 
-Writes out/realism.json (both statistics dicts and their distances, `simstairs.realism`),
+Writes out/realism.json (both statistics dicts and their distances, `simstairs.sim2real`),
 out/realism.png (every statistic, real vs sim) and out/depth.png (the real depth image next
 to a simulated one). conf/realism.yaml holds the Kinect v2 sample's intrinsics and IMU
 attitude as defaults.
@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from simstairs.realism import (CaptureConfig, StatsConfig, cloud_stats, load_capture,
-                               merge_stats, write_report)
+from simstairs.sim2real import (CaptureConfig, StatsConfig, cloud_stats, load_capture,
+                                merge_stats, write_report)
 
 
 @dataclass
 class RealismConfig(CaptureConfig):
-    """Capture fields: simstairs.realism.CaptureConfig (real, fx, fy, cx, cy, width, height,
+    """Capture fields: simstairs.sim2real.CaptureConfig (real, fx, fy, cx, cy, width, height,
     camera, depth_scale_m, up, attitude).
 
     sim: a dataset folder or shard (`simstairs generate`); samples with a stored depth image

@@ -2,7 +2,7 @@
 
     result = calibrate(capture, CalibrateConfig(...))
 
-1. Real statistics: `simstairs.realism.cloud_stats` of the capture (a depth image: the image
+1. Real statistics: `simstairs.sim2real.stats.cloud_stats` of the capture (a depth image: the image
    statistics - local noise, holes, flying pixels - need one).
 2. A comparable simulated scene: the capture's up (IMU, refined on its treads) gives the
    camera pitch and roll; the learning-free segmenter (`simstairs.baselines`) on the real
@@ -36,8 +36,9 @@ from typing import Any, Optional
 
 import numpy as np
 
-from simstairs.realism import (Capture, CaptureConfig, StatsConfig, cloud_stats, compare,
-                               depth_stats, merge_stats, sensor_from_preset)
+from simstairs.sim2real.capture import Capture, CaptureConfig, sensor_from_preset
+from simstairs.sim2real.report import compare
+from simstairs.sim2real.stats import StatsConfig, cloud_stats, depth_stats, merge_stats
 
 __all__ = ["CalibrateConfig", "CalibrationResult", "FIT_PARAMS", "calibrate", "estimate_scene",
            "loss", "preset_yaml", "write_preset"]
@@ -325,7 +326,7 @@ class _Sim:
     """Clean frames + fixed plane pixels; `stats(noise)` applies a noise config to them."""
 
     def __init__(self, frames, baseline_m: float, cfg: StatsConfig, seed: int):
-        from simstairs.realism import _normals, find_planes
+        from simstairs.sim2real.stats import _normals, find_planes
 
         self.frames = []
         self.cfg = cfg
@@ -429,7 +430,7 @@ class CalibrationResult:
     """sensor: the calibrated SensorConfig; params: fitted values; loss_before/after: the
     objective with the base preset's noise / calibrated noise (on the search frames);
     real, before, after: statistics dicts (before/after: SampleMaker frames with full
-    statistics); dist_before/after: `realism.compare` of them with the real statistics;
+    statistics); dist_before/after: `report.compare` of them with the real statistics;
     scene: the estimate of the capture's scene; history: every objective evaluation."""
 
     sensor: Any
