@@ -110,7 +110,7 @@ def _stages(clouds, checkpoint: str) -> tuple[dict[str, list[float]], list[float
 def main() -> None:
     import torch
 
-    from simstairs.augment import PointSample
+    from simstairs.nn.augment import PointSample
     from simstairs.dataset.generate import GenerateConfig, SampleMaker
     from simstairs.modeling import model_stairs
     from simstairs.nn.loss import csce_loss

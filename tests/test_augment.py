@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from simstairs import augment as A
-from simstairs.augment import PointSample, build_augmentations
+from simstairs.nn import augment as A
+from simstairs.nn.augment import PointSample, build_augmentations
 
 
 def stairs_sample(seed: int = 0, n: int = 600, steps: int = 6) -> PointSample:
@@ -270,7 +270,7 @@ def test_numpy_only():
     import sys
     from pathlib import Path
 
-    code = "import sys, simstairs.augment; assert 'torch' not in sys.modules and 'mujoco' not in sys.modules"
+    code = "import sys, simstairs.nn.augment; assert 'torch' not in sys.modules and 'mujoco' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parents[1])
 
 

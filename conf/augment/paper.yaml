@@ -1,5 +1,5 @@
 # @package _global_
-# The paper's five augmentations + a yaw about up (simstairs.augment; resampling to the net's
+# The paper's five augmentations + a yaw about up (simstairs.nn.augment; resampling to the net's
 # input size is done by the trainer).
 augment:
   - {name: rrs, prob: 0.5, sigma: 1.0}

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from simstairs.augment import tilted_up
 from simstairs.baselines import BaselineConfig
 from simstairs.dataset.store import SimDataset
 from simstairs.eval.causes import aggregate_causes, frame_causes
@@ -19,6 +18,7 @@ from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.io.files import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig
+from simstairs.nn.augment import tilted_up
 from simstairs.validation import count_at_least_one
 
 

@@ -1,5 +1,6 @@
 """The learning core: PointNet++ segmentation (`pointnet2`), numba sampling/grouping indices
-(`ops`, numpy only) and the CSCE loss (`loss`).
+(`ops`, numpy only), the CSCE loss (`loss`), the training-time augmentations (`augment`,
+numpy only) and the trainer (`train`).
 
 Names are imported lazily, so `import simstairs.nn.ops` (e.g. in a data pipeline) does not
 import torch.

@@ -3,7 +3,7 @@
 Data are a weighted list of sources (our synthetic dataset folders / shards, and labeled real
 clouds in our format or the paper's TXT), so simulation and real data mix by weight. Each
 epoch draws `samples_per_epoch` clouds from the training split by source weight (seeded by
-epoch, so a resumed run draws the same clouds), augments them (simstairs.augment), resamples
+epoch, so a resumed run draws the same clouds), augments them (simstairs.nn.augment), resamples
 to the net's input size, computes the sampling/grouping indices outside autograd and steps
 AdamW with a warm-up + cosine schedule on the CE or CSCE loss. Checkpoints (`last.pt`,
 `best.pt`) hold the resolved config; `log.csv` and `curves.png` show the run.
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from simstairs.augment import PointSample, build_augmentations, paper_augmentations
+from simstairs.nn.augment import PointSample, build_augmentations, paper_augmentations
 from simstairs.nn.loss import csce_loss
 from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
