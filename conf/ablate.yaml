@@ -1,4 +1,4 @@
-# simstairs ablate, the `small` preset (schema: simstairs.nn.ablate.AblateConfig): the paper's
+# simstairs ablate, the `small` preset (schema: simstairs.apps.ablate.AblateConfig): the paper's
 # Table I rows on 2 CPU cores in about an hour. Train and validation sets are residential stairs
 # seen by the d455 model (different seeds); the generalization set is open-riser industrial
 # stairs (steeper, metal sheets) with the harsher d455 noise: never used in training.

@@ -30,7 +30,7 @@ COMMANDS = {
              "segmenter + modeling over datasets -> the paper's metrics table"),
     "train": ("simstairs.apps.train", "simstairs.nn.train:TrainConfig",
               "train the PointNet++ tread segmenter (weighted sim/real sources)"),
-    "ablate": ("simstairs.apps.ablate", "simstairs.nn.ablate:AblateConfig",
+    "ablate": ("simstairs.apps.ablate", "simstairs.apps.ablate:AblateConfig",
                "the paper's Table I ablation on synthetic val + generalization sets"),
     "realism": ("simstairs.apps.realism", "simstairs.apps.realism:RealismConfig",
                 "sim-to-real statistics of a real capture vs a simulated dataset -> JSON + PNGs"),

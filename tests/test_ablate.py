@@ -7,7 +7,7 @@ import json
 import pytest
 
 from simstairs.cli import compose
-from simstairs.nn.ablate import ROWS, AblateConfig, AblateSet, run
+from simstairs.apps.ablate import ROWS, AblateConfig, AblateSet, run
 from simstairs.nn.pointnet2 import PointNet2Config
 from simstairs.nn.train import OptimConfig
 
