@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # also runs from a bare checkout
 from simstairs.modeling import ModelingConfig, model_stairs  # noqa: E402
 from simstairs.modeling.planes import fit_plane  # noqa: E402
-from simstairs.modeling.synthetic import analytic_stair_cloud  # noqa: E402
+from simstairs.testing.synthetic import analytic_stair_cloud  # noqa: E402
 
 
 def _methods() -> list[str]:
@@ -114,7 +114,10 @@ _OLD = """
 import sys, time, numpy as np
 sys.path.insert(0, sys.argv[1])
 from simstairs.modeling import model_stairs
-from simstairs.modeling.synthetic import analytic_stair_cloud
+try:
+    from simstairs.testing.synthetic import analytic_stair_cloud
+except ImportError:  # a revision from before simstairs.testing
+    from simstairs.modeling.synthetic import analytic_stair_cloud
 c = analytic_stair_cloud(noise_m=0.003, yaw_deg=20, pitch_deg=35, rng=np.random.default_rng(0))
 for i in range(5):
     model_stairs(c.points, c.labels, rng=np.random.default_rng(i))

@@ -7,7 +7,7 @@
 3. predict_labels on a raw 10k-point frame (voxel select -> indices -> net -> argmax ->
    nearest-point propagation), lite / ssg.
 4. One training step, batch 8 x 4096, forward + CSCE loss + backward + Adam, lite / ssg.
-Clouds: ~10k-point analytic camera-frame staircases (simstairs.modeling.synthetic) with 3 mm
+Clouds: ~10k-point analytic camera-frame staircases (simstairs.testing.synthetic) with 3 mm
 noise. Medians after warm-up; prints a markdown table naming the machine.
 """
 
@@ -25,10 +25,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # also runs from a bare checkout
 import torch  # noqa: E402
 
-from simstairs.modeling.synthetic import analytic_stair_cloud  # noqa: E402
 from simstairs.nn.loss import csce_loss  # noqa: E402
 from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals  # noqa: E402
 from simstairs.nn.pointnet2 import PointNet2Config, PointNet2Seg, predict_labels, resolve_device  # noqa: E402
+from simstairs.testing.synthetic import analytic_stair_cloud  # noqa: E402
 
 
 def _machine() -> str:

@@ -13,10 +13,10 @@ import pytest
 from simstairs.baselines import BaselineConfig, segment_baseline, segment_baseline_result
 from simstairs.dataset.generate import GenerateConfig, SampleMaker
 from simstairs.modeling import model_stairs
-from simstairs.modeling.synthetic import analytic_stair_cloud, camera_rotation
 from simstairs.procgen.spec import StairRanges
 from simstairs.sensor.config import sensor_preset
 from simstairs.sensor.viewpoint import ViewpointConfig
+from simstairs.testing.synthetic import analytic_stair_cloud, camera_rotation
 
 STRAIGHT = dict(kind_weights={"straight": 1.0}, open_riser_prob=0.0)
 BIG = 200   # a "visible tread" for the per-tread checks: at least this many points
@@ -162,7 +162,7 @@ def test_d455_aggregate():
     dict(risers=False),
 ])
 def test_analytic_stairs_exact(pose):
-    """Ideal stairs (simstairs.modeling.synthetic): every label right, with and without up."""
+    """Ideal stairs (simstairs.testing.synthetic): every label right, with and without up."""
     c = analytic_stair_cloud(rise_m=0.17, going_m=0.30, num_steps=5, **pose)
     for up in (c.up, None):
         labels = segment_baseline(c.points, up=up)

@@ -10,7 +10,7 @@ import pytest
 
 from simstairs.eval.metrics import FrameTruth, aggregate, frame_errors, label_iou, match_treads
 from simstairs.modeling import StairModel, Tread, model_stairs
-from simstairs.modeling.synthetic import analytic_stair_cloud
+from simstairs.testing.synthetic import analytic_stair_cloud
 
 UP = np.array([0.0, -1.0, 0.0])
 VIS = np.array([[0.0, 0.0, 1.0], [0.0, -0.17, 1.3], [0.0, -0.34, 1.6]])

@@ -11,7 +11,7 @@ import pytest
 from simstairs.modeling import ModelingConfig, StairModel, model_stairs
 from simstairs.modeling.grouping import group_by_label, split_by_height
 from simstairs.modeling.planes import fit_plane
-from simstairs.modeling.synthetic import analytic_stair_cloud
+from simstairs.testing.synthetic import analytic_stair_cloud
 
 RISE, GOING = 0.17, 0.30
 

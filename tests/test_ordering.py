@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from simstairs.modeling.ordering import height_levels, order_by_height, stand_height, surface_depth
-from simstairs.modeling.synthetic import analytic_stair_cloud
+from simstairs.testing.synthetic import analytic_stair_cloud
 
 
 @pytest.mark.parametrize("approach", ["ascending", "descending"])

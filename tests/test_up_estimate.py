@@ -5,7 +5,7 @@ import pytest
 
 from simstairs.baselines.planes import voxel_downsample
 from simstairs.baselines.up import estimate_cloud_up
-from simstairs.modeling.synthetic import analytic_stair_cloud
+from simstairs.testing.synthetic import analytic_stair_cloud
 
 
 def _err_deg(a, b) -> float:
