@@ -592,7 +592,8 @@ def test_growing_completes_a_partly_labelled_tread():
     # labelled across, a tread does not grow over its side walls' points in the band
     full = model_stairs(c.points, c.labels)
     assert [t.num_grown for t in full.treads] == [0] * 5
-    with pytest.raises(ValueError, match="GrowConfig.min_extension_m must be >= 0"):
+    with pytest.raises(ValueError, match="GrowConfig.min_extension_m must be a finite number >= 0, "
+                       "got -1"):
         ModelingConfig(refine=[{"name": "grow", "min_extension_m": -1}])
 
 
@@ -623,7 +624,7 @@ def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
     assert (np.abs(y[g1]) <= np.abs(y[g1] - 0.015)).all()
     assert (np.abs(y[g2] - 0.015) <= np.abs(y[g2])).all()
     assert len(g1) + len(g2) == 200 + 50  # the plane at 1.5 cm also reaches off_plane
-    with pytest.raises(ValueError, match="GrowConfig.cell_m must be > 0; got 0"):
+    with pytest.raises(ValueError, match="GrowConfig.cell_m must be a finite number > 0, got 0"):
         ModelingConfig(refine=[{"name": "grow", "cell_m": 0}])
     with pytest.raises(ValueError, match=r"refine\[0\].name must be one of"):
         ModelingConfig(refine=[{"name": "smooth"}])
@@ -631,7 +632,8 @@ def test_grow_treads_band_connectivity_forward_extent_and_nearer_plane():
         ModelingConfig(refine=[{"name": "grow", "grow_band": 0.1}])
     with pytest.raises(ValueError, match="more than once"):
         ModelingConfig(refine=[{"name": "grow"}, {"name": "grow"}])
-    with pytest.raises(ValueError, match="GrowConfig.forward_margin_m must be >= 0"):
+    with pytest.raises(ValueError, match="GrowConfig.forward_margin_m must be a finite number >= 0, "
+                       "got -0.1"):
         ModelingConfig(refine=[{"name": "grow", "forward_margin_m": -0.1}])
 
 
@@ -692,7 +694,8 @@ def test_completion_finds_a_missed_step_one_and_a_gap():
     assert loose.treads[0].label == 1
     with pytest.raises(ValueError, match="cam_height_m must be a finite height > 0"):
         model_stairs(c.points, c.labels, cam_height_m=-1.0)
-    with pytest.raises(ValueError, match="CompleteConfig.front_frac must be >= 0"):
+    with pytest.raises(ValueError, match="CompleteConfig.front_frac must be a finite number >= 0, "
+                       "got -0.5"):
         ModelingConfig(refine=[{"name": "complete", "front_frac": -0.5}])
 
 

@@ -21,6 +21,7 @@ from simstairs.io.txt import write_txt_arrays
 from simstairs.modeling import ModelingConfig, model_stairs
 from simstairs.apps.predict import InputKeys, check_scale, read_input, unused_checkpoint
 from simstairs.segmenters import get_segmenter
+from simstairs.validation import check_int
 
 
 @dataclass
@@ -61,9 +62,7 @@ def run(cfg: LabelConfig) -> dict[str, Any]:
     from simstairs.nn.ops import estimate_normals
     from simstairs.viz import plot_model
 
-    if not isinstance(cfg.max_points, int) or isinstance(cfg.max_points, bool) or cfg.max_points < 0:
-        raise ValueError(f"max_points must be an integer >= 0 (0 = every point), got "
-                         f"{cfg.max_points!r}")
+    check_int(cfg.max_points, "max_points", ge=0, note=" (0 = every point)")
     check_scale(cfg.scale)
     notes = unused_checkpoint(cfg.segmenter, cfg.checkpoint)
     for note in notes:

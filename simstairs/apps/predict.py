@@ -15,6 +15,7 @@ from simstairs.io import read_cloud
 from simstairs.io.files import check_writable_file, write_json
 from simstairs.modeling import ModelingConfig, model_stairs
 from simstairs.segmenters import get_segmenter
+from simstairs.validation import check_int, check_number
 
 
 @dataclass
@@ -198,13 +199,8 @@ def read_input(path: str, index: int, up: list[float], *, scale: float = 1.0, de
 
 def run(cfg: PredictConfig) -> dict[str, Any]:
     # every check before the (long) computation, and before anything is written
-    if not (isinstance(cfg.cam_height_m, (int, float)) and np.isfinite(cfg.cam_height_m)
-            and cfg.cam_height_m >= 0):
-        raise ValueError(f"cam_height_m must be a height >= 0 (m; 0 = unknown); got "
-                         f"{cfg.cam_height_m!r}")
-    if not isinstance(cfg.max_points, int) or isinstance(cfg.max_points, bool) or cfg.max_points < 0:
-        raise ValueError(f"max_points must be an integer >= 0 (0 = every point), got "
-                         f"{cfg.max_points!r}")
+    check_number(cfg.cam_height_m, "cam_height_m", ge=0, unit=" (m; 0 = unknown)")
+    check_int(cfg.max_points, "max_points", ge=0, note=" (0 = every point)")
     check_scale(cfg.scale)
     check_writable_file(cfg.out, "out")
     if cfg.png:

@@ -16,6 +16,7 @@ import numpy as np
 
 from simstairs.sim2real import (CaptureConfig, StatsConfig, cloud_stats, load_capture,
                                 merge_stats, write_report)
+from simstairs.validation import check_int
 
 
 @dataclass
@@ -52,8 +53,7 @@ def sim_stats(path: str, k: int, cfg: StatsConfig, seed: int,
 
     if not path:
         raise ValueError("sim: no simulated dataset given (set sim=DATASET)")
-    if not isinstance(k, int) or isinstance(k, bool) or k < 0:
-        raise ValueError(f"sim_samples must be an integer >= 0, got {k!r}")
+    check_int(k, "sim_samples", ge=0)
     try:
         ds = SimDataset(path, allow_partial=allow_partial)
         n = len(ds)

@@ -14,6 +14,7 @@ from simstairs.procgen.mesh import export_mesh
 from simstairs.procgen.mjcf import compile_model, write_mjcf
 from simstairs.procgen.spec import sample_spec, validate_ranges
 from simstairs.procgen.truth import stair_truth
+from simstairs.validation import check_int
 from simstairs.versions import package_versions
 
 
@@ -25,9 +26,7 @@ def run(cfg: SceneConfig) -> dict[str, Path]:
             raise ValueError(f"mesh_formats: unknown format {fmt!r} (use ply, obj, glb)")
     validate_ranges(cfg.stairs)
     for name in ("render_width", "render_height"):
-        v = getattr(cfg, name)
-        if not isinstance(v, int) or v < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        check_int(getattr(cfg, name), name)
     out = ensure_out_dir(cfg.out)  # after every check: a rejected config creates nothing
     rng = np.random.default_rng(cfg.seed)
     spec = sample_spec(cfg.stairs, rng)

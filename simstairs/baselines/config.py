@@ -7,12 +7,11 @@ defaults as a named preset.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from simstairs.geometry import PRIORS
 
-from simstairs.validation import coerce_config
+from simstairs.validation import check_ints, check_numbers, coerce_config
 
 __all__ = ["BaselineConfig", "PLANE_METHODS", "NORMAL_BACKENDS", "as_config", "validate_config"]
 
@@ -165,21 +164,12 @@ def validate_config(cfg: BaselineConfig) -> None:
         value = getattr(cfg, name)
         if value not in allowed:
             raise _bad(name, value, f"must be one of {allowed}")
-    for name in ("normal_knn", "ransac_iters", "min_plane_points"):
-        value = getattr(cfg, name)
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise _bad(name, value, "must be an int >= 1")
+    check_ints(cfg, ("normal_knn", "ransac_iters", "min_plane_points"), owner="BaselineConfig")
     if cfg.normal_knn < 3:
         raise _bad("normal_knn", cfg.normal_knn, "must be >= 3 (a plane needs 3 points)")
-    for name in ("normal_radius_m", "height_bin_m", "height_tol_m", "min_peak_sep_m", "dist_m"):
-        value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value <= 0:
-            raise _bad(name, value, "must be a finite number > 0")
-    value = cfg.voxel_size_m
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value < 0:
-        raise _bad("voxel_size_m", value, "must be a finite number >= 0")
+    check_numbers(cfg, ("normal_radius_m", "height_bin_m", "height_tol_m", "min_peak_sep_m",
+                        "dist_m"), gt=0, owner="BaselineConfig")
+    check_numbers(cfg, ("voxel_size_m",), ge=0, owner="BaselineConfig")
     if not isinstance(cfg.complete_steps, bool):
         raise _bad("complete_steps", cfg.complete_steps, "must be a bool")
     if cfg.min_peak_sep_m >= PRIORS.rise_m[0]:

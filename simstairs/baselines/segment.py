@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from simstairs.validation import unit_vector
+from simstairs.validation import check_points, unit_vector
 
 from .config import (UP_PRIOR_DEG, BaselineConfig, as_config)
 from .order import complete_steps, order_surfaces, split_components
@@ -110,21 +110,10 @@ class BaselineResult:
 # ----------------------------------------------------------------------------- validation
 
 def _validate(points, up, rng) -> tuple[np.ndarray, np.ndarray | None, np.random.Generator]:
-    try:
-        pts = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"points must be a numeric (N, 3) array; got "
-                         f"{type(points).__name__}: {exc}") from None
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (N, 3); got shape {pts.shape}")
+    pts = check_points(points, finite=True)
     if pts.shape[0] == 0:
         raise ValueError("points must hold at least one point; got an empty cloud, shape "
                          f"{pts.shape}")
-    bad = ~np.isfinite(pts).all(axis=1)
-    if bad.any():
-        rows = np.flatnonzero(bad)
-        raise ValueError(f"points must be finite; got {rows.size} rows with NaN/inf "
-                         f"(first at row {int(rows[0])}: {pts[rows[0]].tolist()})")
     u = unit_vector(up, "up")
     if rng is None:
         rng = np.random.default_rng(0)

@@ -32,6 +32,7 @@ from simstairs.sensor.cloud import CloudError, ahead_tread_pixels, make_cloud
 from simstairs.sensor.config import DrawnSensor, SensorConfig, draw_sensor, sensor_preset
 from simstairs.sensor.render import BACKENDS, MultiRayRenderer, make_renderer, scene_model
 from simstairs.sensor.viewpoint import APPROACHES, ViewpointConfig, mounted, sample_viewpoint
+from simstairs.validation import check_ints, check_numbers, check_pair, check_weights
 from simstairs.versions import package_versions
 
 
@@ -73,40 +74,20 @@ class GenerationError(RuntimeError):
 
 def _validate_viewpoint(v: ViewpointConfig) -> None:
     for name in ("height_m", "pitch_deg", "roll_deg", "yaw_deg", "distance_m", "lateral_frac"):
-        r = getattr(v, name)
-        ok = hasattr(r, "__len__") and len(r) == 2
-        if ok:
-            lo, hi = float(r[0]), float(r[1])
-            ok = math.isfinite(lo) and math.isfinite(hi) and lo <= hi
-        if not ok:
-            raise ValueError(f"viewpoint.{name} must be [lo, hi] with lo <= hi, got {r!r}")
-    w = dict(v.approach_weights)
-    for k, x in w.items():
-        if k not in APPROACHES:
-            raise ValueError(f"viewpoint.approach_weights: unknown approach {k!r} "
-                             f"(allowed {APPROACHES})")
-        if not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
-            raise ValueError(f"viewpoint.approach_weights[{k!r}] must be a weight >= 0, got {x!r}")
-    if sum(w.values()) <= 0:
-        raise ValueError(f"viewpoint.approach_weights must not all be 0, got {w!r}")
-    for name in ("aim_steps", "max_tries"):
-        x = getattr(v, name)
-        if not isinstance(x, int) or x < 1:
-            raise ValueError(f"viewpoint.{name} must be an integer >= 1, got {x!r}")
-    if not isinstance(v.min_tread_pixels, int) or v.min_tread_pixels < 0:
-        raise ValueError(f"viewpoint.min_tread_pixels must be an integer >= 0, got "
-                         f"{v.min_tread_pixels!r}")
-    if not math.isfinite(v.aim_jitter_deg) or v.aim_jitter_deg < 0:
-        raise ValueError(f"viewpoint.aim_jitter_deg must be >= 0, got {v.aim_jitter_deg!r}")
+        check_pair(getattr(v, name), f"viewpoint.{name}")
+    w = check_weights(v.approach_weights, "viewpoint.approach_weights", APPROACHES, "approach")
+    if not w:
+        raise ValueError(f"viewpoint.approach_weights must name an approach, got {w!r}")
+    check_ints(v, ("aim_steps", "max_tries"), owner="viewpoint")
+    check_ints(v, ("min_tread_pixels",), ge=0, owner="viewpoint")
+    check_numbers(v, ("aim_jitter_deg",), ge=0, owner="viewpoint")
 
 
 def validate(cfg: GenerateConfig) -> None:
     """Every check of the config, run before anything is written (ValueError naming the
     field and the value)."""
-    for name in ("n", "workers", "shard_size", "n_points", "views_per_scene", "max_scene_tries"):
-        v = getattr(cfg, name)
-        if not isinstance(v, int) or v < 1:
-            raise ValueError(f"GenerateConfig.{name} must be an integer >= 1, got {v!r}")
+    check_ints(cfg, ("n", "workers", "shard_size", "n_points", "views_per_scene",
+                     "max_scene_tries"), owner="GenerateConfig")
     if cfg.executor not in EXECUTORS:
         raise ValueError(f"GenerateConfig.executor must be one of {EXECUTORS}, got {cfg.executor!r}")
     if cfg.backend not in BACKENDS:

@@ -19,7 +19,7 @@ from simstairs.eval.truth import frame_truth
 from simstairs.io.files import atomic_write_bytes, ensure_out_dir, write_json
 from simstairs.modeling import ModelingConfig
 from simstairs.nn.augment import tilted_up
-from simstairs.validation import count_at_least_one
+from simstairs.validation import check_number, count_at_least_one
 
 
 @dataclass
@@ -86,12 +86,9 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
     """Per-frame results and aggregates per group; see `format_table`."""
     from tqdm import tqdm
 
-    if not (isinstance(cfg.up_noise_deg, (int, float)) and 0 <= cfg.up_noise_deg < 20):
-        raise ValueError(f"up_noise_deg must be a number in [0, 20) deg; got {cfg.up_noise_deg!r}")
+    check_number(cfg.up_noise_deg, "up_noise_deg", ge=0, lt=20, unit=" deg")
     # below 0.05 m: a 5-sigma error stays under the lowest viewpoint height (0.25 m)
-    if not (isinstance(cfg.height_noise_m, (int, float)) and 0 <= cfg.height_noise_m < 0.05):
-        raise ValueError(f"height_noise_m must be a number in [0, 0.05) m; got "
-                         f"{cfg.height_noise_m!r}")
+    check_number(cfg.height_noise_m, "height_noise_m", ge=0, lt=0.05, unit=" m")
 
     count_at_least_one(cfg.repeats, "repeats")
     if not cfg.dataset:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from simstairs.io.cloud import InputCloud, ReadError, check_up, finish
+from simstairs.validation import check_number
 
 __all__ = ["attitude_to_up", "read_depth_image"]
 
@@ -34,8 +35,7 @@ def attitude_to_up(roll_deg: float, pitch_deg: float) -> np.ndarray:
     """(3,) unit gravity-up vector in the camera optical frame from IMU roll and pitch (degrees);
     convention in the module docstring."""
     for name, v in (("roll_deg", roll_deg), ("pitch_deg", pitch_deg)):
-        if not isinstance(v, (int, float, np.number)) or not math.isfinite(v):
-            raise ValueError(f"attitude {name} must be a finite number of degrees, got {v!r}")
+        check_number(v, f"attitude {name}", unit=" of degrees")
     r, p = math.radians(roll_deg), math.radians(pitch_deg)
     return np.array([-math.sin(r) * math.cos(p), -math.cos(r) * math.cos(p), -math.sin(p)])
 
@@ -87,9 +87,7 @@ def read_depth_image(path: str | os.PathLike, intr, depth_scale_m: float = 0.001
     if not isinstance(intr, Intrinsics):
         raise ValueError(f"intr must be a simstairs.sensor.camera.Intrinsics, got "
                          f"{type(intr).__name__}")
-    if not (isinstance(depth_scale_m, (int, float)) and math.isfinite(depth_scale_m)
-            and depth_scale_m > 0):
-        raise ValueError(f"depth_scale_m must be a positive number, got {depth_scale_m!r}")
+    check_number(depth_scale_m, "depth_scale_m", gt=0)
     if attitude is not None:
         if up is not None:
             raise ValueError("give up= or attitude=, not both")

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from simstairs.validation import check_numbers, coerce_config
+from simstairs.validation import check_ints, check_numbers, coerce_config
 
 from .planes import PLANE_SPACES
 from .refine import build_refinements, default_refine
@@ -104,15 +104,10 @@ def validate_config(cfg: ModelingConfig) -> None:
         if value not in allowed:
             raise ValueError(f"ModelingConfig.{name} must be one of {allowed}; got {value!r}")
     check_numbers(cfg, ("edge_percentile",), ge=0, le=50)
-    for name in ("min_points", "ransac_iters"):
-        value = getattr(cfg, name)
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise ValueError(f"ModelingConfig.{name} must be an int >= 1; got {value!r}")
+    check_ints(cfg, ("min_points", "ransac_iters"))
     check_numbers(cfg, ("split_gap_m", "plane_dist_m", "normal_consensus_deg", "up_sigma_deg"),
                   gt=0)
-    dev = cfg.up_max_dev_deg
-    if not (isinstance(dev, (int, float)) and not isinstance(dev, bool) and 0 <= dev < 90):
-        raise ValueError(f"ModelingConfig.up_max_dev_deg must be in [0, 90); got {dev!r}")
+    check_numbers(cfg, ("up_max_dev_deg",), ge=0, lt=90)
     build_refinements(cfg.refine)
 
 

@@ -47,6 +47,8 @@ from typing import Any, Callable, ClassVar, Iterable, Sequence
 
 import numpy as np
 
+from simstairs.validation import check_int, check_number
+
 __all__ = [
     "PointSample", "MIN_POINTS", "RISER", "RRSConfig", "RRNSConfig", "RBSConfig", "RGPConfig",
     "RRPGConfig", "RotateUpConfig", "TiltUpConfig", "ScaleConfig", "ResampleConfig", "RRS",
@@ -272,9 +274,7 @@ class _Transform:
         self._validate()
 
     def _validate(self) -> None:
-        p = float(self.cfg.prob)
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"augment {self.cfg.name}: prob must be in [0, 1], got {p}")
+        check_number(self.cfg.prob, f"augment {self.cfg.name}: prob", ge=0, le=1)
 
     def __call__(self, sample: PointSample, rng: np.random.Generator) -> PointSample:
         if rng.random() >= self.cfg.prob:
@@ -313,8 +313,7 @@ class RRS(_Transform):
 class RRNS(_Transform):
     def _validate(self) -> None:
         super()._validate()
-        if not 0.0 <= self.cfg.riser_prob <= 1.0:
-            raise ValueError(f"augment rrns: riser_prob must be in [0, 1], got {self.cfg.riser_prob}")
+        check_number(self.cfg.riser_prob, "augment rrns: riser_prob", ge=0, le=1)
 
     def apply(self, sample: PointSample, rng: np.random.Generator) -> PointSample:
         if rng.random() < self.cfg.riser_prob:
@@ -420,9 +419,8 @@ def tilted_up(up: np.ndarray, sigma_deg: float, rng: np.random.Generator) -> np.
 class TiltUp(_Transform):
     def _validate(self) -> None:
         super()._validate()
-        if not 0 <= self.cfg.sigma_deg < 20:  # tan() of the drawn angle stays far from 90
-            raise ValueError(f"augment tilt_up: sigma_deg must be in [0, 20), got "
-                             f"{self.cfg.sigma_deg!r}")
+        # tan() of the drawn angle stays far from 90
+        check_number(self.cfg.sigma_deg, "augment tilt_up: sigma_deg", ge=0, lt=20)
 
     def apply(self, sample: PointSample, rng: np.random.Generator) -> PointSample:
         return sample.replace(up=tilted_up(sample.up, self.cfg.sigma_deg, rng))
@@ -442,8 +440,7 @@ class Scale(_Transform):
 class Resample(_Transform):
     def _validate(self) -> None:
         super()._validate()
-        if self.cfg.n_points < 1:
-            raise ValueError(f"augment resample: n_points must be >= 1, got {self.cfg.n_points}")
+        check_int(self.cfg.n_points, "augment resample: n_points")
 
     def apply(self, sample: PointSample, rng: np.random.Generator) -> PointSample:
         n, m = sample.num_points, int(self.cfg.n_points)

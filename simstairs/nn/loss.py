@@ -30,10 +30,10 @@ does not cancel; Nbar is computed without gradient (it depends on labels and nor
 
 from __future__ import annotations
 
-import math
-
 import torch
 import torch.nn.functional as F
+
+from simstairs.validation import check_number
 
 __all__ = ["csce_loss", "curvature_suppression"]
 
@@ -87,8 +87,7 @@ def csce_loss(logits: torch.Tensor, labels: torch.Tensor, normals: torch.Tensor,
     c = logits.shape[-1]
     labels = labels.long()
     valid = labels != ignore_index
-    if not (focal_gamma >= 0.0 and math.isfinite(focal_gamma)):
-        raise ValueError(f"csce_loss: focal_gamma must be a finite number >= 0, got {focal_gamma!r}")
+    check_number(focal_gamma, "csce_loss: focal_gamma", ge=0)
     if point_weight is None and focal_gamma == 0.0:
         ce = F.cross_entropy(logits.reshape(-1, c), labels.reshape(-1), weight=class_weight,
                              ignore_index=ignore_index)

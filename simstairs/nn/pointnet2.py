@@ -36,7 +36,7 @@ from torch import nn
 
 from simstairs.nn.ops import BatchIndices, CloudIndices, collate_indices, compute_indices, \
     normals_and_tree_beside, range_select, voxel_select
-from simstairs.validation import count_at_least_one
+from simstairs.validation import check_int, check_number, count_at_least_one
 
 __all__ = [
     "PointNet2Config", "PointNet2Seg", "CheckpointError", "tread_model", "validate_config",
@@ -124,8 +124,7 @@ def validate_config(cfg: PointNet2Config) -> None:
         raise ValueError(f"model.sampling must be one of {SAMPLINGS}, got {cfg.sampling!r}")
     if cfg.order not in ("net", "height"):
         raise ValueError(f"model.order must be 'net' or 'height', got {cfg.order!r}")
-    if cfg.num_steps < 1:
-        raise ValueError(f"model.num_steps must be >= 1, got {cfg.num_steps}")
+    check_int(cfg.num_steps, "model.num_steps")
     if cfg.width not in ("ssg", "lite"):
         raise ValueError(f"model.width must be 'ssg' or 'lite', got {cfg.width!r}")
     npts, radii = list(cfg.npoints), list(cfg.radii)
@@ -141,10 +140,8 @@ def validate_config(cfg: PointNet2Config) -> None:
                          f"{cfg.input_points}")
     if min(radii) <= 0:
         raise ValueError(f"model.radii must be > 0, got {radii}")
-    if cfg.nsample < 1:
-        raise ValueError(f"model.nsample must be >= 1, got {cfg.nsample}")
-    if not 0.0 <= cfg.dropout < 1.0:
-        raise ValueError(f"model.dropout must be in [0, 1), got {cfg.dropout}")
+    check_int(cfg.nsample, "model.nsample")
+    check_number(cfg.dropout, "model.dropout", ge=0, lt=1)
 
 
 def _width(c: int, width: str) -> int:

@@ -28,6 +28,7 @@ from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals
 from simstairs.nn.pointnet2 import (PointNet2Config, PointNet2Seg, load_checkpoint,
                                     resolve_device, save_checkpoint, select_input, tread_model,
                                     up_alignment)
+from simstairs.validation import check_int, check_number
 
 
 @dataclass
@@ -198,17 +199,14 @@ def load_data(cfg: DataConfig, seed: int) -> tuple[list[list[Cloud]], list[list[
     """(train, val) clouds per source; the split is fixed by `seed`."""
     if not cfg.sources:
         raise ValueError("data.sources is empty")
-    if cfg.min_tread_points < 0:
-        raise ValueError(f"data.min_tread_points must be >= 0, got {cfg.min_tread_points}")
+    check_int(cfg.min_tread_points, "data.min_tread_points", ge=0)
     if cfg.tread_labels not in TREAD_LABELS:
         raise ValueError(f"data.tread_labels must be one of {TREAD_LABELS}, got "
                          f"{cfg.tread_labels!r}")
-    if not 0 <= cfg.val_fraction < 1:
-        raise ValueError(f"data.val_fraction must be in [0, 1), got {cfg.val_fraction}")
+    check_number(cfg.val_fraction, "data.val_fraction", ge=0, lt=1)
     train, val = [], []
     for i, src in enumerate(cfg.sources):
-        if src.weight < 0:
-            raise ValueError(f"data.sources[{i}].weight must be >= 0, got {src.weight}")
+        check_number(src.weight, f"data.sources[{i}].weight", ge=0)
         clouds = _load_source(i, src)
         if cfg.min_tread_points > 0:
             clouds = [replace(c, labels=drop_sparse_treads(c.labels, cfg.min_tread_points))
@@ -410,8 +408,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.train.loss not in ("ce", "csce"):
         raise ValueError(f"train.loss must be 'ce' or 'csce', got {cfg.train.loss!r}")
     _check_small_tread(cfg.train.small_tread_boost, cfg.train.small_tread_points)
-    if not (cfg.train.focal_gamma >= 0.0 and math.isfinite(cfg.train.focal_gamma)):
-        raise ValueError(f"train.focal_gamma must be a finite number >= 0, got {cfg.train.focal_gamma!r}")
+    check_number(cfg.train.focal_gamma, "train.focal_gamma", ge=0)
     if cfg.data.tread_labels == "class" and cfg.model.order != "height":
         # a net that learns the order would be taught the robot's own tread as a step
         raise ValueError("data.tread_labels=class needs model.order=height, got "

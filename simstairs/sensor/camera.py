@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from numbers import Integral, Real
 
 import numpy as np
+
+from simstairs.validation import check_int, check_ints, check_number, check_numbers
 
 __all__ = [
     "CAMERA_PRESETS",
@@ -26,28 +27,6 @@ __all__ = [
     "camera_preset",
     "intrinsics",
 ]
-
-
-def _check_int(owner: str, name: str, value, *, positive: bool = True) -> None:
-    if isinstance(value, bool) or not isinstance(value, Integral) or (positive and value <= 0):
-        raise ValueError(f"{owner}.{name} must be a positive integer, got {value!r}")
-
-
-def _check_real(owner: str, name: str, value, *, lo: float | None = None, hi: float | None = None,
-                lo_open: bool = True, hi_open: bool = True, allow_inf: bool = False) -> None:
-    """Raise ValueError naming `owner.name` unless `value` is a real number in the interval."""
-    ok = isinstance(value, Real) and not isinstance(value, bool) and not math.isnan(value)
-    if ok and not allow_inf:
-        ok = math.isfinite(value)
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if ok and hi is not None:
-        ok = value < hi if hi_open else value <= hi
-    if not ok:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        rng = f"{lb}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{rb}"
-        raise ValueError(f"{owner}.{name} must be a real number in {rng}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -67,12 +46,9 @@ class Intrinsics:
     cy: float
 
     def __post_init__(self) -> None:
-        _check_int("Intrinsics", "width", self.width)
-        _check_int("Intrinsics", "height", self.height)
-        _check_real("Intrinsics", "fx", self.fx, lo=0.0)
-        _check_real("Intrinsics", "fy", self.fy, lo=0.0)
-        _check_real("Intrinsics", "cx", self.cx)
-        _check_real("Intrinsics", "cy", self.cy)
+        check_ints(self, ("width", "height"))
+        check_numbers(self, ("fx", "fy"), gt=0)
+        check_numbers(self, ("cx", "cy"))
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, vfov_deg: float) -> "Intrinsics":
@@ -80,10 +56,10 @@ class Intrinsics:
 
         fx = (W/2) / tan(HFOV/2), fy = (H/2) / tan(VFOV/2), cx = (W-1)/2, cy = (H-1)/2.
         """
-        _check_int("Intrinsics", "width", width)
-        _check_int("Intrinsics", "height", height)
-        _check_real("Intrinsics", "hfov_deg", hfov_deg, lo=0.0, hi=180.0)
-        _check_real("Intrinsics", "vfov_deg", vfov_deg, lo=0.0, hi=180.0)
+        check_int(width, "Intrinsics.width")
+        check_int(height, "Intrinsics.height")
+        check_number(hfov_deg, "Intrinsics.hfov_deg", gt=0, lt=180)
+        check_number(vfov_deg, "Intrinsics.vfov_deg", gt=0, lt=180)
         fx = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
         fy = (height / 2.0) / math.tan(math.radians(vfov_deg) / 2.0)
         return cls(int(width), int(height), fx, fy, (width - 1) / 2.0, (height - 1) / 2.0)
@@ -166,13 +142,11 @@ class CameraConfig:
         o = "CameraConfig"
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"{o}.name must be a non-empty string, got {self.name!r}")
-        _check_int(o, "width", self.width)
-        _check_int(o, "height", self.height)
-        _check_real(o, "hfov_deg", self.hfov_deg, lo=0.0, hi=180.0)
-        _check_real(o, "vfov_deg", self.vfov_deg, lo=0.0, hi=180.0)
-        _check_real(o, "baseline_m", self.baseline_m, lo=0.0)
-        _check_real(o, "min_range_m", self.min_range_m, lo=0.0, lo_open=False)
-        _check_real(o, "max_range_m", self.max_range_m, lo=0.0, allow_inf=True)
+        check_ints(self, ("width", "height"), owner=o)
+        check_numbers(self, ("hfov_deg", "vfov_deg"), gt=0, lt=180, owner=o)
+        check_numbers(self, ("baseline_m",), gt=0, owner=o)
+        check_numbers(self, ("min_range_m",), ge=0, owner=o)
+        check_numbers(self, ("max_range_m",), gt=0, finite=False, owner=o)
         if not self.min_range_m < self.max_range_m:
             raise ValueError(f"{o}.min_range_m must be < max_range_m, got min_range_m="
                              f"{self.min_range_m!r}, max_range_m={self.max_range_m!r}")

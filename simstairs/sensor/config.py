@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from numbers import Real
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from simstairs.validation import check_number, check_weights
 
 from .camera import CameraConfig, camera_preset
 from .noise import NoiseConfig, noise_preset
@@ -54,19 +55,10 @@ class SensorMix:
 
     def validate(self) -> None:
         o = "SensorMix"
-        for k, w in self.presets.items():
-            if k not in _SENSORS:
-                raise ValueError(f"{o}.presets: unknown sensor preset {k!r}; known: "
-                                 f"{', '.join(_SENSORS)}")
-            if not isinstance(w, Real) or not math.isfinite(w) or w < 0:
-                raise ValueError(f"{o}.presets[{k!r}] must be a weight >= 0, got {w!r}")
-        if self.presets and sum(self.presets.values()) <= 0:
-            raise ValueError(f"{o}.presets must not all weigh 0, got {self.presets!r}")
+        check_weights(self.presets, f"{o}.presets", _SENSORS, "sensor preset")
         for name, hi in (("focal_jitter_frac", 0.5), ("pitch_jitter_deg", 30.0),
                          ("roll_jitter_deg", 30.0), ("noise_jitter_frac", 1.0)):
-            v = getattr(self, name)
-            if not isinstance(v, Real) or not 0.0 <= v <= hi:
-                raise ValueError(f"{o}.{name} must be in [0, {hi}], got {v!r}")
+            check_number(getattr(self, name), f"{o}.{name}", ge=0, le=hi)
 
 
 @dataclass

@@ -45,12 +45,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
-from numbers import Real
 from typing import Mapping, Sequence
 
 import numpy as np
 from scipy.ndimage import gaussian_filter, gaussian_filter1d
 from scipy.special import ndtri
+
+from simstairs.validation import check_number, check_numbers, check_pair
 
 from .camera import Intrinsics
 
@@ -160,38 +161,26 @@ class NoiseConfig:
             v = getattr(self, name)
             if not isinstance(v, (bool, np.bool_)):
                 raise ValueError(f"{o}.{name} must be a bool, got {v!r}")
-        r = self.sigma_d_px_range
-        if (not isinstance(r, (tuple, list)) or len(r) != 2
-                or not all(_is_real(x) and math.isfinite(x) and x >= 0 for x in r)
-                or r[0] > r[1]):
-            raise ValueError(f"{o}.sigma_d_px_range must be [lo, hi] with 0 <= lo <= hi "
-                             f"(px), got {r!r}")
-        _nonneg(o, "undulation_px", self.undulation_px)
-        _positive(o, "undulation_scale_px", self.undulation_scale_px)
-        _nonneg(o, "subpixel_px", self.subpixel_px)
-        _nonneg(o, "depth_unit_m", self.depth_unit_m)
-        _nonneg(o, "min_range_m", self.min_range_m)
-        _positive(o, "max_range_m", self.max_range_m, allow_inf=True)
+        check_pair(self.sigma_d_px_range, f"{o}.sigma_d_px_range", ge=0, unit=" (px)")
+        check_numbers(self, ("undulation_px", "subpixel_px", "depth_unit_m", "min_range_m"), ge=0,
+                      owner=o)
+        check_numbers(self, ("max_range_m", "max_disparity_px"), gt=0, finite=False, owner=o)
         if not self.min_range_m < self.max_range_m:
             raise ValueError(f"{o}.min_range_m must be < max_range_m, got min_range_m="
                              f"{self.min_range_m!r}, max_range_m={self.max_range_m!r}")
-        _positive(o, "max_disparity_px", self.max_disparity_px, allow_inf=True)
-        _probability(o, "flying_pixels_prob", self.flying_pixels_prob)
-        _positive(o, "flying_pixel_jump_m", self.flying_pixel_jump_m)
-        _probability(o, "dropout_fraction", self.dropout_fraction)
-        _positive(o, "dropout_blob_scale_px", self.dropout_blob_scale_px)
+        check_numbers(self, ("undulation_scale_px", "flying_pixel_jump_m", "dropout_blob_scale_px",
+                             "material_blob_scale_px"), gt=0, owner=o)
+        check_numbers(self, ("flying_pixels_prob", "dropout_fraction"), ge=0, le=1, owner=o)
         if not isinstance(self.material_dropout, Mapping):
             raise ValueError(f"{o}.material_dropout must be a mapping name -> probability, "
                              f"got {self.material_dropout!r}")
         for k, v in self.material_dropout.items():
             if not isinstance(k, str):
                 raise ValueError(f"{o}.material_dropout keys must be str, got {k!r}")
-            _probability(o, f"material_dropout[{k!r}]", v)
-        _positive(o, "material_blob_scale_px", self.material_blob_scale_px)
+            check_number(v, f"{o}.material_dropout[{k!r}]", ge=0, le=1)
         if self.model not in NOISE_MODELS:
             raise ValueError(f"{o}.model must be one of {NOISE_MODELS}, got {self.model!r}")
-        for name in ("tof_sigma_m", "tof_sigma_frac", "multipath_m"):
-            _nonneg(o, name, getattr(self, name))
+        check_numbers(self, ("tof_sigma_m", "tof_sigma_frac", "multipath_m"), ge=0, owner=o)
         mm = self.multipath_materials
         if not isinstance(mm, (list, tuple)) or not all(isinstance(m, str) for m in mm):
             raise ValueError(f"{o}.multipath_materials must be a list of material names, "
@@ -200,26 +189,6 @@ class NoiseConfig:
             raise ValueError(f"{o}: model 'tof' has no stereo geometry: stereo_shadow and "
                              f"left_band must be false, got stereo_shadow="
                              f"{self.stereo_shadow!r}, left_band={self.left_band!r}")
-
-
-def _is_real(x) -> bool:
-    return isinstance(x, Real) and not isinstance(x, bool) and not math.isnan(x)
-
-
-def _nonneg(owner: str, name: str, v) -> None:
-    if not (_is_real(v) and math.isfinite(v) and v >= 0):
-        raise ValueError(f"{owner}.{name} must be a finite number >= 0, got {v!r}")
-
-
-def _positive(owner: str, name: str, v, allow_inf: bool = False) -> None:
-    if not (_is_real(v) and (allow_inf or math.isfinite(v)) and v > 0):
-        raise ValueError(f"{owner}.{name} must be a {'' if allow_inf else 'finite '}number > 0, "
-                         f"got {v!r}")
-
-
-def _probability(owner: str, name: str, v) -> None:
-    if not (_is_real(v) and 0.0 <= v <= 1.0):
-        raise ValueError(f"{owner}.{name} must be in [0, 1], got {v!r}")
 
 
 _NOISE_PRESETS: dict[str, NoiseConfig] = {
@@ -423,8 +392,7 @@ def _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids, material_na
     cfg.validate()  # configs are mutable dataclasses: check again at the point of use
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if not (_is_real(baseline_m) and math.isfinite(baseline_m) and baseline_m > 0):
-        raise ValueError(f"baseline_m must be a finite number > 0 (metres), got {baseline_m!r}")
+    check_number(baseline_m, "baseline_m", gt=0, unit=" (metres)")
     if not isinstance(depth_m, np.ndarray):
         raise ValueError(f"depth_m must be a numpy array, got {type(depth_m).__name__}")
     if depth_m.shape != intr.shape:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from simstairs.procgen.truth import StairTruth
+from simstairs.validation import check_pair, check_weights
 
 
 @dataclass
@@ -97,9 +98,7 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 
 def _u(rng: np.random.Generator, name: str, r) -> float:
-    lo, hi = float(r[0]), float(r[1])
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise ValueError(f"ViewpointConfig.{name} must be [lo, hi] with lo <= hi, got {list(r)!r}")
+    lo, hi = check_pair(r, f"ViewpointConfig.{name}")
     return float(rng.uniform(lo, hi))
 
 
@@ -107,15 +106,12 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
     """One camera pose for the staircase `truth` (world frame)."""
     if truth.frame != "world":
         raise ValueError(f"sample_viewpoint needs the world-frame truth, got frame {truth.frame!r}")
-    keys = list(cfg.approach_weights)
-    for k in keys:
-        if k not in APPROACHES:
-            raise ValueError(f"ViewpointConfig.approach_weights: unknown approach {k!r} "
-                             f"(allowed {APPROACHES})")
-    w = np.array([float(cfg.approach_weights[k]) for k in keys])
-    if (w < 0).any() or w.sum() <= 0:
-        raise ValueError(f"ViewpointConfig.approach_weights must be >= 0, not all 0, got "
-                         f"{dict(cfg.approach_weights)!r}")
+    weights = check_weights(cfg.approach_weights, "ViewpointConfig.approach_weights", APPROACHES,
+                            "approach")
+    if not weights:
+        raise ValueError(f"ViewpointConfig.approach_weights must name an approach, got {weights!r}")
+    keys = list(weights)
+    w = np.array([float(weights[k]) for k in keys])
     kind = keys[int(rng.choice(len(keys), p=w / w.sum()))]
     S = truth.num_steps
     treads = np.flatnonzero(~truth.is_landing)

@@ -39,6 +39,7 @@ import numpy as np
 from simstairs.sim2real.capture import Capture, CaptureConfig, sensor_from_preset
 from simstairs.sim2real.report import compare
 from simstairs.sim2real.stats import StatsConfig, cloud_stats, depth_stats, merge_stats
+from simstairs.validation import check_ints, check_number, check_numbers
 
 __all__ = ["CalibrateConfig", "CalibrationResult", "FIT_PARAMS", "calibrate", "estimate_scene",
            "loss", "preset_yaml", "write_preset"]
@@ -115,17 +116,10 @@ def validate(cfg: CalibrateConfig) -> None:
         raise ValueError(f"{o}.fit lists a parameter twice: {list(cfg.fit)!r}")
     if cfg.scene not in ("match", "random"):
         raise ValueError(f"{o}.scene must be 'match' or 'random', got {cfg.scene!r}")
-    for name in ("n_views", "max_evals"):
-        v = getattr(cfg, name)
-        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-            raise ValueError(f"{o}.{name} must be an integer >= 1, got {v!r}")
-    if not (isinstance(cfg.baseline_m, (int, float)) and math.isfinite(cfg.baseline_m)
-            and cfg.baseline_m > 0):
-        raise ValueError(f"{o}.baseline_m must be a finite number > 0, got {cfg.baseline_m!r}")
+    check_ints(cfg, ("n_views", "max_evals"), owner=o)
+    check_numbers(cfg, ("baseline_m",), gt=0, owner=o)
     for name in ("min_range_m", "max_range_m"):
-        v = getattr(cfg, name)
-        if v is not None and not (isinstance(v, (int, float)) and v >= 0):
-            raise ValueError(f"{o}.{name} must be None or a number >= 0, got {v!r}")
+        check_number(getattr(cfg, name), f"{o}.{name}", ge=0, finite=False, allow_none=True)
 
 
 # ---------------------------------------------------------------------------------------------

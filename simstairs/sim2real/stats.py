@@ -49,6 +49,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from simstairs.validation import check_ints, check_numbers, check_points
+
 __all__ = ["PlaneSet", "StatsConfig", "cloud_stats", "depth_stats", "find_planes", "merge_stats"]
 
 _SQRT6 = math.sqrt(6.0)
@@ -118,29 +120,13 @@ class StatsConfig:
                 or any(b[i] >= b[i + 1] for i in range(len(b) - 1)) or b[0] < 0:
             raise ValueError(f"{o}.range_bins_m must be >= 2 increasing finite edges >= 0, "
                              f"got {self.range_bins_m!r}")
-        for name in ("max_points",):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise ValueError(f"{o}.{name} must be an integer >= 0, got {v!r}")
-        for name in ("normal_knn", "min_plane_points", "min_bin_count", "hole_close_px"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ValueError(f"{o}.{name} must be an integer >= 1, got {v!r}")
-        for name in ("normal_radius_m", "height_bin_m", "height_tol_m", "min_peak_sep_m",
-                     "clip_sigma", "angle_bin_deg", "density_cell_m", "edge_jump_m"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{o}.{name} must be a finite number > 0, got {v!r}")
-        for name in ("plane_tilt_deg", "assign_tilt_deg"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 < v < 90):
-                raise ValueError(f"{o}.{name} must be in (0, 90) degrees, got {v!r}")
-        if not (isinstance(self.edge_noise_k, (int, float)) and self.edge_noise_k >= 0):
-            raise ValueError(f"{o}.edge_noise_k must be a number >= 0, got {self.edge_noise_k!r}")
-        for name in ("min_incidence", "edge_jump_rel"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 <= v < 1):
-                raise ValueError(f"{o}.{name} must be in [0, 1), got {v!r}")
+        check_ints(self, ("max_points",), ge=0)
+        check_ints(self, ("normal_knn", "min_plane_points", "min_bin_count", "hole_close_px"))
+        check_numbers(self, ("normal_radius_m", "height_bin_m", "height_tol_m", "min_peak_sep_m",
+                             "clip_sigma", "angle_bin_deg", "density_cell_m", "edge_jump_m"), gt=0)
+        check_numbers(self, ("plane_tilt_deg", "assign_tilt_deg"), gt=0, lt=90, unit=" degrees")
+        check_numbers(self, ("edge_noise_k",), ge=0)
+        check_numbers(self, ("min_incidence", "edge_jump_rel"), ge=0, lt=1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -531,13 +517,7 @@ def _organized(depth: np.ndarray, cfg: StatsConfig) -> dict[str, Any]:
 
 
 def _check_points(points) -> np.ndarray:
-    try:
-        pts = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"points must be a numeric (N, 3) array, got {type(points).__name__}: "
-                         f"{e}") from None
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    pts = check_points(points)
     pts = pts[np.isfinite(pts).all(axis=1) & (pts != 0).any(axis=1)]
     if len(pts) == 0:
         raise ValueError("points: the cloud has no valid (finite, non-zero) point")
