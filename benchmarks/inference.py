@@ -3,7 +3,8 @@
     python benchmarks/inference.py [--checkpoint checkpoints/pointnet2_small.pt] [--frames 30]
 
 Prints median / p95 ms of (a) the pointnet2 segmenter as `simstairs eval` runs it (rotation to
-the IMU's up -> point selection -> indices, with normals + KD-tree in a second thread ->
+the IMU's up, or without one to the up estimated from the cloud: both paths, interleaved, and
+their ratio -> point selection -> indices, with normals + KD-tree in a second thread ->
 net (BatchNorm folded) -> argmax -> labels back to all points -> step order from heights
 for `order=height` nets), (b) model_stairs on those labels, (c) both, on generated d455
 frames; the segmenter's stages, and the previous path (brute-force kernels, sequential,
@@ -133,6 +134,7 @@ def main() -> None:
     _, mcfg, _ = load_checkpoint(a.checkpoint)
     segment = get_segmenter("pointnet2", checkpoint=a.checkpoint)
     seg, mod, tot = [], [], []
+    cloud_only: dict[str, list[float]] = {"segment": [], "modeling": [], "total": []}
     for i, c in enumerate(clouds):
         pts = c.points.astype(np.float64)
         t0 = time.perf_counter()
@@ -140,17 +142,30 @@ def main() -> None:
         t1 = time.perf_counter()
         model_stairs(pts, lab, up=c.up_cam, camera_frame=True)
         t2 = time.perf_counter()
+        # the paper's setting, interleaved: no up, so the segmenter estimates it first
+        lab = segment(pts, up=None, rng=np.random.default_rng(i))
+        t3 = time.perf_counter()
+        model_stairs(pts, lab, up=None, camera_frame=True)
+        t4 = time.perf_counter()
         if i >= 3:  # warm-up: numba compile, first allocations
             seg.append(t1 - t0)
             mod.append(t2 - t1)
             tot.append(t2 - t0)
+            for k, v in (("segment", t3 - t2), ("modeling", t4 - t3), ("total", t4 - t2)):
+                cloud_only[k].append(v)
     q = lambda v, p: 1000 * float(np.percentile(v, p))  # noqa: E731
     print(f"\ncheckpoint {a.checkpoint} ({mcfg.width}, {mcfg.input_points} input points, "
           f"normals {mcfg.use_normals}, order {mcfg.order}), "
           f"{len(tot)} frames of 10,000 points\n")
-    print("| stage | median ms | p95 ms |\n|---|---|---|")
-    for name, v in (("segmentation (pointnet2)", seg), ("modeling", mod), ("total", tot)):
-        print(f"| {name} | {q(v, 50):.1f} | {q(v, 95):.1f} |")
+    print("| path | segment median ms | modeling median ms | total median ms | total p95 ms |"
+          "\n|---|---|---|---|---|")
+    print(f"| imu (up given) | {q(seg, 50):.1f} | {q(mod, 50):.1f} | {q(tot, 50):.1f} "
+          f"| {q(tot, 95):.1f} |")
+    co = cloud_only
+    print(f"| cloud_only (up estimated from the cloud) | {q(co['segment'], 50):.1f} "
+          f"| {q(co['modeling'], 50):.1f} | {q(co['total'], 50):.1f} | {q(co['total'], 95):.1f} |")
+    print(f"| ratio cloud_only / imu (total medians) | | | "
+          f"{np.median(co['total']) / np.median(tot):.2f} | |")
     print("\n| segmentation stage (shipped net) | median ms |\n|---|---|")
     stages, prev = _stages(clouds, a.checkpoint)
     for name, v in stages.items():

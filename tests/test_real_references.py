@@ -70,3 +70,22 @@ def test_kinect_0001_pointnet2_with_up_matches_its_reference():
 def test_kinect_0001_depth_image_cloud_only_matches_its_reference():
     depth = REAL / "shiaoming-stair-perception" / "0001_depth.png"
     _within(_predict(depth, fx=365.3, fy=365.3, cx=254.7, cy=208.6), "0001")
+
+
+def test_kinect_0001_depth_image_pointnet2_cloud_only_matches_its_reference():
+    # no up given: the net sees the cloud aligned by the up estimated from its level surfaces
+    import json
+    import tempfile
+
+    from simstairs.apps.predict import PredictConfig, run
+
+    depth = REAL / "shiaoming-stair-perception" / "0001_depth.png"
+    if not depth.is_file():
+        pytest.skip(f"real capture {depth} is absent (the shared/realdata folder beside the repo)")
+    with tempfile.TemporaryDirectory() as tmp:
+        run(PredictConfig(input=str(depth), segmenter="pointnet2", fx=365.3, fy=365.3, cx=254.7,
+                          cy=208.6, out=f"{tmp}/m.json"))
+        m = json.loads(Path(f"{tmp}/m.json").read_text())
+    assert m["input"]["up_source"] == "estimated"
+    assert m["num_treads"] >= 3  # the reference saw four steps: at least (visible - 1)
+    _within(m, "0001")
