@@ -45,7 +45,7 @@ def describe(path: str) -> str:
            f"sensor {', '.join(sensors)}"
 
 
-def tables(datasets: list[str], segmenters: list[str], repeats: int) -> str:
+def tables(datasets: list[str], segmenters: list[str], repeats: int, rev: str) -> str:
     rows: dict[str, list[str]] = {"imu": [], "cloud_only": []}
     for seg in segmenters:
         for path in datasets:
@@ -58,7 +58,7 @@ def tables(datasets: list[str], segmenters: list[str], repeats: int) -> str:
                                      + " | ".join(cells) + " |")
     day = datetime.date.today().isoformat()
     seeds = "eval seed 0" if repeats == 1 else f"eval seeds 0-{repeats - 1} pooled"
-    out = [f"Written by `python benchmarks/report.py` on {day}, commit {commit()}, "
+    out = [f"Written by `python benchmarks/report.py` on {day}, commit {rev}, "
            f"{cpu_name()}; {seeds}. Data:", ""]
     out += [f"- {describe(p)}" for p in datasets]
     head = "| segmenter | dataset | frames | " + " | ".join(c for _, c, _ in COLS) + " |"
@@ -77,7 +77,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "docs" / "results.md"))
     args = ap.parse_args()
-    body = tables(args.dataset, args.segmenters, args.repeats)
+    rev = commit()  # before the runs: the code they ran
+    body = tables(args.dataset, args.segmenters, args.repeats, rev)
     path = Path(args.out)
     text = path.read_text() if path.exists() else "# Results\n"
     block = f"{BEGIN}\n{body}\n{END}"
