@@ -1,7 +1,7 @@
 """Stair geometry: oriented boxes, each tagged with semantic class, step index and material.
 
-Semantic classes (DESIGN §3): 0 other (walls, rails, clutter), 1 floor/landing, 2 tread,
-3 riser, 4 side (stringer / tread edge faces). A box's top face (its local +z face) carries
+Semantic classes (docs/design.md §3): 0 other (walls, rails, clutter), 1 floor/landing,
+2 tread, 3 riser, 4 side (stringer / tread edge faces). A box's top face (its local +z face) carries
 `cls_top`, its other five faces `cls_sides`: a tread slab's top is class 2 and its nosing
 and side faces are class 4.
 """
@@ -109,11 +109,12 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
         k = st.k
         if st.is_landing:
             slab = max(T, 0.10)
+            y0, y1 = st.y_offset - 0.5 * st.width, st.y_offset + 0.5 * st.width
             b.span("landing", FLOOR, OTHER, 0, spec.landing_material, st, st.s0, st.s1,
-                   st.z_top - slab, st.z_top, -hw, hw)
+                   st.z_top - slab, st.z_top, y0, y1)
             if st.z_top - slab > 1e-3:  # support under the slab, set back behind the riser
                 b.span("support", OTHER, OTHER, 0, spec.landing_material, st, tr + 0.02, st.s1,
-                       0.0, st.z_top - slab, -hw, hw)
+                       0.0, st.z_top - slab, y0, y1)
         else:
             # tread slab: extends under the next riser board so no gap shows
             s_hi = st.s1 + (0.0 if spec.open_risers else tr)
@@ -165,6 +166,8 @@ def _walls_stringers_rails(b: _Builder, spec: StairSpec, layout: list[StepLayout
     sw = spec.stringer_width_m if spec.stringers else 0.0
     wall_t = 0.10
     sides = {"none": (), "left": (1,), "right": (-1,), "both": (1, -1)}
+    # a U-turn's flights face each other across the gap: walls and rails on the outer sides
+    inner = (1 if spec.turn == "left" else -1) if spec.kind == "u_turn" else 0
     for fl in _flights(layout):
         first, last = fl[0], fl[-1]
         u = first.u
@@ -172,7 +175,7 @@ def _walls_stringers_rails(b: _Builder, spec: StairSpec, layout: list[StepLayout
         s_start = first.s0
         s_end = float(np.dot(last.origin - first.origin, u)) + last.s1
         z_top = max(st.z_top for st in fl)
-        for side in sides[spec.side_walls]:
+        for side in (x for x in sides[spec.side_walls] if x != inner):
             y = side * (hw + sw + 0.5 * wall_t)
             b.span("wall", OTHER, OTHER, 0, spec.wall_material, first, s_start, s_end, 0.0,
                    z_top + spec.wall_height_m, y - 0.5 * wall_t, y + 0.5 * wall_t)
@@ -197,7 +200,7 @@ def _walls_stringers_rails(b: _Builder, spec: StairSpec, layout: list[StepLayout
                 c = mid + side * (hw + 0.5 * sw) * first.v + (0.03 - 0.5 * d) * R[:, 2]
                 b.add("stringer", SIDE, SIDE, 0, spec.stringer_material, c, R,
                       [0.5 * length + 0.1, 0.5 * sw, 0.5 * d])
-        for side in sides[spec.handrail]:
+        for side in (x for x in sides[spec.handrail] if x != inner):
             y = side * (hw - 0.05)
             h = spec.handrail_height_m
             c = mid + y * first.v + h * Z

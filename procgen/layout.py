@@ -22,8 +22,10 @@ class StepLayout:
 
     `origin`: (3,) the foot of riser k's face, centred across the width, at height z_below;
     `u`: (3,) unit horizontal ascent direction of this step; `v` = z x u (to the left);
-    the top surface spans s in [s0, s1] along u and [-width/2, width/2] along v at height
-    z_top (at its centre; a slope tilts it about v).
+    the top surface spans s in [s0, s1] along u and y_offset +- width/2 along v at height
+    z_top (at its centre; a slope tilts it about v). Only a U-turn's half landing has a
+    y_offset (it spans both flights); its riser spans the flight below, +- the stair's
+    width / 2 about the origin, like every riser.
     """
 
     k: int
@@ -39,6 +41,7 @@ class StepLayout:
     slope_rad: float
     going_m: float  # nosing-to-nosing distance to the next step (landing: its depth)
     flight: int
+    y_offset: float = 0.0
 
     @property
     def rise_m(self) -> float:
@@ -54,7 +57,7 @@ class StepLayout:
     def top_center(self) -> np.ndarray:
         """(3,) centre of the top-surface rectangle (the slope pivots about it)."""
         sc = 0.5 * (self.s0 + self.s1)
-        return self.origin + sc * self.u + (self.z_top - self.z_below) * Z
+        return self.origin + sc * self.u + self.y_offset * self.v + (self.z_top - self.z_below) * Z
 
     def top_corners(self) -> np.ndarray:
         """(4, 3) corners: front-right, front-left, back-left, back-right (front = nosing edge)."""
@@ -89,12 +92,22 @@ def stair_layout(spec: StairSpec) -> list[StepLayout]:
         else:
             depth = spec.goings_m[k - 1]
         slope = 0.0 if landing else spec.tread_slopes_rad[k - 1]
+        half_landing = landing and spec.kind == "u_turn" and k < spec.num_steps
+        side = 1.0 if spec.turn == "left" else -1.0
+        shift = spec.width_m + spec.flight_gap_m  # centre line to centre line of the flights
         steps.append(StepLayout(
             k=k, is_landing=landing, origin=origin.copy(), u=u.copy(), v=v, z_below=z,
-            z_top=z + rise, s0=-spec.nosing_m, s1=depth, width=spec.width_m, slope_rad=slope,
-            going_m=depth, flight=flight))
+            z_top=z + rise, s0=-spec.nosing_m, s1=depth,
+            width=spec.width_m + (shift if half_landing else 0.0), slope_rad=slope,
+            going_m=depth, flight=flight, y_offset=0.5 * side * shift if half_landing else 0.0))
         z += rise
-        if landing and spec.kind == "l_turn" and k < spec.num_steps:
+        if half_landing:
+            # the next flight leaves the half landing beside the one below, going back
+            origin = origin + side * shift * v
+            origin[2] = z
+            u = -u
+            flight += 1
+        elif landing and spec.kind == "l_turn" and k < spec.num_steps:
             # the next flight leaves the square landing from its side, turning 90 deg
             centre = origin + 0.5 * spec.width_m * u
             u = v if spec.turn == "left" else -v

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-KINDS = ("straight", "straight_landing", "l_turn")
+KINDS = ("straight", "straight_landing", "l_turn", "u_turn")
 SIDES = ("none", "left", "right", "both")
 TREAD_STYLES = ("slab", "metal_sheet")
 MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
@@ -69,6 +69,8 @@ class StairSpec:
     mid_landing_after: int = 0
     mid_landing_depth_m: float = 0.0
     turn: str = "left"
+    #: u_turn: the lateral gap (m) between the two flights (0: they share a wall line)
+    flight_gap_m: float = 0.0
     side_walls: str = "none"
     wall_height_m: float = 1.0
     stringers: bool = False
@@ -98,7 +100,7 @@ class StairSpec:
 
     @property
     def has_mid_landing(self) -> bool:
-        return self.kind in ("straight_landing", "l_turn")
+        return self.kind in ("straight_landing", "l_turn", "u_turn")
 
     @property
     def tread_steps(self) -> tuple[int, ...]:
@@ -156,8 +158,10 @@ def validate_spec(s: StairSpec) -> None:
             raise _bad("num_steps", s.num_steps, f"must be >= 3 for kind {s.kind!r}")
         if not 1 <= s.mid_landing_after < s.num_steps:
             raise _bad("mid_landing_after", s.mid_landing_after, f"must be in [1, {s.num_steps - 1}]")
-        if s.kind == "straight_landing" and s.mid_landing_depth_m <= 0:
+        if s.kind in ("straight_landing", "u_turn") and s.mid_landing_depth_m <= 0:
             raise _bad("mid_landing_depth_m", s.mid_landing_depth_m, "must be > 0")
+    if s.flight_gap_m < 0:
+        raise _bad("flight_gap_m", s.flight_gap_m, "must be >= 0")
     for name in ("rise_m", "going_m", "width_m", "tread_thickness_m", "top_landing_depth_m",
                  "riser_thickness_m", "wall_height_m", "stringer_width_m", "stringer_depth_m",
                  "handrail_height_m"):
@@ -222,11 +226,14 @@ class StairRanges:
     open_riser_prob: float = 0.25
     #: among open-riser stairs, the probability that treads are thin metal sheets
     metal_sheet_prob: float = 0.4
-    #: relative weights of the kinds (straight, straight_landing, l_turn)
+    #: relative weights of the kinds (straight, straight_landing, l_turn, u_turn: two flights
+    #: in opposite directions beside each other, joined by a half landing)
     kind_weights: dict[str, float] = field(
         default_factory=lambda: {"straight": 0.6, "straight_landing": 0.2, "l_turn": 0.2})
     top_landing_depth_m: list[float] = field(default_factory=lambda: [0.8, 2.0])
     mid_landing_depth_m: list[float] = field(default_factory=lambda: [0.8, 1.6])
+    #: u_turn: the lateral gap between its two flights
+    u_turn_gap_m: list[float] = field(default_factory=lambda: [0.0, 0.4])
     #: weights of none/left/right/both
     side_wall_weights: dict[str, float] = field(
         default_factory=lambda: {"none": 0.3, "left": 0.2, "right": 0.2, "both": 0.3})
@@ -280,7 +287,8 @@ def validate_ranges(ranges: StairRanges) -> None:
     branch that uses it): SpecError naming the field and the value."""
     for name, lb in (("num_steps", 1), ("rise_m", 0.0), ("going_m", 0.0), ("width_m", 0.0),
                      ("nosing_m", 0.0), ("tread_thickness_m", 0.0), ("top_landing_depth_m", 0.0),
-                     ("mid_landing_depth_m", 0.0), ("yaw_deg", None), ("offset_m", None)):
+                     ("mid_landing_depth_m", 0.0), ("u_turn_gap_m", 0.0), ("yaw_deg", None),
+                     ("offset_m", None)):
         _check_range(name, getattr(ranges, name), lb)
     for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
         v = getattr(ranges, name)
@@ -329,7 +337,8 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     mid_after, mid_depth, turn = 0, 0.0, "left"
     if kind != "straight":
         mid_after = int(rng.integers(1, n))  # the mid landing tops rise 1..n-1
-        mid_depth = u("mid_landing_depth_m", 0.0) if kind == "straight_landing" else width
+        mid_depth = (u("mid_landing_depth_m", 0.0) if kind in ("straight_landing", "u_turn")
+                     else width)
         turn = "left" if rng.random() < 0.5 else "right"
     walls = _choice(rng, "side_wall_weights", ranges.side_wall_weights, SIDES)
     rail = _choice(rng, "handrail_weights", ranges.handrail_weights, SIDES)
@@ -347,12 +356,15 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     yaw = math.radians(u("yaw_deg"))
     off_lo, off_hi = _check_range("offset_m", ranges.offset_m)
     offset = tuple(float(x) for x in rng.uniform(off_lo, off_hi, 2))
+    # drawn last, and only for this kind: the other kinds' specs keep their draws
+    gap = u("u_turn_gap_m", 0.0) if kind == "u_turn" else 0.0
     return StairSpec(
         kind=kind, num_steps=n, rise_m=rise, going_m=going, width_m=width, nosing_m=nosing,
         tread_thickness_m=thickness, rises_m=rises, goings_m=goings, tread_slopes_rad=slopes,
         open_risers=open_risers, tread_style=style,
         top_landing_depth_m=u("top_landing_depth_m", 0.0), mid_landing_after=mid_after,
-        mid_landing_depth_m=mid_depth, turn=turn, side_walls=walls, stringers=stringers,
+        mid_landing_depth_m=mid_depth, turn=turn, flight_gap_m=gap, side_walls=walls,
+        stringers=stringers,
         handrail=rail, clutter=tuple(clutter), tread_material=tread_mat,
         riser_material=str(rng.choice(["painted", "wood", "concrete"])),
         yaw_rad=yaw, offset_xy_m=offset)  # type: ignore[arg-type]

@@ -118,6 +118,12 @@ def compose(command: str, overrides: list[str]):
     schema = _schema(COMMANDS[command][1])
     check_override_keys(command, schema, overrides)
     groups = {d.name for d in conf_dir().iterdir() if d.is_dir()}
+    # `key={a: 1}` on a mapping field (weights) replaces the mapping: Hydra and the schema
+    # merge would add its keys to the default ones ('stairs.kind_weights={l_turn:1.0}' would
+    # still draw straight flights)
+    replaced = {o.partition("=")[0]: o.partition("=")[2] for o in overrides
+                if "=" in o and not o.startswith(("+", "~")) and _mapping_field(schema, o.partition("=")[0])}
+    overrides = [o for o in overrides if o.partition("=")[0] not in replaced]
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base=None):
             plain = [o for o in overrides if "=" in o and not o.startswith(("+", "~"))
@@ -132,7 +138,50 @@ def compose(command: str, overrides: list[str]):
             cfg = hydra_compose(config_name=command, overrides=overrides)
     except (HydraException, OmegaConfBaseException) as e:
         raise ConfigError(f"{command}: {e}") from e
-    return to_schema(schema, cfg)
+    obj = to_schema(schema, cfg)
+    for key, text in replaced.items():
+        _replace_mapping(obj, key, text, command)
+    return obj
+
+
+def _mapping_field(schema, key: str) -> bool:
+    """Whether the dotted `key` names a mapping-typed field (dict[...]) of the schema."""
+    import dataclasses
+    import typing
+
+    t = schema
+    for part in key.split("."):
+        if not (isinstance(t, type) and dataclasses.is_dataclass(t)):
+            return False
+        hints = typing.get_type_hints(t)
+        if part not in hints:
+            return False
+        t = hints[part]
+    return typing.get_origin(t) is dict
+
+
+def _replace_mapping(obj, key: str, text: str, command: str) -> None:
+    """Set the mapping field `key` of the config object to the override's value `text`."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    try:
+        value = OverridesParser.create().parse_override(f"{key}={text}").value()
+    except Exception as e:  # the parser's own error types
+        raise ConfigError(f"{command}: {key}={text}: not a mapping ({e})") from e
+    if not isinstance(value, dict):
+        raise ConfigError(f"{command}: {key} must be a mapping like {{name: value}}; got {text!r}")
+    *parents, last = key.split(".")
+    owner = obj
+    for part in parents:
+        owner = getattr(owner, part)
+    # typed like the field (e.g. floats): a schema-checked copy of the owner with the mapping
+    node = OmegaConf.structured(owner)
+    try:
+        node[last] = value
+    except Exception as e:
+        raise ConfigError(f"{command}: invalid {key}={text}: {e}") from e
+    setattr(owner, last, OmegaConf.to_container(node[last]))
 
 
 def usage() -> str:

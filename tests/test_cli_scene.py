@@ -80,3 +80,13 @@ def test_command_yaml_equals_schema_defaults(command):
     from simstairs.cli import COMMANDS, _schema
 
     assert compose(command, []) == _schema(COMMANDS[command][1])()
+
+
+def test_a_mapping_override_replaces_the_mapping():
+    # Hydra and the schema would merge {u_turn: 1.0} into the default weights
+    cfg = compose("generate", ["stairs.kind_weights={u_turn:1.0}", "n=3"])
+    assert cfg.stairs.kind_weights == {"u_turn": 1.0} and cfg.n == 3
+    cfg = compose("scene", ["stairs.kind_weights={l_turn: 2, straight: 1}"])
+    assert cfg.stairs.kind_weights == {"l_turn": 2.0, "straight": 1.0}
+    with pytest.raises(ConfigError, match="kind_weights"):
+        compose("scene", ["stairs.kind_weights=[1, 2]"])

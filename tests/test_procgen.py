@@ -276,3 +276,43 @@ def test_walls_rails_clutter_are_built_as_asked():
     for b in _boxes(geom, "clutter"):
         p = _in_stair_frame(geom, b.center[None])[0]
         assert p[0] < -0.5 and p[2] == pytest.approx(b.half[2])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_u_turn_two_opposite_flights_beside_each_other(seed):
+    ranges = StairRanges(kind_weights={"u_turn": 1.0}, num_steps=[5, 14])
+    spec = sample_spec(ranges, np.random.default_rng(seed))
+    assert spec.kind == "u_turn" and 0.0 <= spec.flight_gap_m <= 0.4
+    truth = stair_truth(spec)
+    m = spec.mid_landing_after
+    assert int((~truth.is_landing).sum()) == spec.num_steps - 2
+    assert truth.tread_center[-1, 2] == pytest.approx(spec.total_rise_m)  # the top landing
+    assert sum(truth.rise_m) == pytest.approx(spec.total_rise_m)
+    a = truth.ascent_dir
+    np.testing.assert_allclose(a[:m] @ a[0], [1.0] * m, atol=1e-12)  # flight 1 and the landing
+    np.testing.assert_allclose(a[m:] @ a[0], [-1.0] * (spec.num_steps - m), atol=1e-12)
+    # the flights' centre lines lie width + gap apart, on the turn's side
+    lat = np.cross([0.0, 0.0, 1.0], a[0])  # left of flight 1
+    shift = (truth.tread_center[m] - truth.tread_center[0]) @ lat
+    side = 1.0 if spec.turn == "left" else -1.0
+    assert shift == pytest.approx(side * (spec.width_m + spec.flight_gap_m), abs=1e-9)
+    # the half landing spans both flights
+    land = truth.tread_corners[m - 1]
+    assert np.ptp(land @ lat) == pytest.approx(2 * spec.width_m + spec.flight_gap_m, abs=1e-9)
+    # every tread and landing face is where the truth puts it, with its label: rays down at
+    # its centre and inside its corners hit it first (flight 2 never cuts into flight 1)
+    geom = build_geometry(spec)
+    model, labels = compile_model(geom)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    gid = np.zeros(1, np.int32)
+    for i, k in enumerate(truth.step_index):  # the truth is in the world frame
+        c = truth.tread_center[i]
+        for p in [c] + [c + 0.6 * (q - c) for q in truth.tread_corners[i]]:
+            dist = mujoco.mj_ray(model, data, p + [0, 0, 0.05], np.array([0, 0, -1.0]), None, 1,
+                                 -1, gid)
+            assert dist == pytest.approx(0.05, abs=0.03)  # the slope tilts corners a little
+            if truth.is_landing[i]:
+                assert labels.cls_top[gid[0]] == FLOOR
+            else:
+                assert labels.cls_top[gid[0]] == TREAD and labels.step[gid[0]] == k
