@@ -1,4 +1,5 @@
-"""Exact ground truth of a staircase (DESIGN §4), computed analytically from the spec's layout.
+"""Exact ground truth of a staircase (docs/design.md §4), computed analytically from the
+spec's layout.
 
 All arrays are per step with a leading axis S = num_steps (rise k at row k-1); landings are
 rows with `is_landing` True. Planes are `n . x = offset` with unit normal n: treads' normals

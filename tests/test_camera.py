@@ -11,7 +11,7 @@ from simstairs.sensor.camera import (CAMERA_PRESETS, CameraConfig, Intrinsics, c
 
 
 def test_fx_from_hfov_matches_d455_datasheet():
-    # SENSOR-NOTES: fx = (W/2)/tan(HFOV/2) = 447 px at 848 wide, 674 px at 1280 wide.
+    # the datasheet's FOV: fx = (W/2)/tan(HFOV/2) = 447 px at 848 wide, 674 px at 1280 wide.
     assert Intrinsics.from_fov(848, 480, 87.0, 58.0).fx == pytest.approx(446.8, abs=0.1)
     assert intrinsics(camera_preset("d455")).fx == pytest.approx(446.8, abs=0.1)
     assert intrinsics(camera_preset("d455_1280")).fx == pytest.approx(674.4, abs=0.1)

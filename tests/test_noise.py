@@ -65,7 +65,7 @@ def test_depth_std_follows_z_squared_law_and_disparity_is_unbiased(z):
     sigma_eff = math.sqrt(sigma_d ** 2 + sub ** 2 / 12)
     expected = math.sqrt((z ** 2 * sigma_eff / FB) ** 2 + unit ** 2 / 12)
     assert zv.std() == pytest.approx(expected, rel=0.05)
-    assert zv.std() == pytest.approx(z ** 2 * sigma_d / FB, rel=0.15)  # DESIGN's formula
+    assert zv.std() == pytest.approx(z ** 2 * sigma_d / FB, rel=0.15)  # docs/design.md §5
     # The disparity is unbiased; the depth carries the second-order bias z * sigma^2 / d^2.
     d = FB / z
     assert abs((FB / zv).mean() - d) < 4 * sigma_eff / math.sqrt(n)

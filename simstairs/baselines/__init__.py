@@ -1,4 +1,4 @@
-"""Learning-free baselines (DESIGN §1: the "learning-free baseline" segmenter).
+"""Learning-free baselines (docs/design.md §1: the "learning-free baseline" segmenter).
 
 `segment_baseline(points, up=..., cfg=BaselineConfig(...))` labels stair treads from plane
 geometry alone (normals -> horizontal planes -> height clustering -> ordering from the

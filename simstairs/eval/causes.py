@@ -2,7 +2,7 @@
 
 `frame_causes` looks at one frame after `frame_errors`:
 - each predicted tread that matches no visible step (the "misplaced" part of FP): the truth
-  class most of its points carry (DESIGN §3: other, floor, tread, riser, side), split for
+  class most of its points carry (docs/design.md §3: other, floor, tread, riser, side), split for
   tread into a visible step labelled in the wrong place (`tread_misplaced`: e.g. part of a
   far tread's width, its centre more than the match radius off) and a step with fewer
   visible points than the truth counts (`tread_sparse`); a tread completion found from

@@ -1,4 +1,5 @@
-"""The paper's metrics (section IV.B, DESIGN §8) plus per-tread precision/recall and label mIoU.
+"""The paper's metrics (section IV.B, docs/design.md §8) plus per-tread precision/recall and
+label mIoU.
 
 Per frame, `frame_errors(model, truth)` compares a `StairModel` with a `FrameTruth` given in
 the same frame (usually the camera frame); `aggregate(frames, timings)` turns a list of

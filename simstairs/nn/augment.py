@@ -1,4 +1,4 @@
-"""Training-time point-cloud augmentations (paper III.A; DESIGN.md section 7). numpy only.
+"""Training-time point-cloud augmentations (paper III.A; docs/design.md §7). numpy only.
 
 A `PointSample` carries a cloud and its per-point arrays; every transform returns a new
 sample with all per-point arrays (points, labels, cls, normals) kept aligned. Each transform
@@ -56,7 +56,7 @@ __all__ = [
     "AUGMENTATIONS", "build_augmentations", "paper_augmentations", "tilted_up",
 ]
 
-#: semantic class of riser points (DESIGN.md section 3)
+#: semantic class of riser points (docs/design.md §3)
 RISER = 3
 #: removal transforms that would leave fewer points are skipped
 MIN_POINTS = 32

@@ -1,4 +1,4 @@
-"""Curvature-suppression cross-entropy (CSCE) loss, paper Eq. 1-4 (DESIGN.md section 7).
+"""Curvature-suppression cross-entropy (CSCE) loss, paper Eq. 1-4 (docs/design.md §7).
 
     L_csce = (1 - k) L_ce + k (lambda_cs L_cs + L_ce),   k = 0 if epoch < n else 1
 

@@ -17,9 +17,8 @@ valid FPS.) It is NOT valid after scaling (the radii are in metres), after remov
 or reordering points (RRS, RRNS, RBS, RRPG, Resample), and only approximately after jitter
 (RGP: a neighbour near the radius may change sides; harmless for training).
 
-Timing on the 2-core dev VM (see PERF-NOTES.md): all levels for one 4096-point cloud with the
-default config take ~5 ms (~10 ms with brute-force ball query and 3-NN at level 0; large
-levels go through a cell grid, same result); the first call in a process loads the numba
+Large levels go through a cell grid (the same result as the brute-force ball query and 3-NN,
+faster: benchmarks/nn_ops.py); the first call in a process loads the numba
 cache (or compiles once, a few seconds, then caches under __pycache__).
 """
 
@@ -585,7 +584,7 @@ def voxel_select(points: np.ndarray, target: int, rng: np.random.Generator,
     """Indices of about `target` points spread over `points` (N, 3) by voxel downsampling:
     one random point per occupied voxel, the voxel size tuned (a few passes) so that at least
     `target` voxels are occupied, then a random crop to exactly `target` (sorted indices).
-    With N <= target all indices are returned. Much cheaper than FPS (PERF-NOTES)."""
+    With N <= target all indices are returned. Much cheaper than FPS (benchmarks/nn_ops.py)."""
     pts = np.asarray(points)
     n = pts.shape[0]
     if n <= target:

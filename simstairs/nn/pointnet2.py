@@ -3,7 +3,7 @@
 The net predicts for every point one of K+1 classes: 0 non-step, 1..K the step order (the
 paper's labels; 1 = the first step the robot would step onto).
 
-Layout (PERF-NOTES.md): features are channel-last rows (B * points, C) through `Linear` +
+Layout (measured fastest on CPU: benchmarks/nn_ops.py): features are channel-last rows (B * points, C) through `Linear` +
 `BatchNorm1d`, and all sampling/grouping indices are computed outside autograd by numba
 (`simstairs.nn.ops.compute_indices`, cacheable per cloud) and passed in as `BatchIndices`.
 

@@ -1,6 +1,6 @@
 """Pinhole depth-camera model (RealSense D455-like), pure numpy.
 
-Frames and units (DESIGN.md section 3):
+Frames and units (docs/design.md §3):
 
 - Camera optical frame: x right, y down, z forward (RealSense convention), metres.
 - Pixel (u, v): u is the column (0 .. width-1, left to right), v the row (0 .. height-1,

@@ -1,4 +1,4 @@
-"""RealSense D455-like depth noise model (DESIGN.md section 5), pure numpy/scipy.
+"""RealSense D455-like depth noise model (docs/design.md §5), pure numpy/scipy.
 
 `apply_noise` turns a clean rendered z-depth image into what a left-reference active-stereo
 D4xx camera would output, in the disparity domain, for one frame:

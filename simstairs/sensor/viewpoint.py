@@ -1,4 +1,4 @@
-"""Robot-like camera viewpoints on a staircase (DESIGN §5).
+"""Robot-like camera viewpoints on a staircase (docs/design.md §5).
 
 Approaches: `ascending` (standing on the floor in front of the first riser), `descending`
 (standing on the top landing, looking down the last flight) and `on_stair` (standing on a

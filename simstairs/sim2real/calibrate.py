@@ -21,7 +21,7 @@
    e.g. d455) and with the calibrated noise ("after"), their full statistics and distances
    to the real capture, and the calibrated sensor preset (`write_preset`).
 
-The disparity-domain model (DESIGN §5) is an approximation for a time-of-flight camera:
+The disparity-domain model (docs/design.md §5) is an approximation for a time-of-flight camera:
 with `tof=True` the stereo-only artefacts (occlusion shadow, left band, disparity search
 limit, subpixel quantisation) are off and sigma_d only sets the depth noise through
 sigma_z = z^2 sigma_d / (f B) for the nominal `baseline_m`.

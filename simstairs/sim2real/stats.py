@@ -18,7 +18,7 @@ ray length from the sensor at the origin; bins `StatsConfig.range_bins_m`):
   the pixel coordinates, so the second difference of 1/z along image rows and columns is
   pure noise: `local_noise_m[b]` = z^2 * robust std(second difference) / sqrt(6), the
   high-frequency (pixel-to-pixel) depth noise; for the disparity-domain noise model it is
-  z^2 sigma_d / (f B) (DESIGN §5). `plane_noise_m` >> `local_noise_m` means low-frequency
+  z^2 sigma_d / (f B) (docs/design.md §5). `plane_noise_m` >> `local_noise_m` means low-frequency
   (undulation, multipath) error.
 - `normal_err_deg[b]`: median angle between the estimated normals of plane points and their
   plane's normal; `normal_angle_counts`: histogram of the angle between every estimated

@@ -6,7 +6,7 @@ rectangles (treads labelled k, risers / floor / walls labelled 0), everything sa
 is complete, so its inlier mean is the full tread centre and centre differences equal the
 going and rise exactly.
 
-World frame (DESIGN §3): z up, the stair runs along +x from x = 0, width centred on y = 0.
+World frame (docs/design.md §3): z up, the stair runs along +x from x = 0, width centred on y = 0.
 Ascending: floor z = 0 for x < 0, tread k top at z = k * rise over x in [(k-1) g, k g],
 riser k the plane x = (k-1) g between z = (k-1) r and k r (faces -x, towards the camera).
 Descending: landing z = 0 for x < 0, tread k at z = -k * rise over the same x range; its
