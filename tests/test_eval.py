@@ -146,3 +146,23 @@ def test_both_settings_side_by_side(dataset, tmp_path):
     with pytest.raises(ValueError, match="dataset= is empty"):
         run(EvalConfig(dataset=[], progress=False, out=str(out)))
     assert not out.exists()
+
+
+def test_a_dataset_of_several_kinds_and_cameras_is_grouped_by_each(tmp_path):
+    from simstairs.dataset.generate import GenerateConfig, run
+    from simstairs.procgen.spec import StairRanges
+    from simstairs.sensor.config import sensor_preset
+
+    out = tmp_path / "mixed"
+    run(GenerateConfig(n=6, shard_size=6, n_points=3000, out=str(out), progress=False, seed=3,
+                       keep_depth=False, sensor=sensor_preset("mixed"),
+                       stairs=StairRanges(kind_weights={"straight": 1.0, "u_turn": 1.0})))
+    res = evaluate(EvalConfig(dataset=[str(out)], segmenter="oracle", progress=False,
+                              settings=["imu"]))
+    frames = res["frames"]
+    for key in ("kind", "sensor"):
+        values = {f[key] for f in frames}
+        assert len(values) >= 2, key
+        for v in values:
+            g = res["groups"][f"imu | mixed / {key}={v}"]
+            assert g["num_frames"] == sum(f[key] == v for f in frames)

@@ -147,11 +147,13 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                                "open_risers": spec.get("open_risers"), "TC_s": tc,
                                "reason": model.reason, "frame": fe, "causes": causes})
     groups: dict[str, list[dict]] = {}
-    # a dataset of several cameras (sensor=mixed) is also shown per camera
+    # a dataset of several stair kinds or cameras (sensor=mixed) is also shown per kind and
+    # per camera
     keys = list(cfg.group_by)
-    if "sensor" not in keys and len({(f["dataset"], f["sensor"]) for f in frames}) > len(
-            {f["dataset"] for f in frames}):
-        keys.append("sensor")
+    for key in ("kind", "sensor"):
+        if key not in keys and len({(f["dataset"], f[key]) for f in frames}) > len(
+                {f["dataset"] for f in frames}):
+            keys.append(key)
     for f in frames:
         pre = f"{f['setting']} | "
         groups.setdefault(f"{pre}{f['dataset']}", []).append(f)
