@@ -191,6 +191,15 @@ class NoiseConfig:
                              f"{self.stereo_shadow!r}, left_band={self.left_band!r}")
 
 
+def _tof(metal_dropout: float, **kw) -> NoiseConfig:
+    """A time-of-flight preset: no stereo geometry or disparity steps, multipath on metal and
+    tile, and the D455's material dropout but for metal."""
+    return NoiseConfig(model="tof", sigma_d_px_range=(0.0, 0.0), subpixel_px=0.0,
+                       max_disparity_px=math.inf, stereo_shadow=False, left_band=False,
+                       multipath_materials=["metal", "tile"],
+                       material_dropout={**_d455_materials(), "metal": metal_dropout}, **kw)
+
+
 _NOISE_PRESETS: dict[str, NoiseConfig] = {
     # A perfect depth sensor: output == input wherever there is a surface.
     "clean": NoiseConfig(
@@ -224,22 +233,14 @@ _NOISE_PRESETS: dict[str, NoiseConfig] = {
     # Kinect v2 (time of flight): range-proportional noise (about 2 mm at 1 m, 5.5 mm at
     # 3 m), strong flying pixels at depth jumps, multipath excess range up to 3 cm on shiny
     # surfaces. (conf/sensor/kinect_v2.yaml is a disparity-model fit to one real frame.)
-    "kinect_v2_tof": NoiseConfig(
-        model="tof", sigma_d_px_range=(0.0, 0.0), undulation_px=0.02, subpixel_px=0.0,
-        min_range_m=0.5, max_range_m=4.5, max_disparity_px=math.inf, stereo_shadow=False,
-        left_band=False, flying_pixels_prob=0.6, dropout_fraction=0.02,
-        tof_sigma_m=0.0002, tof_sigma_frac=0.0018, multipath_m=0.03,
-        multipath_materials=["metal", "tile"],
-        material_dropout={**_d455_materials(), "metal": 0.2}),
+    "kinect_v2_tof": _tof(undulation_px=0.02, min_range_m=0.5, max_range_m=4.5,
+                          flying_pixels_prob=0.6, dropout_fraction=0.02, tof_sigma_m=0.0002,
+                          tof_sigma_frac=0.0018, multipath_m=0.03, metal_dropout=0.2),
     # L515-like LiDAR camera: ~2.5 mm at 1 m to ~15 mm at 9 m, few flying pixels (a
     # scanned spot), multipath on shiny surfaces, sunlight dropout.
-    "l515": NoiseConfig(
-        model="tof", sigma_d_px_range=(0.0, 0.0), undulation_px=0.0, subpixel_px=0.0,
-        min_range_m=0.25, max_range_m=9.0, max_disparity_px=math.inf, stereo_shadow=False,
-        left_band=False, flying_pixels_prob=0.15, dropout_fraction=0.03,
-        tof_sigma_m=0.001, tof_sigma_frac=0.0015, multipath_m=0.02,
-        multipath_materials=["metal", "tile"],
-        material_dropout={**_d455_materials(), "metal": 0.15}),
+    "l515": _tof(undulation_px=0.0, min_range_m=0.25, max_range_m=9.0, flying_pixels_prob=0.15,
+                 dropout_fraction=0.03, tof_sigma_m=0.001, tof_sigma_frac=0.0015,
+                 multipath_m=0.02, metal_dropout=0.15),
 }
 NOISE_PRESETS: tuple[str, ...] = tuple(_NOISE_PRESETS)
 
