@@ -127,14 +127,10 @@ class SampleMaker:
             spec = sample_spec(self.cfg.stairs, rng)
             geom = build_geometry(spec)
             sm = scene_model(geom, intr)
-            if self._renderer is not None:
-                try:
-                    self._renderer.set_scene(sm)
-                except ValueError:  # a larger image than its buffer (sensor=mixed)
-                    self._renderer.close()
-                    self._renderer = None
             if self._renderer is None:
                 self._renderer = make_renderer(self.cfg.backend, sm)
+            else:  # a renderer takes scenes of any image size (sensor=mixed)
+                self._renderer.set_scene(sm)
             # GL-free coarse probe (every 8th pixel) to reject views that see no tread cheaply
             s = _PROBE_STRIDE
             i = sm.intr
