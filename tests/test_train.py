@@ -264,3 +264,25 @@ def test_predict_without_up_aligns_the_net_by_the_estimate(sources, tmp_path):
     out = tmp_path / "o.json"
     run(PredictConfig(input=str(sim), segmenter="oracle", use_sample_up=False, out=str(out)))
     assert json.loads(out.read_text())["input"]["up_source"] == "none"
+
+
+def test_cloud_only_labels_follow_a_rotated_camera(sources):
+    # the same cloud seen by a camera pitched 10 deg further down and rolled 4 deg: the up is
+    # estimated on each, so the net sees (nearly) the same aligned cloud and labels it alike
+    from scipy.spatial.transform import Rotation
+
+    from simstairs.segmenters import get_segmenter
+
+    sim, _ = sources
+    seg = get_segmenter("pointnet2")
+    R = Rotation.from_euler("xz", [10.0, 4.0], degrees=True).as_matrix()
+    agree = []
+    for s in list(SimDataset(sim))[:4]:
+        pts = s.cloud.points.astype(np.float64)
+        info_a, info_b = {}, {}
+        a = seg(pts, rng=np.random.default_rng(0), info=info_a)
+        b = seg(pts @ R.T, rng=np.random.default_rng(0), info=info_b)
+        up_a, up_b = np.asarray(info_a["up"]), np.asarray(info_b["up"])
+        assert np.degrees(np.arccos(np.clip(up_b @ (R @ up_a), -1, 1))) < 2.0
+        agree.append(np.mean(a == b))
+    assert np.median(agree) > 0.95, agree
