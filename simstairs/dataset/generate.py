@@ -40,17 +40,24 @@ from simstairs.versions import package_versions
 class GenerateConfig:
     """`simstairs generate`: n labeled clouds into `out` (structured-config schema)."""
 
+    #: how many labeled clouds (samples)
     n: int = 64
+    #: the dataset folder (shards, manifest.csv, dataset.yaml); a finished one is resumed
     out: str = "dataset"
+    #: the seed of every random draw (same seed, same bytes, whatever the worker count)
     seed: int = 0
+    #: processes (local) or Ray actors (ray) making shards in parallel
     workers: int = 1
     #: "local" (a process pool on this machine) or "ray" (Ray tasks: a local Ray instance, or
     #: a cluster at `ray_address`; same shards, byte for byte)
     executor: str = "local"
     #: Ray cluster address ("auto", "ray://head:10001"); empty: start a local Ray instance
     ray_address: str = ""
+    #: samples per shard file
     shard_size: int = 16
+    #: points per cloud (the paper's N), drawn from the valid pixels
     n_points: int = 10000
+    #: depth render back end: "mujoco" (OpenGL), "multiray" (mj_multiRay, no GL), "open3d"
     backend: str = "mujoco"
     #: consecutive samples sharing one staircase (different views)
     views_per_scene: int = 1

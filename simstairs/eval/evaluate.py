@@ -28,9 +28,11 @@ class EvalConfig:
 
     #: dataset folders (or shard files); each is one group of the table
     dataset: list[str] = field(default_factory=lambda: ["dataset"])
+    #: oracle (the samples' labels), oracle_height, baseline or pointnet2
     segmenter: str = "oracle"
     #: PointNet++ checkpoint for segmenter=pointnet2 (empty: the shipped one)
     checkpoint: str = ""
+    #: pointnet2's torch device: "cpu", "cuda" or "auto"
     device: str = "cpu"
     #: the settings, each evaluated on every frame and reported side by side: "imu" (the
     #: sample's gravity-up with an IMU's error, and the camera height) and "cloud_only" (the
