@@ -30,7 +30,7 @@ class UpEstimate:
     """up: (3,) unit gravity-up estimate in the points' frame (the camera optical frame).
     source: "estimated", or "camera" when the cloud shows no level surface facing the
     camera (then up is the camera's -y and `note` says so). num_planes: level planes the
-    estimate pooled; support: point normals within the up search's support cone."""
+    estimate pooled (found with the search's up); support: point normals within the up search's support cone."""
 
     up: np.ndarray
     source: str
@@ -40,11 +40,13 @@ class UpEstimate:
 
 
 def up_and_planes(points: np.ndarray, normals: np.ndarray, cfg: BaselineConfig,
-                  rng: np.random.Generator):
+                  rng: np.random.Generator, replan: bool = True):
     """(up (3,), the level planes extracted with it, normal support) of camera-frame points
     (N, 3) with camera-oriented normals (N, 3): the search's up, refined to the planes'
     pooled normal and the planes extracted again with it (none found, or a pooled normal
-    further than UP_SUPPORT_DEG from the search's: the search's up and its planes)."""
+    further than UP_SUPPORT_DEG from the search's: the search's up and its planes).
+    replan=False skips that second extraction (the planes returned are the first ones): for
+    callers that need the up alone."""
     u0, support = estimate_up(normals, cfg, rng)
     planes = extract_planes(points, normals, u0, cfg, rng)
     if not planes:
@@ -54,7 +56,7 @@ def up_and_planes(points: np.ndarray, normals: np.ndarray, cfg: BaselineConfig,
         # narrow strips (a descent's treads) leave the pooled scatter's smallest axis
         # ill-defined: a plane normal the point normals do not support is no refinement
         return u0, planes, support
-    return u, extract_planes(points, normals, u, cfg, rng), support
+    return u, (extract_planes(points, normals, u, cfg, rng) if replan else planes), support
 
 
 def estimate_cloud_up(points, *, cfg: BaselineConfig | None = None,
@@ -76,7 +78,8 @@ def estimate_cloud_up(points, *, cfg: BaselineConfig | None = None,
         return UpEstimate(CAM_UP.copy(), "camera", 0, 0,
                           f"{pts.shape[0]} finite points: too few for an up estimate; the "
                           f"camera's -y is taken as up")
-    u, planes, support = up_and_planes(work, estimate_normals(work, cfg), cfg, rng)
+    u, planes, support = up_and_planes(work, estimate_normals(work, cfg), cfg, rng,
+                                       replan=False)
     if support == 0:
         return UpEstimate(CAM_UP.copy(), "camera", 0, 0,
                           f"no level surface faces the camera within {UP_PRIOR_DEG:.0f} deg "
