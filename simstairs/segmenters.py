@@ -47,6 +47,25 @@ def _report(info: dict | None, source: str, up, note: str = "") -> None:
             info["up_note"] = note
 
 
+#: the views the net was trained on look along +z within the generator's yaw range
+FORWARD_MAX_DEG = 45.0
+
+
+def _facing_forward(aligned: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation about the vertical (-y) of gravity-aligned points (N, 3) that turns
+    the median horizontal direction of the points seen from the sensor (the origin) to +z
+    when it lies more than FORWARD_MAX_DEG from it (a cloud in another convention, e.g. a
+    ROS body frame looking along +x); the identity otherwise (a camera's optical frame)."""
+    if aligned.shape[0] == 0:
+        return np.eye(3)
+    x, z = float(np.median(aligned[:, 0])), float(np.median(aligned[:, 2]))
+    yaw = np.arctan2(x, z)  # the looking direction's angle from +z, towards +x
+    if np.hypot(x, z) == 0.0 or abs(np.degrees(yaw)) <= FORWARD_MAX_DEG:
+        return np.eye(3)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
 def _oracle(points: np.ndarray, *, up=None, labels=None, rng=None,
             cam_height_m=None, info=None) -> np.ndarray:
     if labels is None:
@@ -135,6 +154,8 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
             else:
                 _report(info, "given" if up is not None else "none", up)
                 R = up_alignment(up) if mcfg.align_up else np.eye(3)
+            if mcfg.align_up:
+                R = _facing_forward(np.asarray(points, dtype=np.float64) @ R.T) @ R
             pts = np.asarray(points, dtype=np.float64) @ R.T
             nrm = None if normals is None else np.asarray(normals) @ R.T
             # gravity up in the net's frame (aligned: the optical frame's up)

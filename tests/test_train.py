@@ -286,3 +286,20 @@ def test_cloud_only_labels_follow_a_rotated_camera(sources):
         assert np.degrees(np.arccos(np.clip(up_b @ (R @ up_a), -1, 1))) < 2.0
         agree.append(np.mean(a == b))
     assert np.median(agree) > 0.95, agree
+
+
+def test_a_cloud_in_another_frame_convention_gets_the_same_labels(sources):
+    # the same cloud in a ROS body frame (x forward, y left, z up) with its up given: the
+    # net's input is turned to look along +z as in training, so it labels it alike
+    from simstairs.segmenters import get_segmenter
+
+    sim, _ = sources
+    seg = get_segmenter("pointnet2")
+    M = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # optical -> ROS
+    agree = []
+    for s in SimDataset(sim):
+        pts, up = s.cloud.points.astype(np.float64), s.cloud.up_cam
+        a = seg(pts, up=up, rng=np.random.default_rng(0))
+        b = seg(pts @ M.T, up=M @ up, rng=np.random.default_rng(0))
+        agree.append(np.mean(a == b))
+    assert min(agree) > 0.99, agree  # unturned, a 90 deg yaw costs up to 3 % of the labels
