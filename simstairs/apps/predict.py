@@ -121,20 +121,6 @@ def predict_cloud(points: np.ndarray, *, segmenter: str, up=None, labels=None,
     return pred, model, t_seg
 
 
-@dataclass
-class _DepthArgs:
-    """What `simstairs.sim2real.capture_intrinsics` reads (a CaptureConfig's fields)."""
-
-    real: str
-    fx: Optional[float] = None
-    fy: Optional[float] = None
-    cx: Optional[float] = None
-    cy: Optional[float] = None
-    width: Optional[int] = None
-    height: Optional[int] = None
-    camera: str = ""
-
-
 def unused_checkpoint(segmenter: str, checkpoint: str) -> list[str]:
     """The note for a checkpoint= given to a segmenter that loads none ([] otherwise)."""
     if checkpoint and segmenter != "pointnet2":
@@ -170,15 +156,15 @@ def read_input(path: str, index: int, up: list[float], *, scale: float = 1.0, de
     p = Path(path)
     kw: dict[str, Any] = {}
     if p.is_file() and p.suffix.lower() in DEPTH_SUFFIXES:
-        from simstairs.sim2real.capture import capture_intrinsics
+        from simstairs.sim2real.capture import CaptureConfig, capture_intrinsics
 
         d = depth
         if d is None:
             raise ValueError(f"input={path!r}: a depth image needs intrinsics: set fx, fy, cx, "
                              f"cy or camera=<sensor preset name>")
         try:
-            kw["intr"] = capture_intrinsics(_DepthArgs(path, d.fx, d.fy, d.cx, d.cy,
-                                                       camera=d.camera), p)
+            kw["intr"] = capture_intrinsics(CaptureConfig(real=path, fx=d.fx, fy=d.fy, cx=d.cx,
+                                                          cy=d.cy, camera=d.camera), p)
         except ValueError as e:
             raise ValueError(str(e).replace("real=", "input=")) from None
         kw["depth_scale_m"] = d.depth_scale_m
