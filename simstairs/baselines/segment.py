@@ -50,7 +50,7 @@ import numpy as np
 
 from simstairs.validation import check_points, unit_vector
 
-from .config import (UP_PRIOR_DEG, BaselineConfig, as_config)
+from .config import BaselineConfig, as_config
 from .order import complete_steps, order_surfaces, split_components
 from .planes import assign_points, estimate_normals, extract_planes, voxel_downsample
 from .up import up_and_planes
