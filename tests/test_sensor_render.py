@@ -171,3 +171,30 @@ def test_open3d_peer_backend_agrees(stair, gl):
     assert same.mean() > 0.999
     both = same & (a.geom_id >= 0)
     assert np.abs(a.depth_m[both] - b.depth_m[both]).max() < 2e-3  # float32 ray casting
+
+
+@pytest.mark.parametrize("kind", ["u_turn", "straight_landing", "l_turn"])
+def test_on_landing_views_stand_on_the_mid_landing(kind):
+    spec = sample_spec(StairRanges(kind_weights={kind: 1.0}, num_steps=[6, 12], yaw_deg=[0, 0],
+                                   offset_m=[0, 0]), np.random.default_rng(1))
+    truth = stair_truth(spec)
+    m = spec.mid_landing_after
+    cfg = ViewpointConfig(approach_weights={"on_landing": 1.0}, yaw_deg=[0.0, 0.0],
+                          aim=False)
+    seen = set()
+    for i in range(30):
+        vp = sample_viewpoint(truth, cfg, np.random.default_rng(i))
+        assert vp.on_stair and vp.stand_k == m
+        cam = vp.T_world_cam[:3, 3]
+        assert cam[2] - truth.tread_center[m - 1, 2] == pytest.approx(vp.height_m)
+        look = vp.T_world_cam[:3, 2].copy()
+        look[2] = 0.0
+        look /= np.linalg.norm(look)
+        # up the next flight, or back down the one that arrives (one direction on a U-turn)
+        want = truth.ascent_dir[m] if vp.approach == "ascending" else -truth.ascent_dir[m - 1]
+        assert look @ want == pytest.approx(1.0, abs=1e-9)
+        seen.add(vp.approach)
+    assert seen == {"ascending", "descending"}
+    # a straight flight has no mid landing: such a draw falls back to an ascending view
+    plain = stair_truth(regular_spec(num_steps=5))
+    assert not sample_viewpoint(plain, cfg, np.random.default_rng(0)).on_stair

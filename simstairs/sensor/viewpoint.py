@@ -21,7 +21,9 @@ from simstairs.validation import check_pair, check_weights
 class ViewpointConfig:
     """Ranges the camera pose is sampled from (structured-config schema)."""
 
-    #: relative weights of ascending / descending / on_stair
+    #: relative weights of ascending / descending / on_stair, and on_landing (standing on a
+    #: mid landing, e.g. a U-turn's half landing, looking up the next flight or down the one
+    #: below; not drawn by default)
     approach_weights: dict[str, float] = field(
         default_factory=lambda: {"ascending": 0.6, "descending": 0.25, "on_stair": 0.15})
     #: camera height above the surface the robot stands on (quadruped to humanoid)
@@ -44,7 +46,7 @@ class ViewpointConfig:
     max_tries: int = 50
 
 
-APPROACHES = ("ascending", "descending", "on_stair")
+APPROACHES = ("ascending", "descending", "on_stair", "on_landing")
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,9 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
     treads = np.flatnonzero(~truth.is_landing)
     if kind == "on_stair" and len(treads) < 2:
         kind = "ascending"
+    mids = np.flatnonzero(truth.is_landing[:-1])  # the mid landings (not the top one)
+    if kind == "on_landing" and not len(mids):
+        kind = "ascending"
     height = _u(rng, "height_m", cfg.height_m)
     pitch = math.radians(_u(rng, "pitch_deg", cfg.pitch_deg))
     roll = math.radians(_u(rng, "roll_deg", cfg.roll_deg))
@@ -130,6 +135,10 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
         row, direction, stand_k, on_stair = S - 1, -1.0, S, False
         depth = float(truth.going_m[S - 1])
         dist = min(_u(rng, "distance_m", cfg.distance_m), max(0.2, depth - 0.1))
+    elif kind == "on_landing":
+        direction = 1.0 if rng.random() < 0.5 else -1.0
+        row = int(rng.choice(mids))
+        stand_k, on_stair, dist = row + 1, True, 0.0
     else:
         direction = 1.0 if rng.random() < 0.5 else -1.0
         # stand on a tread with at least one tread ahead in the looking direction
@@ -147,6 +156,10 @@ def sample_viewpoint(truth: StairTruth, cfg: ViewpointConfig, rng: np.random.Gen
     elif kind == "descending":
         base = front + dist * u
         look_dir = -u
+    elif kind == "on_landing":
+        base = truth.tread_center[row].copy()
+        # up the next flight (which may turn) or back down the one that arrives
+        look_dir = truth.ascent_dir[row + 1] if direction > 0 else -u
     else:
         base = truth.tread_center[row].copy()
         look_dir = u * direction
