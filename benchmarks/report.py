@@ -36,21 +36,22 @@ def commit() -> str:
     return rev + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
 
 
-def describe(path: str) -> str:
+def describe(path: str, frames: list[dict]) -> str:
+    """One line on a dataset: its size, generation seed and the cameras its frames name."""
     ds = SimDataset(path)
-    meta = ds[0].meta
-    sensors = sorted({ds[i].meta.get("sensor_preset", ds[i].meta.get("sensor"))
-                      for i in range(len(ds))})
-    return f"`{Path(path).name}`: {len(ds)} frames, generation seed {meta.get('seed')}, " \
+    sensors = sorted({f["sensor"] for f in frames})
+    return f"`{Path(path).name}`: {len(ds)} frames, generation seed {ds[0].meta.get('seed')}, " \
            f"sensor {', '.join(sensors)}"
 
 
 def tables(datasets: list[str], segmenters: list[str], repeats: int, rev: str) -> str:
     rows: dict[str, list[str]] = {"imu": [], "cloud_only": []}
+    about: dict[str, str] = {}
     for seg in segmenters:
         for path in datasets:
             res = evaluate(EvalConfig(dataset=[path], segmenter=seg, repeats=repeats,
                                       progress=False))
+            about.setdefault(path, describe(path, res["frames"]))
             for setting in rows:
                 a = res["groups"][f"{setting} | {Path(path).name}"]
                 cells = ["-" if a.get(k) is None else f"{s * a[k]:.1f}" for k, _, s in COLS]
@@ -60,7 +61,7 @@ def tables(datasets: list[str], segmenters: list[str], repeats: int, rev: str) -
     seeds = "eval seed 0" if repeats == 1 else f"eval seeds 0-{repeats - 1} pooled"
     out = [f"Written by `python benchmarks/report.py` on {day}, commit {rev}, "
            f"{cpu_name()}; {seeds}. Data:", ""]
-    out += [f"- {describe(p)}" for p in datasets]
+    out += [f"- {about[p]}" for p in datasets]
     head = "| segmenter | dataset | frames | " + " | ".join(c for _, c, _ in COLS) + " |"
     for setting, lines in rows.items():
         what = ("the sample's up with a 1 deg IMU error and the camera height"

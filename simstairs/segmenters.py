@@ -52,16 +52,16 @@ FORWARD_MAX_DEG = 45.0
 
 
 def _facing_forward(aligned: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation about the vertical (-y) of gravity-aligned points (N, 3) that turns
+    """The (3, 3) rotation about the vertical (-y) of gravity-aligned points (N, 3) that turns
     the median horizontal direction of the points seen from the sensor (the origin) to +z
     when it lies more than FORWARD_MAX_DEG from it (a cloud in another convention, e.g. a
-    ROS body frame looking along +x); the identity otherwise (a camera's optical frame)."""
+    ROS body frame looking along +x); None otherwise (a camera's optical frame)."""
     if aligned.shape[0] == 0:
-        return np.eye(3)
+        return None
     x, z = float(np.median(aligned[:, 0])), float(np.median(aligned[:, 2]))
     yaw = np.arctan2(x, z)  # the looking direction's angle from +z, towards +x
     if np.hypot(x, z) == 0.0 or abs(np.degrees(yaw)) <= FORWARD_MAX_DEG:
-        return np.eye(3)
+        return None
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
 
@@ -122,14 +122,12 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
 
         return _oracle_height
     if name == "baseline":
-        from simstairs.baselines import BaselineConfig, segment_baseline, segment_baseline_result
+        from simstairs.baselines import BaselineConfig, segment_baseline_result
 
         bcfg = baseline if baseline is not None else BaselineConfig()
 
         def _baseline(points, *, up=None, labels=None, rng=None, cam_height_m=None,
                       info=None):
-            if info is None:
-                return segment_baseline(points, up=up, cfg=bcfg, rng=rng)
             res = segment_baseline_result(points, up=up, cfg=bcfg, rng=rng)
             _report(info, res.up_source, res.up)
             return res.labels
@@ -154,9 +152,11 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
             else:
                 _report(info, "given" if up is not None else "none", up)
                 R = up_alignment(up) if mcfg.align_up else np.eye(3)
-            if mcfg.align_up:
-                R = _facing_forward(np.asarray(points, dtype=np.float64) @ R.T) @ R
             pts = np.asarray(points, dtype=np.float64) @ R.T
+            if mcfg.align_up:
+                F = _facing_forward(pts)
+                if F is not None:
+                    pts, R = pts @ F.T, F @ R
             nrm = None if normals is None else np.asarray(normals) @ R.T
             # gravity up in the net's frame (aligned: the optical frame's up)
             up_net = None if up is None or mcfg.align_up else np.asarray(up, np.float64)
