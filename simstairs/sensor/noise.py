@@ -49,7 +49,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from scipy.ndimage import gaussian_filter, gaussian_filter1d
-from scipy.special import ndtri
+from scipy.special import ndtr, ndtri
 
 from simstairs.validation import check_number, check_numbers, check_pair
 
@@ -439,8 +439,6 @@ def _tof_error(z: np.ndarray, surface: np.ndarray, cfg: NoiseConfig, seed: int,
         hit = np.isin(np.asarray(material_names), cfg.multipath_materials)
         on = surface & (ids >= 0) & np.append(hit, False)[ids]
         if on.any():
-            from scipy.special import ndtr
-
             f = ndtr(_unit_field(z.shape, cfg.material_blob_scale_px, mp)).astype(np.float32)
             out[on] += np.float32(cfg.multipath_m) * f[on]
     return out
