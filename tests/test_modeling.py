@@ -725,6 +725,53 @@ def test_partly_labelled_treads_do_not_turn_the_ascent_axis():
     assert abs(on.step_depth_m - GOING) < 0.005 and abs(off.step_depth_m - GOING) < 0.005
 
 
+def test_stack_overlap_tells_the_ascent_axis_from_the_lateral_one():
+    from simstairs.modeling.model import stack_overlap
+
+    rng = np.random.default_rng(0)
+    up = np.array([0.0, 0.0, 1.0])
+    # three treads 0.3 m deep along x, 1 m wide along y, each 0.17 m above the last
+    treads = [np.c_[rng.uniform(0.3 * k, 0.3 * (k + 1), 500), rng.uniform(-0.5, 0.5, 500),
+                    np.full(500, 0.17 * k)] for k in range(3)]
+    assert stack_overlap(treads, up, np.array([1.0, 0.0, 0.0])) < 0.05
+    assert stack_overlap(treads, up, np.array([0.0, 1.0, 0.0])) > 0.9
+    # the order of the list does not matter (treads are taken in height order)
+    assert stack_overlap(treads[::-1], up, np.array([1.0, 0.0, 0.0])) < 0.05
+
+
+def _two_patches(width_m: float):
+    """Treads 2 and 3 of a stair yawed 20 deg, labelled only within a vertical strip of the
+    image `width_m` wide (camera x; a close, narrow view): the strip's sides cut each tread
+    along lines as straight as its nosing."""
+    c = analytic_stair_cloud(yaw_deg=20, noise_m=0.002, rng=np.random.default_rng(1))
+    lab = np.where(((c.labels == 2) | (c.labels == 3))
+                   & (np.abs(c.points[:, 0] - 0.1) < width_m / 2), c.labels, 0)
+    return c, lab
+
+
+def test_narrow_tread_patches_keep_the_ascent_axis(monkeypatch):
+    from simstairs.modeling import model as model_mod
+
+    c, lab = _two_patches(0.2)
+    m = model_stairs(c.points, lab)
+    assert abs(m.step_depth_m - GOING) < 0.01 and abs(m.step_height_m - RISE) < 0.005
+    # without the stacking test a cut side is read as the nosing
+    monkeypatch.setattr(model_mod, "STACK_MARGIN", np.inf)
+    off = model_stairs(c.points, lab)
+    assert abs(off.step_depth_m - GOING) > 0.1
+
+
+def test_an_axis_without_a_going_gives_way_to_the_next_candidate(monkeypatch):
+    from simstairs.modeling import model as model_mod
+
+    c, lab = _two_patches(0.25)
+    monkeypatch.setattr(model_mod, "STACK_MARGIN", np.inf)  # the first cue is taken first
+    m = model_stairs(c.points, lab)
+    assert any("ascent axis of rank 1 was taken" in n for n in m.notes)
+    assert abs(m.step_depth_m - GOING) < 0.01 and abs(m.step_height_m - RISE) < 0.005
+    assert m.fit.d_m is not None
+
+
 def test_global_fit_a_nosing_moved_into_clutter_leaves_the_depth():
     # Three treads; tread 3 (the far one) is labelled only over 200 of its points, moved
     # 0.8 m further (a patch of clutter beyond the flight at its height): its nosing is off

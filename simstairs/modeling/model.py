@@ -34,6 +34,7 @@ from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, centre_forward, edge_forw
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
+from .lattice import TOL_FRAC as LATTICE_TOL_FRAC
 from .lattice import LatticeFit, fit_lattice
 from .params import step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
@@ -541,6 +542,7 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
     args = (pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, cam_height_m, border,
             timing, t0)
     model = _from_correction(*args, R, method, riser, list(notes))
+    use_floor = True
     if any("the floor's normal is used" in n for n in notes):
         # the floor overrode the treads' up: keep it only if its lattice holds as many
         # treads as the treads' own up gives (a plane taken for the floor wrongly tilts
@@ -552,7 +554,24 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         alt = _from_correction(*args, R2, method2, riser2, alt_notes + [
             "the floor's normal was tried and gave a poorer lattice: the treads' up is used"])
         if _lattice_support(alt) > _lattice_support(model):
-            return alt
+            model, use_floor = alt, False
+    rank = 1
+    while model.fit is not None and model.fit.h_m is not None and model.fit.d_m is None:
+        # no going on the lattice along this axis: the next candidate axis, if one gives it
+        alt_notes = list(before)
+        got = _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
+                          up_given, cfg, rng, alt_notes, border, use_floor, axis_rank=rank)
+        if got is None:
+            break
+        alt = _from_correction(*args, *got, alt_notes + [
+            f"the ascent axis of rank {rank} was taken: the ones before it put no going "
+            f"on the lattice"])
+        if (alt.fit is not None and alt.fit.d_m is not None and alt.fit.h_m is not None
+                # the same rise (an axis must not make every other tread a missed one)
+                and abs(alt.fit.h_m - model.fit.h_m) <= LATTICE_TOL_FRAC * model.fit.h_m):
+            model = alt
+            break
+        rank += 1
     return model
 
 
@@ -876,10 +895,30 @@ def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
     return v / np.linalg.norm(v)
 
 
+STACK_MARGIN = 0.3  # an axis whose treads overlap more than the best's + this is not taken
+
+
+def stack_overlap(tread_points: list[np.ndarray], u: np.ndarray, f: np.ndarray) -> float:
+    """The median overlap of the 5-95 % extents along the horizontal axis f of treads
+    consecutive in height, each as a share of the shallower extent: about 0 along a
+    straight flight's ascent axis (each tread starts where the one below ends), near 1
+    across it. tread_points: per tread (M_i, 3); u: (3,) unit up; f: (3,) axis."""
+    f = f - (f @ u) * u
+    f = f / np.linalg.norm(f)
+    pts = sorted((p for p in tread_points if p.shape[0] >= 3),
+                 key=lambda p: float(p.mean(axis=0) @ u))
+    iv = [np.percentile(p @ f, [5.0, 95.0]) for p in pts]
+    ov = [max(0.0, min(a1, b1) - max(a0, b0)) / max(min(a1 - a0, b1 - b0), 1e-6)
+          for (a0, a1), (b0, b1) in zip(iv[:-1], iv[1:])]
+    return float(np.median(ov)) if ov else 0.0
+
+
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
-                up_given, cfg, rng, notes, border,
-                use_floor=True) -> tuple[np.ndarray, str, RiserFit | None]:
-    """Choose and compute R (see `correction` module docstring). Returns (R, method, riser)."""
+                up_given, cfg, rng, notes, border, use_floor=True,
+                axis_rank=0) -> tuple[np.ndarray, str, RiserFit | None] | None:
+    """Choose and compute R (see `correction` module docstring). Returns (R, method, riser),
+    with the `axis_rank`-th ascent axis candidate (0: the preferred one), or None when
+    there are no more candidates."""
     mode = cfg.correction
     if mode == "none":
         return np.eye(3), "none", None
@@ -910,14 +949,31 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
     for seed in (f_c, f_t):
         if seed is not None and f_e is None:
             f_e = edge_forward(inlier_pts, u, seed, nosing_low, border=border)
+    cands = []  # (cue, axis) in order of preference
     if f_e is not None and f_c is not None:
-        f_e = f_e if f_e @ f_c >= 0 else -f_e
-        axis_from = "nosing_edges"
-        f_c = f_e
-    elif f_t is not None and f_c is not None:
-        f_c, axis_from = f_t, "tread_shape"
+        cands.append(("nosing_edges", f_e if f_e @ f_c >= 0 else -f_e))
+    if f_t is not None and f_c is not None:
+        cands.append(("tread_shape", f_t))
+    if f_c is not None:
+        cands.append(("centres", f_c))
+    if cands:
+        # the first cue along which the treads are about as well stacked as along the best
+        # (`stack_overlap`): a tread's side edge read as its nosing, or the centres of
+        # treads the image cuts, can turn the axis by up to 90 deg
+        across = np.cross(u, cands[0][1])
+        span = centres[-1] - centres[0]
+        cands.append(("across_first_cue", across if across @ span >= 0 else -across))
+        ov = [stack_overlap(inlier_pts, u, f) for _, f in cands]
+        stacked = [o <= min(ov) + STACK_MARGIN for o in ov]
+        cands = ([c for c, ok in zip(cands, stacked) if ok]
+                 + [c for c, ok in zip(cands, stacked) if not ok])
+        if axis_rank >= len(cands):
+            return None
+        axis_from, f_c = cands[axis_rank]
+    elif axis_rank > 0:
+        return None
     else:
-        axis_from = "centres" if f_c is not None else "single_tread"
+        axis_from = "single_tread"
     riser = None
     if mode != "pca" and f_c is not None:
         lat_axis = np.cross(u, f_c)
