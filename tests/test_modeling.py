@@ -408,6 +408,25 @@ def test_partly_visible_tread_biases_pairs_median_absorbs_it():
     assert abs(hide_nosing.step_depth_m - GOING) < 1e-6
 
 
+def test_a_label_cut_is_not_taken_for_the_nosing(monkeypatch):
+    # A descent's first two treads; tread 1 labelled only over the near 30 % of its depth
+    # (the rest of its points stay in the cloud, unlabelled): its labelled far edge, where
+    # a descent sees the nosing, is a cut of the label, and the surface going on past it
+    # puts the nosing where the tread ends.
+    from simstairs.modeling import model as model_mod
+
+    c = analytic_stair_cloud(approach="descending", yaw_deg=15, noise_m=0.002,
+                             rng=np.random.default_rng(2))
+    forward = (c.points - c.tread_centers[0]) @ c.R_true[2]
+    lab = np.where(c.labels <= 2, c.labels, 0)
+    lab[(lab == 1) & (forward > -0.2 * GOING)] = 0
+    m = model_stairs(c.points, lab)
+    assert abs(m.step_depth_m - GOING) < 0.01 and abs(m.step_height_m - RISE) < 0.005
+    monkeypatch.setattr(model_mod, "EDGE_MIN_REACH_M", np.inf)  # the label's edge taken
+    cut = model_stairs(c.points, lab)
+    assert abs(cut.step_depth_m - GOING) > 0.03
+
+
 def test_missing_step_uses_index_difference():
     c = analytic_stair_cloud()
     lab = c.labels.copy()
@@ -758,7 +777,8 @@ def test_narrow_tread_patches_keep_the_ascent_axis(monkeypatch):
     # without the stacking test a cut side is read as the nosing
     monkeypatch.setattr(model_mod, "STACK_MARGIN", np.inf)
     off = model_stairs(c.points, lab)
-    assert abs(off.step_depth_m - GOING) > 0.1
+    # (the centres then give a going outside StairPriors: no depth is reported)
+    assert off.step_depth_m is None or abs(off.step_depth_m - GOING) > 0.1
 
 
 def test_an_axis_without_a_going_gives_way_to_the_next_candidate(monkeypatch):

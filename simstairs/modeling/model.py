@@ -675,9 +675,13 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         h_se = fit.h_se_m
         if fit.d_m is not None:
             d, d_se = fit.d_m, fit.d_se_m
-        else:
+        elif PRIORS.going_m[0] <= d <= PRIORS.going_m[1]:
             notes.append("global fit: no nosing or riser on the lattice: depth from the "
                          "centres (Eq. 5)")
+        else:
+            notes.append(f"global fit: no nosing or riser on the lattice, and the centres "
+                         f"give a going of {d:.3f} m, outside StairPriors.going_m: no depth")
+            d = None
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0
@@ -768,6 +772,43 @@ def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
     return np.array(out).reshape(-1, 2)
 
 
+EDGE_CELL_M = 0.05  # grid of the connectivity test of `_on_plane_beyond`
+EDGE_MIN_REACH_M = 0.1  # a labelled edge is a label's cut when the surface goes this far on
+
+
+def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
+                     min_points: int, ascending: bool) -> np.ndarray:
+    """Indices into free_c (M, 3, corrected frame) of the unlabelled points that continue
+    the surface of a tread (its points tread_c (K, 3), corrected frame) past its labelled
+    nosing: on the nosing side of its median along +z (the near side when `ascending`;
+    behind a tread its surface may go on as a landing), within the larger of 2 dist_m and
+    3 robust sigmas of its level, within its lateral 2-98 % extent, connected to it
+    through occupied EDGE_CELL_M cells (x, z), at least min_points of them, and reaching
+    EDGE_MIN_REACH_M past the labelled edge; else none. Where a segmenter labelled only
+    part of a tread, the label's edge is not the tread's; where the tread ends at its
+    nosing, the surface does not go on (the nosing's own faces and the riser's top, in the
+    band, reach a few cm)."""
+    y = tread_c[:, 1]
+    level = float(np.median(y))
+    band = max(2.0 * dist_m, 3.0 * 1.4826 * float(np.median(np.abs(y - level))))
+    xlo, xhi = np.percentile(tread_c[:, 0], [2.0, 98.0])
+    zmid = float(np.median(tread_c[:, 2]))
+    front = free_c[:, 2] < zmid if ascending else free_c[:, 2] > zmid
+    cand = np.flatnonzero((np.abs(free_c[:, 1] - level) < band) & front
+                          & (free_c[:, 0] >= xlo) & (free_c[:, 0] <= xhi))
+    if cand.size == 0:
+        return cand
+    comp, _ = cell_labels(np.r_[tread_c[:, [0, 2]], free_c[cand][:, [0, 2]]], EDGE_CELL_M)
+    k = tread_c.shape[0]
+    joined = cand[np.isin(comp[k:], np.unique(comp[:k]))]
+    if joined.size < min_points:
+        return joined[:0]
+    z, zj = tread_c[:, 2], free_c[joined, 2]
+    reach = (np.percentile(z, 2.0) - np.percentile(zj, 2.0) if ascending
+             else np.percentile(zj, 98.0) - np.percentile(z, 98.0))
+    return joined if reach >= EDGE_MIN_REACH_M else joined[:0]
+
+
 def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border):
     """The global fit (`lattice`) of the treads, with the risers seen between its levels."""
     # heights signed to grow in step order (labels' order decides the direction)
@@ -775,7 +816,14 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     sign = -1.0 if float(x @ -corrected[:, 1]) < 0 else 1.0
     t = -sign * corrected[:, 1]
     inl_c = [ip @ R.T for ip in inlier_pts]
-    nos = _nosings(inl_c, inlier_pts, sign > 0, cfg.edge_percentile, border)
+    free_cam = pts[free]
+    free_c = free_cam @ R.T
+    ext = [_on_plane_beyond(ic, free_c, cfg.plane_dist_m, cfg.min_points, sign > 0)
+           for ic in inl_c]
+    # the nosing where each tread's surface ends, not where its label does
+    nos = _nosings([np.concatenate([ic, free_c[e]]) for ic, e in zip(inl_c, ext)],
+                   [np.concatenate([ip, free_cam[e]]) for ip, e in zip(inlier_pts, ext)],
+                   sign > 0, cfg.edge_percentile, border)
     # back edges: seen from the front on an ascent; a descent sees them behind the nosing
     # above, which hides a length that changes from tread to tread
     backs = (_nosings(inl_c, inlier_pts, False, cfg.edge_percentile, border) if sign > 0
@@ -787,7 +835,7 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     t0 = float(np.median(t[keep] - fit.n[keep] * fit.h_m))
     lat = np.concatenate([p[:, 0] for p in inl_c])
     lateral = tuple(np.percentile(lat, [5.0, 95.0]))
-    risers = _riser_cues(pts[free] @ R.T, sign, t0, fit.h_m, int(fit.n.max()) + 1,
+    risers = _riser_cues(free_c, sign, t0, fit.h_m, int(fit.n.max()) + 1,
                          lateral, cfg.min_points)
     if len(risers) == 0:
         return fit
