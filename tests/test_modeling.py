@@ -752,10 +752,10 @@ def test_stack_overlap_tells_the_ascent_axis_from_the_lateral_one():
     # three treads 0.3 m deep along x, 1 m wide along y, each 0.17 m above the last
     treads = [np.c_[rng.uniform(0.3 * k, 0.3 * (k + 1), 500), rng.uniform(-0.5, 0.5, 500),
                     np.full(500, 0.17 * k)] for k in range(3)]
-    assert stack_overlap(treads, up, np.array([1.0, 0.0, 0.0])) < 0.05
-    assert stack_overlap(treads, up, np.array([0.0, 1.0, 0.0])) > 0.9
+    along, across = stack_overlap(treads, up, np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    assert along < 0.05 and across > 0.9
     # the order of the list does not matter (treads are taken in height order)
-    assert stack_overlap(treads[::-1], up, np.array([1.0, 0.0, 0.0])) < 0.05
+    assert stack_overlap(treads[::-1], up, np.array([1.0, 0.0, 0.0]))[0] < 0.05
 
 
 def _two_patches(width_m: float):

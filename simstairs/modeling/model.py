@@ -946,19 +946,23 @@ def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
 STACK_MARGIN = 0.3  # an axis whose treads overlap more than the best's + this is not taken
 
 
-def stack_overlap(tread_points: list[np.ndarray], u: np.ndarray, f: np.ndarray) -> float:
-    """The median overlap of the 5-95 % extents along the horizontal axis f of treads
-    consecutive in height, each as a share of the shallower extent: about 0 along a
-    straight flight's ascent axis (each tread starts where the one below ends), near 1
-    across it. tread_points: per tread (M_i, 3); u: (3,) unit up; f: (3,) axis."""
-    f = f - (f @ u) * u
-    f = f / np.linalg.norm(f)
+def stack_overlap(tread_points: list[np.ndarray], u: np.ndarray,
+                  axes: np.ndarray) -> np.ndarray:
+    """(A,) per horizontal axis (rows of axes (A, 3)): the median overlap of the 5-95 %
+    extents along it of treads consecutive in height, each as a share of the shallower
+    extent; about 0 along a straight flight's ascent axis (each tread starts where the one
+    below ends), near 1 across it. tread_points: per tread (M_i, 3); u: (3,) unit up."""
+    f = np.atleast_2d(axes) - np.outer(np.atleast_2d(axes) @ u, u)
+    f = f / np.linalg.norm(f, axis=1, keepdims=True)
     pts = sorted((p for p in tread_points if p.shape[0] >= 3),
                  key=lambda p: float(p.mean(axis=0) @ u))
-    iv = [np.percentile(p @ f, [5.0, 95.0]) for p in pts]
-    ov = [max(0.0, min(a1, b1) - max(a0, b0)) / max(min(a1 - a0, b1 - b0), 1e-6)
-          for (a0, a1), (b0, b1) in zip(iv[:-1], iv[1:])]
-    return float(np.median(ov)) if ov else 0.0
+    if len(pts) < 2:
+        return np.zeros(f.shape[0])
+    iv = np.array([np.percentile(p @ f.T, [5.0, 95.0], axis=0) for p in pts])  # (K, 2, A)
+    lo, hi = iv[:, 0], iv[:, 1]
+    inter = np.minimum(hi[:-1], hi[1:]) - np.maximum(lo[:-1], lo[1:])
+    shallow = np.maximum(np.minimum(hi[:-1] - lo[:-1], hi[1:] - lo[1:]), 1e-6)
+    return np.median(np.maximum(inter, 0.0) / shallow, axis=0)
 
 
 def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_sets,
@@ -1011,8 +1015,8 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
         across = np.cross(u, cands[0][1])
         span = centres[-1] - centres[0]
         cands.append(("across_first_cue", across if across @ span >= 0 else -across))
-        ov = [stack_overlap(inlier_pts, u, f) for _, f in cands]
-        stacked = [o <= min(ov) + STACK_MARGIN for o in ov]
+        ov = stack_overlap(inlier_pts, u, np.array([f for _, f in cands]))
+        stacked = ov <= ov.min() + STACK_MARGIN
         cands = ([c for c, ok in zip(cands, stacked) if ok]
                  + [c for c, ok in zip(cands, stacked) if not ok])
         if axis_rank >= len(cands):
