@@ -100,3 +100,17 @@ def test_corruptions_do_what_they_say():
     assert (got["riser_tread"][cloud.cls == 3] > 0).mean() > 0.9
     flipped = (got["flips_5pct"] != lab).mean()
     assert 0.03 < flipped < 0.06
+
+
+def test_riser_points_under_a_tread_label_do_not_halve_the_rise():
+    # The suite's d455 views 0-2 (seed 0) with every riser labelled as its step's tread:
+    # on view 2 the riser's leftover points, split off as a piece half a rise below the
+    # tread, made the global fit read the rise as half of it (0.106 m for 0.215 m).
+    from simstairs.eval.failures import FailureConfig, _default_cameras, run_failures
+
+    cfg = FailureConfig(views_per_camera=3, cameras=_default_cameras()[:1],
+                        sensors=["clean", "d455"], corruptions=["riser_tread"], gate=[])
+    rows = [r for r in run_failures(cfg, progress=False)["cases"] if r["scored"]]
+    assert len(rows) >= 8
+    for r in rows:
+        assert r["h_m"] is not None and abs(r["h_m"] - r["true_h_m"]) < 0.25 * r["true_h_m"], r

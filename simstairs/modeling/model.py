@@ -306,7 +306,11 @@ def _fit_groups(pts, groups, up_ref, cfg, rng, notes, camera_frame=False) -> lis
             pieces = []
             for part in parts:  # ordered by increasing height along this group's normal
                 pf = _fit(gp[part], cfg, rng)
-                if pf is not None:
+                if pf is not None and camera_frame and _facing_up(pf) < FACING_UP_MIN:
+                    # what is left of a riser under the label (the rule above, per piece)
+                    notes.append(f"label {label}: a piece of {part.size} points left out: "
+                                 f"its plane is not seen from above (a riser)")
+                elif pf is not None:
                     pn, po = _orient(pf, up_ref)
                     pieces.append((gidx[part], pf, pn, po))
             if len(pieces) < 2:
