@@ -315,3 +315,19 @@ def test_preset_mirrors_dataclass_defaults():
     assert preset == asdict(BaselineConfig())
     merged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BaselineConfig), preset))
     assert isinstance(merged, BaselineConfig)
+
+
+def test_direction_without_a_stand_surface_is_not_turned_by_one_stray_level():
+    # A low camera at the foot of an ascent (no floor in view): the direction comes from
+    # the order of the tread-sized surfaces' heights along the ascent axis. A stray level
+    # patch 0.25 m below step 1 and 0.9 m beyond it (a lower floor past the stair's side)
+    # turned a covariance of height and s to "down"; the pairwise order keeps "up".
+    c = analytic_stair_cloud(floor=False, num_steps=3, cam_height_m=0.45, pitch_deg=25,
+                             cam_distance_m=0.3, noise_m=0.002, rng=np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    off = np.c_[rng.uniform(-0.25, 0.25, 300), np.full(300, 0.25), rng.uniform(0.9, 1.0, 300)]
+    pts = np.r_[c.points, c.tread_centers[0] + off @ c.R_true]  # corrected-frame offsets
+    r = segment_baseline_result(pts, up=-c.R_true[1], rng=np.random.default_rng(0))
+    steps = sorted((s.step, round(s.height_m, 2)) for s in r.surfaces if s.role == "step")
+    assert r.direction == "up"
+    assert [k for k, _ in steps] == [1, 2] and steps[1][1] > steps[0][1]

@@ -23,7 +23,8 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
   tread on the stair): see `_stand_surface`. It is step 0.
 * Direction: up when the first step (the nearest tread-sized surface ahead) is above the
   stand surface; without a stand surface the nearest one is step 1 and the direction is
-  the sign of height against s over the tread-sized surfaces.
+  the order of height along s over the tread-sized surfaces (Kendall's tau, pairs weighted by
+  their points).
 * Rise r: the rise in StairPriors.rise_m that puts the most height levels (signed
   along the direction, from the reference) on a grid of whole rises with the fewest empty
   slots (`_rise`); none: no staircase. A level u above the reference is round(u / r)
@@ -465,9 +466,13 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
             if d.level == stand.level:
                 d.role, d.why = "stand", "the surface the robot stands on"
     elif len({d.level for d in ahead}) >= 2:
+        # the order of heights along s, each pair of surfaces weighted by their points
+        # (Kendall's tau): one stray surface cannot turn it, as it can a covariance
         s = np.array([d.s_mid for d in ahead])
         h = np.array([d.height for d in ahead])
-        sign = 1.0 if float((s - s.mean()) @ (h - h.mean())) >= 0 else -1.0
+        w = np.array([d.count for d in ahead], dtype=np.float64)
+        concord = np.sign(s[:, None] - s[None, :]) * np.sign(h[:, None] - h[None, :])
+        sign = 1.0 if float(w @ concord @ w) >= 0 else -1.0
         ref_level, k_ref, h_ref = first.level, 1, first.height
     else:
         _reject(descs, "a lone tread-sized level: no second surface to measure a rise from")
