@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .ordering import _components, _surface_depth
+from simstairs.geometry.quantile import median, percentile
 
 __all__ = ["missing_treads"]
 
@@ -81,10 +82,10 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
         idx = idx[comp]
         if idx.size < min_points:
             continue
-        f5, f95 = np.percentile(fwd[idx], [5.0, 95.0])
+        f5, f95 = percentile(fwd[idx], [5.0, 95.0])
         if f95 - f5 < min_depth_frac * abs(going):
             continue  # a strip: a riser's foot or a nosing, not a tread
-        l5, l95 = np.percentile(lat[idx], [5.0, 95.0])
+        l5, l95 = percentile(lat[idx], [5.0, 95.0])
         if f5 <= 0.0 <= f95 and l5 <= 0.0 <= l95:
             continue  # under the camera: the robot's own tread
         if front_m > 0:
@@ -93,7 +94,7 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
             toward = -np.sign(going)  # towards lower indices
             edge = f5 if toward < 0 else f95
             gap = toward * (fwd - edge)
-            front = (free & (np.abs(height - np.median(height[idx])) < band)
+            front = (free & (np.abs(height - median(height[idx])) < band)
                      & (lat >= l5) & (lat <= l95) & (gap > 0.05) & (gap < 0.05 + front_m))
             expected = idx.size / max(f95 - f5, 1e-3) * front_m
             if np.count_nonzero(front) > front_frac * expected:

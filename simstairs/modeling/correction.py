@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .planes import PlaneFit, fit_plane
+from simstairs.geometry.quantile import median, percentile
 
 __all__ = ["RiserFit", "stair_up", "centre_forward", "tread_forward", "find_riser",
            "frame_from_up_forward", "minimal_rotation"]
@@ -164,7 +165,7 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
     a, s = p @ lat, p @ f
     if a.size < 50:
         return None
-    lo, hi = np.percentile(a, [2.0, 98.0])
+    lo, hi = percentile(a, [2.0, 98.0])
     nb = int((hi - lo) / EDGE_BIN_M)
     if nb < 5:
         return None
@@ -190,9 +191,9 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
         return None
     xs, ys = np.array(xs), np.array(ys)
     i, j = np.triu_indices(xs.size, 1)
-    slope = float(np.median((ys[j] - ys[i]) / (xs[j] - xs[i])))
+    slope = float(median((ys[j] - ys[i]) / (xs[j] - xs[i])))
     res = ys - slope * xs
-    mad = float(np.median(np.abs(res - np.median(res))))
+    mad = float(median(np.abs(res - median(res))))
     span = float(xs[-1] - xs[0])
     if span < EDGE_MIN_SPAN_M or mad > EDGE_MAX_MAD_M:
         return None

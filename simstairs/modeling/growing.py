@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .ordering import cell_labels
+from simstairs.geometry.quantile import percentile
 
 __all__ = ["grow_treads"]
 
@@ -55,7 +56,7 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
     for i, (seed, (normal, offset)) in enumerate(zip(seeds, planes)):
         if seed.size == 0:
             continue
-        lo, hi = np.percentile(q[seed, 2], [edge_percentile, 100.0 - edge_percentile])
+        lo, hi = percentile(q[seed, 2], [edge_percentile, 100.0 - edge_percentile])
         # + 1 um: after the rotation, points of one row across the tread differ in the last
         # bits, and a margin of 0 must still take the whole row
         lo, hi = lo - 1e-6 - forward_margin_m, hi + 1e-6 + forward_margin_m
@@ -66,7 +67,7 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
         dist[cand_idx] = d[d < band_m]
         if cand_idx.size == 0:
             continue
-        xlo, xhi = np.percentile(q[seed, 0], [edge_percentile, 100.0 - edge_percentile])
+        xlo, xhi = percentile(q[seed, 0], [edge_percentile, 100.0 - edge_percentile])
         xc = q[cand_idx, 0]
         if max(0.0, xc.max() - xhi) + max(0.0, xlo - xc.min()) < min_extension_m:
             continue  # connected or not, the candidates cannot widen it enough (below)

@@ -59,6 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simstairs.geometry import PRIORS, StairPriors
+from simstairs.geometry.quantile import median
 
 __all__ = ["LatticeFit", "fit_lattice", "MAX_MULTIPLE", "TOL_FRAC", "GAP_COST"]
 
@@ -137,8 +138,8 @@ def _pair_slope(n: np.ndarray, s: np.ndarray, lo: float, hi: float) -> float | N
     slopes = slopes[(np.abs(slopes) >= lo) & (np.abs(slopes) <= hi)]
     best, key = None, None
     for b in slopes:
-        res = np.abs(s - b * n - np.median(s - b * n))
-        k = (int((res <= TOL_FRAC * abs(b)).sum()), -float(np.median(res)))
+        res = np.abs(s - b * n - median(s - b * n))
+        k = (int((res <= TOL_FRAC * abs(b)).sum()), -float(median(res)))
         if key is None or k > key:
             best, key = float(b), k
     return best
@@ -150,7 +151,7 @@ def _series_residuals(n, y, series, slope, use):
     for kk in np.unique(series):
         sel = series == kk
         ref = sel & use if (sel & use).any() else sel
-        res[sel] = y[sel] - slope * n[sel] - np.median((y - slope * n)[ref])
+        res[sel] = y[sel] - slope * n[sel] - median((y - slope * n)[ref])
     return res
 
 
@@ -185,7 +186,7 @@ def _depth_ransac(n, y, series, lo, hi) -> np.ndarray | None:
     res = np.abs(r - off)
     on = res <= TOL_FRAC * np.abs(slope)[:, None]
     count = on.sum(axis=1)
-    med = np.array([np.median(res[c, on[c]]) for c in range(slope.size)])
+    med = np.array([median(res[c, on[c]]) for c in range(slope.size)])
     best = int(np.lexsort((med, -count))[0])
     if not _enough(n, series, on[best]):
         return None
@@ -295,7 +296,7 @@ def fit_lattice(heights, nosings=None, *, backs=None, risers=None, weights=None,
     # with its own offset
     r_n = np.full(len(r), -1, dtype=np.int64)
     if len(r):
-        t0 = float(np.median(t[h_in] - n[h_in] * h))
+        t0 = float(median(t[h_in] - n[h_in] * h))
         r_n = np.ceil((r[:, 0] - t0) / h).astype(np.int64)  # the level each riser leads to
     s_in, b_in = h_in & has_s, h_in & np.isfinite(bk)
     obs_n = np.concatenate([n[s_in], r_n, n[b_in]]).astype(np.float64)

@@ -39,6 +39,7 @@ from .lattice import LatticeFit, fit_lattice
 from .params import step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
 from .refine import build_refinements
+from simstairs.geometry.quantile import median, percentile
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
 
@@ -396,7 +397,7 @@ def _complete(pts, pieces, inlier_pts, R, cfg, rc, rng, notes, cam_height_m) -> 
     a tread found before step 1 is step 1; in index order."""
     free = _free(pts.shape[0], pieces)
     lat = np.concatenate([ip @ R[0] for ip in inlier_pts])
-    lo, hi = np.percentile(lat, [5.0, 95.0])
+    lo, hi = percentile(lat, [5.0, 95.0])
     margin = rc.lateral_margin_m
     found = missing_treads(pts, free, R, np.array([p.fit.center for p in pieces]),
                            np.array([p.index for p in pieces]), (lo - margin, hi + margin),
@@ -722,15 +723,15 @@ def _image_border(pts: np.ndarray) -> np.ndarray | None:
 
 
 def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool,
-             percentile: float, border: np.ndarray | None) -> np.ndarray:
+             edge_pct: float, border: np.ndarray | None) -> np.ndarray:
     """(K,) nosing-edge position of each tread along the corrected +z, NaN where not seen:
-    the `percentile` of its points' z on the side facing the lower steps (low z ascending,
-    high descending; called with `ascending` flipped it gives the back edges). With `border` (camera-frame clouds), per EDGE_BIN_M bin across the
-    flight the bin's outermost point on that side shows whether the tread ends there at its
+    the `edge_pct` percentile of its points' z on the side facing the lower steps (low z
+    ascending, high descending; called with `ascending` flipped it gives the back edges).
+    With `border` (camera-frame clouds), per EDGE_BIN_M bin across the flight the bin's outermost point on that side shows whether the tread ends there at its
     nosing or at the image's border; the cut bins are left out, and a tread cut over more
     than half its bins has no nosing seen (NaN). inl_c, inl_cam: per tread (M, 3) the same
     points in the corrected and in the camera frame."""
-    q = percentile if ascending else 100.0 - percentile
+    q = edge_pct if ascending else 100.0 - edge_pct
     out = np.full(len(inl_c), np.nan)
     for i, (pc, pm) in enumerate(zip(inl_c, inl_cam)):
         if pc.shape[0] < 3:
@@ -749,7 +750,7 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
                 continue
             if cut.any():
                 use = ~np.isin(b, b[first[cut]])
-        out[i] = float(np.percentile(z[use], q))
+        out[i] = float(percentile(z[use], q))
     return out
 
 
@@ -772,7 +773,7 @@ def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
         mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
         face = z[np.abs(z - mode) <= RISER_SPREAD_M / 2]
         if face.size >= max(min_points, 0.5 * z.size):
-            out.append((t0 + (v - 0.5) * h, float(np.median(face))))
+            out.append((t0 + (v - 0.5) * h, float(median(face))))
     return np.array(out).reshape(-1, 2)
 
 
@@ -793,10 +794,10 @@ def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
     nosing, the surface does not go on (the nosing's own faces and the riser's top, in the
     band, reach a few cm)."""
     y = tread_c[:, 1]
-    level = float(np.median(y))
-    band = max(2.0 * dist_m, 3.0 * 1.4826 * float(np.median(np.abs(y - level))))
-    xlo, xhi = np.percentile(tread_c[:, 0], [2.0, 98.0])
-    zmid = float(np.median(tread_c[:, 2]))
+    level = float(median(y))
+    band = max(2.0 * dist_m, 3.0 * 1.4826 * float(median(np.abs(y - level))))
+    xlo, xhi = percentile(tread_c[:, 0], [2.0, 98.0])
+    zmid = float(median(tread_c[:, 2]))
     front = free_c[:, 2] < zmid if ascending else free_c[:, 2] > zmid
     cand = np.flatnonzero((np.abs(free_c[:, 1] - level) < band) & front
                           & (free_c[:, 0] >= xlo) & (free_c[:, 0] <= xhi))
@@ -808,8 +809,8 @@ def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
     if joined.size < min_points:
         return joined[:0]
     z, zj = tread_c[:, 2], free_c[joined, 2]
-    reach = (np.percentile(z, 2.0) - np.percentile(zj, 2.0) if ascending
-             else np.percentile(zj, 98.0) - np.percentile(z, 98.0))
+    reach = (percentile(z, 2.0) - percentile(zj, 2.0) if ascending
+             else percentile(zj, 98.0) - percentile(z, 98.0))
     return joined if reach >= EDGE_MIN_REACH_M else joined[:0]
 
 
@@ -836,9 +837,9 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     if fit.h_m is None:
         return fit
     keep = fit.height_inlier
-    t0 = float(np.median(t[keep] - fit.n[keep] * fit.h_m))
+    t0 = float(median(t[keep] - fit.n[keep] * fit.h_m))
     lat = np.concatenate([p[:, 0] for p in inl_c])
-    lateral = tuple(np.percentile(lat, [5.0, 95.0]))
+    lateral = tuple(percentile(lat, [5.0, 95.0]))
     risers = _riser_cues(free_c, sign, t0, fit.h_m, int(fit.n.max()) + 1,
                          lateral, cfg.min_points)
     if len(risers) == 0:

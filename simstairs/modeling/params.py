@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from simstairs.geometry.quantile import median
+
 __all__ = ["step_parameters"]
 
 
@@ -38,5 +40,5 @@ def step_parameters(centres: np.ndarray, indices: np.ndarray):
     h_pairs = -np.diff(centres[:, 1]) / steps
     d_pairs = np.diff(centres[:, 2]) / steps
     pairs = [(int(a), int(b)) for a, b in zip(indices[:-1], indices[1:])]
-    h, d = float(np.median(h_pairs)), float(np.median(d_pairs))
+    h, d = float(median(h_pairs)), float(median(d_pairs))
     return pairs, h_pairs, d_pairs, h, d

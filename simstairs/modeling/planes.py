@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simstairs.geometry.quantile import median
+
 __all__ = ["PlaneFit", "fit_plane", "ransac_numpy", "ransac_open3d", "refit_plane",
            "refit_plane_disparity", "disparity_normal", "PLANE_SPACES"]
 
@@ -133,7 +135,7 @@ def refit_plane_disparity(points: np.ndarray, inliers: np.ndarray, dist_m: float
         cand = dist < band_m
         if not cand.any():
             break
-        sigma = 1.4826 * np.median(resid[inl])
+        sigma = 1.4826 * median(resid[inl])
         new = np.flatnonzero(cand & ((resid <= trim * sigma) | (dist < dist_m)))
         if new.size < 3 or (new.size == inl.size and np.array_equal(new, inl)):
             break

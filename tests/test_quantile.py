@@ -1,0 +1,32 @@
+"""simstairs.geometry.quantile gives numpy's percentile and median to the last bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simstairs.geometry.quantile import median, percentile
+
+
+def test_same_bits_as_numpy_on_random_arrays():
+    rng = np.random.default_rng(0)
+    for t in range(3000):
+        n = int(rng.integers(1, 400))
+        x = rng.normal(size=n) * rng.uniform(0.01, 10) + rng.uniform(-5, 5)
+        if t % 3 == 0:
+            x = np.round(x, 2)  # ties
+        qs = [float(rng.uniform(0, 100)), 0.0, 2.0, 5.0, 50.0, 95.0, 98.0, 100.0]
+        np.testing.assert_array_equal(percentile(x, qs), np.percentile(x, qs))
+        assert percentile(x, qs[0]) == np.percentile(x, qs[0])
+        assert median(x) == np.median(x)
+
+
+def test_types_and_empty_input():
+    x = np.arange(10, dtype=np.float32)
+    assert isinstance(percentile(x, 50.0), float) and percentile(x, 50.0) == 4.5
+    assert percentile(x, [25.0, 75.0]).shape == (2,)
+    assert median([3.0, 1.0, 2.0]) == 2.0
+    with pytest.raises(ValueError, match="empty"):
+        percentile(np.empty(0), 50.0)
+    with pytest.raises(ValueError, match="empty"):
+        median(np.empty(0))
