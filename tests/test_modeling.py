@@ -681,6 +681,27 @@ def test_given_up_replaces_a_treads_up_that_is_far_off():
         ModelingConfig(up_max_dev_deg=95)
 
 
+def test_a_floor_in_view_corrects_an_imus_up_too():
+    # Sparse noisy treads (150 points, 1 cm noise), an IMU up 1 deg off, the floor in
+    # view: the floor's normal (a wide level surface) is combined with the treads' and the
+    # IMU's, so over four clouds the up ends nearer the truth than with the floor cut out
+    # (where only the IMU corrects the treads). Measured: 0.24 against 0.35 deg.
+    errs = {True: [], False: []}
+    for seed in range(4):
+        c = analytic_stair_cloud(yaw_deg=10, noise_m=0.01, points_per_tread=150, grid=False,
+                                 rng=np.random.default_rng(seed))
+        axis = np.cross(c.up, c.R_true[0])
+        axis /= np.linalg.norm(axis)
+        imu = np.cos(np.radians(1.0)) * c.up + np.sin(np.radians(1.0)) * np.cross(axis, c.up)
+        floor = (c.labels == 0) & (np.abs(c.points @ c.up + 1.2) < 0.04)  # 1.2 m below
+        for with_floor in (True, False):
+            keep = np.ones(len(c.points), bool) if with_floor else ~floor
+            m = model_stairs(c.points[keep], c.labels[keep], up=imu, camera_frame=True)
+            errs[with_floor].append(np.degrees(np.arccos(np.clip(m.up @ c.up, -1, 1))))
+            assert abs(m.step_height_m - RISE) < 0.005
+    assert np.mean(errs[True]) < 0.8 * np.mean(errs[False])
+
+
 def test_completion_finds_a_missed_step_one_and_a_gap():
     # Labels as a net + ordering give them when step 1 (a low, near step) was called floor:
     # steps 2..5 numbered 1..4. With the camera's height known the first labelled tread is

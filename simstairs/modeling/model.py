@@ -913,25 +913,35 @@ def _narrow_var(p: np.ndarray, n: np.ndarray) -> float:
 
 
 def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
-                notes, use_floor=True) -> np.ndarray:
-    """The treads' up `u` checked against an independent one: an IMU's `up_given` (error
-    up_sigma_deg), or from the cloud alone the floor or landing (`_level_ground`). Further
-    than up_max_dev_deg from it, u is a failed tread fit and the reference is used (far,
-    narrow descending strips bias every tread's fit alike, and a tilt about the flight's
-    lateral axis leaves their heights a lattice). Else the two are combined by inverse
-    variance (the floor's FLOOR_SIGMA_DEG), the treads' variance the larger of their
+                notes, use_floor=True, camera_frame=True) -> np.ndarray:
+    """The treads' up `u` checked against independent ones: an IMU's `up_given` (error
+    up_sigma_deg) and the floor or landing in the cloud (`_level_ground`, FLOOR_SIGMA_DEG;
+    it looks for the surface under the camera, so a cloud with an up given is searched
+    only in a camera frame, and with an IMU only a floor within up_max_dev_deg of it
+    counts), combined by inverse variance
+    into one reference. Further than up_max_dev_deg from it, u is a failed tread fit and
+    the reference is used (far, narrow descending strips bias every tread's fit alike, and
+    a tilt about the flight's lateral axis leaves their heights a lattice). Else u and the
+    reference are combined by inverse variance, the treads' variance the larger of their
     normals' inlier-weighted spread about u and their planes' own fit error (h errs by
     d tan of the up's error)."""
     ang = np.arccos(np.clip(normals @ u, -1.0, 1.0))
     w = np.array([len(p) for p in inlier_pts], dtype=np.float64)
     spread = float(np.sqrt(w @ ang ** 2 / w.sum()))
-    ref, name = up_given, "given up"
-    if ref is None and not use_floor:
+    refs = []  # (unit vector, sigma rad, name)
+    if up_given is not None:
+        refs.append((up_given, np.radians(cfg.up_sigma_deg), "given up"))
+    floor = (_level_ground(points0, u, centres, cfg, rng)
+             if use_floor and (camera_frame or up_given is None) else None)
+    if floor is not None and (up_given is None or float(floor @ up_given)
+                              >= np.cos(np.radians(cfg.up_max_dev_deg))):
+        refs.append((floor, np.radians(FLOOR_SIGMA_DEG), "floor's normal"))
+    if not refs:
         return u
-    if ref is None:
-        ref, name = _level_ground(points0, u, centres, cfg, rng), "floor's normal"
-        if ref is None:
-            return u
+    inv_ref = sum(1.0 / sg ** 2 for _, sg, _ in refs)
+    ref = sum(r / sg ** 2 for r, sg, _ in refs)
+    ref = ref / np.linalg.norm(ref)
+    name = " and ".join(nm for _, _, nm in refs)
     dev = float(np.degrees(np.arccos(np.clip(u @ ref, -1.0, 1.0))))
     if dev > cfg.up_max_dev_deg:
         notes.append(f"the treads' up is {dev:.1f} deg from the {name} (more than "
@@ -943,8 +953,7 @@ def _checked_up(u, normals, inlier_pts, up_given, points0, centres, cfg, rng,
     inv = [len(p) * _narrow_var(p, n) / max(float(np.var(p @ n)), 1e-30)
            for p, n in zip(inlier_pts, normals) if len(p) >= 3]
     var_t = max(spread ** 2 / k_eff, 1.0 / max(sum(inv), 1e-30))
-    sigma = cfg.up_sigma_deg if up_given is not None else FLOOR_SIGMA_DEG
-    v = u / max(var_t, 1e-30) + ref / np.radians(sigma) ** 2
+    v = u / max(var_t, 1e-30) + ref * inv_ref
     return v / np.linalg.norm(v)
 
 
@@ -990,8 +999,9 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
     else:
         u = stair_up(normals, scatters, cfg.normal_consensus_deg)
     if mode != "gravity" and cfg.up_max_dev_deg > 0:
+        # (a border exists for depth-camera frames only: the camera at the origin)
         u = _checked_up(u, normals, inlier_pts, up_given, pts[lab == 0], centres, cfg, rng,
-                        notes, use_floor)
+                        notes, use_floor, camera_frame=border is not None)
     # the ascent axis: the nosing edges' normal, else the shallow axis of the treads the
     # image border does not cut (a cut one is shaped by the border), else the centres'
     # line; a riser found along it then decides (see `correction`)
