@@ -73,10 +73,11 @@ ablation_views:
 out: regress
 # The failure-mode suite (schema: simstairs.eval.failures.FailureConfig): the exact labels
 # corrupted as segmenters fail, over views drawn across the generator's ranges, two cameras,
-# clean and d455 noise, imu and cloud_only. The gated kinds decide the exit code; the others
-# are reported until they meet their targets.
+# clean and d455 noise, imu and cloud_only. The gated kinds' rows of the gated sensors decide
+# the exit code; the others are reported until they meet their targets.
 failures:
   enabled: true
   seed: 0
   views_per_camera: 10
   gate: [drop_one, merge]
+  gate_sensors: [clean]

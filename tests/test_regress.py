@@ -63,7 +63,8 @@ def test_failure_mode_suite_tables_per_kind(shipped):
         for sensor, st in by_sensor.items():
             assert st["cases"] >= 20, (kind, sensor)
             assert set(st["by_setting"]) == {"imu", "cloud_only"}
-            assert st["gated"] == (kind in cfg.failures.gate)
+            assert st["gated"] == (kind in cfg.failures.gate
+                                   and sensor in cfg.failures.gate_sensors)
             if st["gated"]:
                 assert all(st["checks"].values()), (kind, sensor, st)
     # both cameras and every approach are drawn

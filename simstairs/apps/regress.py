@@ -21,7 +21,8 @@ def run(cfg: RegressConfig, progress: bool = True) -> int:
         report += ("\n\nFailure-mode suite (corrupted perfect labels, sampled views):\n\n"
                    + format_failures(fail) + "\n\n"
                    + f"failure-mode suite: {'within' if fail['ok'] else 'OUTSIDE'} the "
-                     f"targets of the gated kinds {list(cfg.failures.gate)}")
+                     f"targets of the gated kinds {list(cfg.failures.gate)} "
+                     f"(sensors {list(cfg.failures.gate_sensors)})")
     print(report)
     write_json(Path(out) / "regress.json", res)
     (Path(out) / "regress.md").write_text(report + "\n")

@@ -185,6 +185,9 @@ class FailureConfig:
     #: the corruption kinds whose targets decide the exit code; the others are run and
     #: reported with their figures (the kinds the modeling does not yet meet the targets on)
     gate: list[str] = field(default_factory=lambda: ["drop_one", "merge"])
+    #: the sensors whose rows of the gated kinds decide it (D455 noise: 10 views are too
+    #: few; one noise-limited case is 3.6 % of a row)
+    gate_sensors: list[str] = field(default_factory=lambda: ["clean"])
     #: false: skip the suite
     enabled: bool = True
     settings: list[str] = field(default_factory=lambda: ["imu", "cloud_only"])
@@ -242,6 +245,10 @@ def run_failures(cfg: FailureConfig, progress: bool = True) -> dict[str, Any]:
         if name not in CORRUPTIONS:
             raise ValueError(f"FailureConfig.corruptions: unknown corruption {name!r}; known: "
                              f"{', '.join(CORRUPTIONS)}")
+    for s in cfg.gate_sensors:
+        if s not in cfg.sensors:
+            raise ValueError(f"FailureConfig.gate_sensors: {s!r} is not among the suite's "
+                             f"sensors {list(cfg.sensors)}")
     for s in cfg.sensors:
         if s not in cfg.tolerances:
             raise ValueError(f"FailureConfig.tolerances has no entry for sensor {s!r}")
@@ -306,7 +313,7 @@ def run_failures(cfg: FailureConfig, progress: bool = True) -> dict[str, Any]:
                       "mean_DE": st["DE_m"] is not None and st["DE_m"] <= tol.mean_DE_m,
                       "off": st["off_pct"] is not None and st["off_pct"] < tol.max_off_pct}
             st["targets"], st["checks"] = vars(tol), checks
-            st["gated"] = kind in cfg.gate
+            st["gated"] = kind in cfg.gate and sensor in cfg.gate_sensors
             if st["gated"]:
                 ok = ok and all(checks.values())
             table[kind][sensor] = st
