@@ -427,6 +427,19 @@ def test_a_label_cut_is_not_taken_for_the_nosing(monkeypatch):
     assert abs(cut.step_depth_m - GOING) > 0.03
 
 
+def test_no_rise_in_the_priors_gives_no_model():
+    # Two labels on the two halves of one tread: no two treads a plausible rise apart. The
+    # global fit answers nothing (the treads stay); the paper's pairs still give h = 0.
+    c = analytic_stair_cloud()
+    lateral = (c.points - c.tread_centers[0]) @ c.R_true[0]
+    lab = np.where(c.labels == 1, np.where(lateral < 0, 1, 2), 0)
+    m = model_stairs(c.points, lab)
+    assert m.step_height_m is None and m.step_depth_m is None and m.num_treads == 2
+    assert "plausible rise" in m.reason
+    paper = model_stairs(c.points, lab, cfg={"estimator": "paper"})
+    assert paper.step_height_m is not None and paper.step_height_m < 0.01
+
+
 def test_missing_step_uses_index_difference():
     c = analytic_stair_cloud()
     lab = c.labels.copy()

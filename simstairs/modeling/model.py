@@ -668,8 +668,12 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
             inlier_pts = [ip for ip, k in zip(inlier_pts, keep) if k]
             pieces = [p for p, k in zip(pieces, keep) if k]
         else:
-            notes.append("global fit: no two treads a plausible rise apart: the paper's "
-                         "pair values are used")
+            # every height difference is under the least rise or over four of the largest:
+            # the pairs' h and d would be no staircase's (`estimator=paper` reports them)
+            timing["params"] = time.perf_counter() - t
+            return _no_model(f"no two treads a plausible rise apart (StairPriors.rise_m "
+                             f"{PRIORS.rise_m})", up_ref, timing, t0, notes, treads=treads,
+                             R=R, method=method)
     pairs, h_pairs, d_pairs, h, d = step_parameters(corrected, indices)
     d_edges = np.diff(_nosings([ip @ R.T for ip in inlier_pts], inlier_pts, h >= 0,
                                cfg.edge_percentile, border)) / np.diff(indices)
