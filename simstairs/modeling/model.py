@@ -731,9 +731,10 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
     """(K,) nosing-edge position of each tread along the corrected +z, NaN where not seen:
     the `edge_pct` percentile of its points' z on the side facing the lower steps (low z
     ascending, high descending; called with `ascending` flipped it gives the back edges).
-    With `border` (camera-frame clouds), per EDGE_BIN_M bin across the flight the bin's outermost point on that side shows whether the tread ends there at its
-    nosing or at the image's border; the cut bins are left out, and a tread cut over more
-    than half its bins has no nosing seen (NaN). inl_c, inl_cam: per tread (M, 3) the same
+    With `border` (camera-frame clouds), per EDGE_BIN_M bin across the flight the bin's
+    outermost point on that side shows whether the tread ends there at its nosing or at
+    the image's border; the cut bins are left out, and a tread cut over more than half its
+    bins has no nosing seen (NaN). inl_c, inl_cam: per tread (M, 3) the same
     points in the corrected and in the camera frame."""
     q = edge_pct if ascending else 100.0 - edge_pct
     out = np.full(len(inl_c), np.nan)
