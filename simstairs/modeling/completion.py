@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ordering import _components, _surface_depth
 from simstairs.geometry.quantile import median, percentile
+
+from .ordering import _components, _surface_depth
 
 __all__ = ["missing_treads"]
 

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .planes import PlaneFit, fit_plane
 from simstairs.geometry.quantile import median, percentile
+
+from .planes import PlaneFit, fit_plane
 
 __all__ = ["RiserFit", "stair_up", "centre_forward", "tread_forward", "find_riser",
            "frame_from_up_forward", "minimal_rotation"]

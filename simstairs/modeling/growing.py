@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ordering import cell_labels
 from simstairs.geometry.quantile import percentile
+
+from .ordering import cell_labels
 
 __all__ = ["grow_treads"]
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from simstairs.geometry import PRIORS
 from simstairs.geometry.footprint import horizontal, minor_extent
+from simstairs.geometry.quantile import median, percentile
 from simstairs.modeling.ordering import cell_labels
 from simstairs.validation import unit_vector
 
@@ -34,12 +35,10 @@ from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, centre_forward, edge_forw
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
-from .lattice import TOL_FRAC as LATTICE_TOL_FRAC
-from .lattice import LatticeFit, fit_lattice
+from .lattice import TOL_FRAC as LATTICE_TOL_FRAC, LatticeFit, fit_lattice
 from .params import step_parameters
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
 from .refine import build_refinements
-from simstairs.geometry.quantile import median, percentile
 
 __all__ = ["Tread", "StairModel", "model_stairs"]
 
