@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simstairs.geometry.quantile import median, percentile
+from simstairs.geometry.quantile import median, percentile, percentile_columns
 
 
 def test_same_bits_as_numpy_on_random_arrays():
@@ -21,6 +21,16 @@ def test_same_bits_as_numpy_on_random_arrays():
         assert median(x) == np.median(x)
 
 
+def test_columns_same_bits_as_numpy_axis_0():
+    rng = np.random.default_rng(1)
+    for t in range(500):
+        x = rng.normal(size=(int(rng.integers(1, 600)), int(rng.integers(1, 40))))
+        if t % 3 == 0:
+            x = np.round(x, 1)
+        q = [5.0, 95.0, float(rng.uniform(0, 100)), 0.0, 100.0]
+        np.testing.assert_array_equal(percentile_columns(x, q), np.percentile(x, q, axis=0))
+
+
 def test_types_and_empty_input():
     x = np.arange(10, dtype=np.float32)
     assert isinstance(percentile(x, 50.0), float) and percentile(x, 50.0) == 4.5
@@ -30,3 +40,5 @@ def test_types_and_empty_input():
         percentile(np.empty(0), 50.0)
     with pytest.raises(ValueError, match="empty"):
         median(np.empty(0))
+    with pytest.raises(ValueError, match="empty"):
+        percentile_columns(np.empty((0, 3)), [5.0])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .quantile import percentile_columns
+
 __all__ = ["horizontal", "minor_extent", "minor_extent_2d"]
 
 
@@ -23,7 +25,7 @@ def minor_extent_2d(xy: np.ndarray) -> float:
     # every k-th point beyond 512 (deterministic; percentiles of 512 points are within ~1 %)
     xy = xy[::max(1, xy.shape[0] // 512)]
     proj = xy @ np.stack([np.cos(ang), np.sin(ang)])
-    lo, hi = np.percentile(proj, [5.0, 95.0], axis=0)
+    lo, hi = percentile_columns(proj, [5.0, 95.0])
     return float(np.min(hi - lo))
 
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-__all__ = ["percentile", "median"]
+__all__ = ["percentile", "percentile_columns", "median"]
 
 
 def percentile(a: np.ndarray, q) -> np.ndarray | float:
@@ -45,6 +45,31 @@ def percentile(a: np.ndarray, q) -> np.ndarray | float:
         d = x1 - x0
         out.append(x1 - d * (1.0 - g) if g >= 0.5 else x0 + d * g)
     return out[0] if scalar else np.array(out)
+
+
+def percentile_columns(a: np.ndarray, q) -> np.ndarray:
+    """numpy.percentile(a, q, axis=0) of a finite 2-D array a (M, C): (len(q), C)."""
+    x = np.asarray(a, dtype=np.float64)
+    n = x.shape[0]
+    if n == 0:
+        raise ValueError("percentile of an empty array")
+    srt = np.sort(x, axis=0)
+    out = []
+    for qv in (float(v) for v in q):
+        v = (n - 1) * (qv / 100.0)
+        if v >= n - 1:
+            i0 = i1 = n - 1
+            g = v + 1.0
+        elif v < 0:
+            i0 = i1 = 0
+            g = v
+        else:
+            i0 = math.floor(v)
+            i1, g = i0 + 1, v - i0
+        x0, x1 = srt[i0], srt[i1]
+        d = x1 - x0
+        out.append(x1 - d * (1.0 - g) if g >= 0.5 else x0 + d * g)
+    return np.array(out)
 
 
 def median(a: np.ndarray) -> float:
