@@ -1,4 +1,5 @@
-"""simstairs.geometry.quantile gives numpy's percentile and median to the last bit."""
+"""simstairs.geometry.quantile and .vec give numpy's percentile, median and cross to the last
+bit."""
 
 from __future__ import annotations
 
@@ -42,3 +43,13 @@ def test_types_and_empty_input():
         median(np.empty(0))
     with pytest.raises(ValueError, match="empty"):
         percentile_columns(np.empty((0, 3)), [5.0])
+
+
+def test_cross3_same_bits_as_numpy():
+    from simstairs.geometry.vec import cross3
+
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        a, b = rng.normal(size=3) * 10.0, rng.normal(size=3)
+        np.testing.assert_array_equal(cross3(a, b), np.cross(a, b))
+    assert cross3([1.0, 0.0, 0.0], np.array([0.0, 1.0, 0.0])).tolist() == [0.0, 0.0, 1.0]

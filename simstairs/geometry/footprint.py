@@ -5,15 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from .quantile import percentile_columns
+from .vec import cross3
 
 __all__ = ["horizontal", "minor_extent", "minor_extent_2d"]
 
 
 def horizontal(points: np.ndarray, u: np.ndarray) -> np.ndarray:
     """(N, 2) coordinates of points (N, 3) in a plane perpendicular to unit `u`."""
-    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 0.0, 1.0])
+    e1 = cross3(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 0.0, 1.0])
     e1 /= np.linalg.norm(e1)
-    return points @ np.stack([e1, np.cross(u, e1)], axis=1)
+    return points @ np.stack([e1, cross3(u, e1)], axis=1)
 
 
 def minor_extent_2d(xy: np.ndarray) -> float:

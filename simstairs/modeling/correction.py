@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simstairs.geometry.quantile import median, percentile
+from simstairs.geometry.vec import cross3
 
 from .planes import PlaneFit, fit_plane
 
@@ -135,7 +136,7 @@ def shape_forward(tread_points: list[np.ndarray], u: np.ndarray) -> np.ndarray |
         e1 = _horizontal(np.array([0.0, 1.0, 0.0]), u)
     if e1 is None:
         return None
-    e2 = np.cross(u, e1)
+    e2 = cross3(u, e1)
     S = np.zeros((2, 2))
     for p in tread_points:
         if p.shape[0] < 2:
@@ -162,7 +163,7 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
     EDGE_MIN_SPAN_M and the bins lie within EDGE_MAX_MAD_M (median) of it. With `border`
     (camera-frame points: the image's extreme x/z, y/z), a bin whose edge point lies within
     `border_tan` of it is left out: there the image cuts the tread, not its nosing."""
-    lat = np.cross(u, f)
+    lat = cross3(u, f)
     a, s = p @ lat, p @ f
     if a.size < 50:
         return None
@@ -220,9 +221,9 @@ def edge_forward(tread_points: list[np.ndarray], u: np.ndarray, f0: np.ndarray,
         sl = np.array([e[0] for e in fits])
         w = np.array([e[1] for e in fits])
         slope = float(np.sum(sl * w) / np.sum(w))
-        lat = np.cross(u, f)
+        lat = cross3(u, f)
         edge = lat + slope * f  # the nosing's direction; forward is perpendicular to it
-        fn = np.cross(edge, u)
+        fn = cross3(edge, u)
         fn /= np.linalg.norm(fn)
         f = fn if fn @ f >= 0 else -fn
     return f if found else None
@@ -247,7 +248,7 @@ def frame_from_up_forward(u: np.ndarray, f: np.ndarray) -> np.ndarray:
     u = _unit(u)
     z = _unit(f - (f @ u) * u)
     y = -u
-    x = np.cross(y, z)
+    x = cross3(y, z)
     return np.stack([x, y, z])
 
 
@@ -255,14 +256,14 @@ def minimal_rotation(u: np.ndarray, target: np.ndarray = CAM_UP) -> np.ndarray:
     """Smallest rotation R with R u = target (both unit), by Rodrigues' formula."""
     u = _unit(u)
     t = _unit(target)
-    axis = np.cross(u, t)
+    axis = cross3(u, t)
     s = np.linalg.norm(axis)
     c = float(u @ t)
     if s < 1e-12:
         if c > 0:
             return np.eye(3)
         # Opposite vectors: rotate by pi about any axis orthogonal to u.
-        perp = _unit(np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
+        perp = _unit(cross3(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
         return 2.0 * np.outer(perp, perp) - np.eye(3)
     k = axis / s
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
@@ -289,7 +290,7 @@ def find_riser(points0: np.ndarray, tread_centres: np.ndarray, tread_indices: np
     k = tread_centres.shape[0]
     if k < 2 or points0.shape[0] < cfg.min_points:
         return None
-    lat_axis = np.cross(u, f)
+    lat_axis = cross3(u, f)
     h0, s0, l0 = points0 @ u, points0 @ f, points0 @ lat_axis
     hc, sc = tread_centres @ u, tread_centres @ f
     n12 = float(tread_indices[1] - tread_indices[0])

@@ -25,6 +25,7 @@ import numpy as np
 from simstairs.geometry import PRIORS
 from simstairs.geometry.footprint import horizontal, minor_extent
 from simstairs.geometry.quantile import median, percentile
+from simstairs.geometry.vec import cross3
 from simstairs.modeling.ordering import cell_labels
 from simstairs.validation import unit_vector
 
@@ -1031,7 +1032,7 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
         # the first cue along which the treads are about as well stacked as along the best
         # (`stack_overlap`): a tread's side edge read as its nosing, or the centres of
         # treads the image cuts, can turn the axis by up to 90 deg
-        across = np.cross(u, cands[0][1])
+        across = cross3(u, cands[0][1])
         span = centres[-1] - centres[0]
         cands.append(("across_first_cue", across if across @ span >= 0 else -across))
         ov = stack_overlap(inlier_pts, u, np.array([f for _, f in cands]))
@@ -1047,7 +1048,7 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
         axis_from = "single_tread"
     riser = None
     if mode != "pca" and f_c is not None:
-        lat_axis = np.cross(u, f_c)
+        lat_axis = cross3(u, f_c)
         lateral = np.array([[(ip @ lat_axis).min(), (ip @ lat_axis).max()] for ip in inlier_pts])
         riser = find_riser(pts[lab == 0], centres, indices, lateral, u, f_c, cfg=cfg, rng=rng)
     if riser is not None:
