@@ -53,9 +53,9 @@ class ModelingConfig:
       normal_consensus_deg: treads whose normal is further than this from the best
         supported tread's are left out of the pooled up axis, and a piece whose plane is
         further than this from the stair's up is refitted to its level.
-      up_max_dev_deg: the treads' up further than this from an independent one (an IMU's
-        `up`; from the cloud alone, the floor or landing) is a failed tread fit: the
-        independent one is used (0 turns the check off).
+      up_max_dev_deg: the treads' up further than this from the independent ones (an
+        IMU's `up` and, in a depth camera's frame, the floor or landing, combined) is a
+        failed tread fit: the independent one is used (0 turns the check off).
       up_sigma_deg: the error (1 sigma) of an IMU's `up`, by which it is combined with the
         treads' up (inverse variance).
 
