@@ -386,10 +386,7 @@ def _level_refits(pts, pieces, u, cfg, notes) -> list[_Piece]:
 
 def _free(n: int, pieces: list[_Piece]) -> np.ndarray:
     """(n,) bool: the points of no tread piece."""
-    free = np.ones(n, dtype=bool)
-    for p in pieces:
-        free[p.idx] = False
-    return free
+    return _free_of(n, [p.idx for p in pieces])
 
 
 def _complete(pts, pieces, inlier_pts, R, cfg, rc, rng, notes, cam_height_m) -> list[_Piece]:
