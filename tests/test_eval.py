@@ -119,6 +119,10 @@ def test_causes_account_for_every_unmatched_tread(dataset):
     for f in res["frames"]:
         assert len(f["causes"]["unmatched_pred"]) == f["frame"]["misplaced"]
         assert len(f["causes"]["missed"]) == len(f["frame"]["unmatched_true"])
+        # the model's flight shape per frame (None without a model); straight flights here
+        assert f["flight"] in (None, "straight", "turning")
+        assert (f["flight"] is None) == (f["frame"]["height_error_m"] is None
+                                         and f["reason"] != "")
     agg = res["groups"]["imu | overall"]["causes"]
     assert sum(agg["unmatched_pred"].values()) == sum(f["frame"]["misplaced"]
                                                       for f in res["frames"])

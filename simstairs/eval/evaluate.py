@@ -147,7 +147,8 @@ def evaluate(cfg: EvalConfig) -> dict[str, Any]:
                                "approach": c.approach, "kind": spec.get("kind"),
                                "sensor": s.meta.get("sensor_preset", s.meta.get("sensor")),
                                "open_risers": spec.get("open_risers"), "TC_s": tc,
-                               "reason": model.reason, "frame": fe, "causes": causes})
+                               "reason": model.reason, "frame": fe, "causes": causes,
+                               "flight": None if model.flight is None else model.flight.kind})
     groups: dict[str, list[dict]] = {}
     # a dataset of several stair kinds or cameras (sensor=mixed) is also shown per kind and
     # per camera

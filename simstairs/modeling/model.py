@@ -38,6 +38,7 @@ from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
 from .lattice import TOL_FRAC as LATTICE_TOL_FRAC, LatticeFit, fit_lattice
 from .params import step_parameters
+from .flight import FlightShape, flight_shape
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
 from .refine import build_refinements
 
@@ -101,6 +102,9 @@ class StairModel:
       when the pair agrees with the overall direction). step_depths_edge_m: the same pairs'
       nosing-edge distance per step (the edge method).
     fit: the LatticeFit (integers, rejected treads, the depth cue), or None ("paper").
+    flight: the FlightShape (`simstairs.modeling.flight`): "straight", "turning" (an L- or
+      U-turn in view) or "curved" (a spiral: step_depth_m is then the going along the
+      walkline through the tread centres), or None without a model.
     direction: "up" (step 2 above step 1), "down", or "unknown" (fewer than two treads).
     correction_method: what was applied: "tread_riser", "tread" (tread normal only),
       "pca", "gravity", "none", or "identity" (nothing to correct from).
@@ -136,6 +140,7 @@ class StairModel:
     step_height_se_m: float | None = None
     step_depth_se_m: float | None = None
     fit: LatticeFit | None = None
+    flight: FlightShape | None = None
 
     def to_json_dict(self) -> dict:
         """Plain-JSON view (lists, floats, None where undefined; never NaN)."""
@@ -149,6 +154,7 @@ class StairModel:
             "step_height_se_m": _num(self.step_height_se_m),
             "step_depth_se_m": _num(self.step_depth_se_m),
             "fit": None if self.fit is None else self.fit.to_json_dict(),
+            "flight": None if self.flight is None else self.flight.to_json_dict(),
             "pairs": [list(p) for p in self.pairs],
             "direction": self.direction,
             "treads": [
@@ -688,6 +694,15 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
             notes.append(f"global fit: no nosing or riser on the lattice, and the centres "
                          f"give a going of {d:.3f} m, outside StairPriors.going_m: no depth")
             d = None
+    # a tread the image border cuts has the border's shape, not a direction of its own
+    whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
+    shape = flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts], corrected[:, [0, 2]],
+                         indices, d, whole)
+    if shape.kind == "curved":
+        # a straight flight's going is no measure of a curved one: the walkline's is
+        notes.append(f"curved flight ({shape.why}): the going is along the walkline through "
+                     f"the tread centres, radius {shape.walkline_radius_m:.3f} m")
+        d, d_se = shape.walkline_going_m, None
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0
@@ -701,7 +716,7 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         riser_normal=None if riser is None else _frozen(riser.normal),
         centers_corrected=_frozen(corrected),
         navigation=tuple((tr.center, tr.normal) for tr in treads),
-        timing_s=timing, reason="", notes=tuple(notes))
+        timing_s=timing, reason="", notes=tuple(notes), flight=shape)
 
 
 def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AnalyticStairCloud", "analytic_stair_cloud", "camera_rotation"]
+__all__ = ["AnalyticStairCloud", "analytic_stair_cloud", "camera_rotation", "spiral_treads",
+           "spiral_walkline"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,3 +150,37 @@ def analytic_stair_cloud(*, rise_m: float = 0.17, going_m: float = 0.30, num_ste
                               T_world_cam=T, tread_centers=(centres_w - t_wc) @ R_wc,
                               R_true=R_true, rise_m=rise_m, going_m=going_m,
                               direction="up" if sgn > 0 else "down")
+
+
+def spiral_treads(*, num_treads: int = 6, inner_radius_m: float = 0.3,
+                  outer_radius_m: float = 1.1, turn_deg: float = 22.5, rise_m: float = 0.18,
+                  points_per_tread: int = 800, noise_m: float = 0.0, handedness: int = 1,
+                  rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Treads of a spiral stair around a column on the world z axis (z up), area-uniform
+    points: tread k (1..num_treads) is the annular sector of radii [inner, outer] from
+    (k - 1) to k times turn_deg (counter-clockwise seen from above with handedness 1,
+    clockwise with -1) at height k rise_m. Returns (points (N, 3) m, labels (N,) int64 k).
+    No risers or column: the treads alone, as a perfect segmenter labels them."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    a = np.radians(turn_deg)
+    pts, labs = [], []
+    for k in range(1, num_treads + 1):
+        u = rng.random(points_per_tread)
+        r = np.sqrt(inner_radius_m ** 2 + u * (outer_radius_m ** 2 - inner_radius_m ** 2))
+        ph = handedness * ((k - 1) + rng.random(points_per_tread)) * a
+        pts.append(np.c_[r * np.cos(ph), r * np.sin(ph), np.full(points_per_tread, k * rise_m)])
+        labs.append(np.full(points_per_tread, k, dtype=np.int64))
+    p = np.concatenate(pts)
+    if noise_m > 0:
+        p = p + rng.normal(0.0, noise_m, p.shape)
+    return p, np.concatenate(labs)
+
+
+def spiral_walkline(inner_radius_m: float, outer_radius_m: float, turn_deg: float
+                    ) -> tuple[float, float]:
+    """(radius, going) m of the walkline through the centroids of `spiral_treads`' sectors:
+    the centroid radius (2/3)(R^3 - r^3)/(R^2 - r^2) sin(a/2)/(a/2) and its arc per tread."""
+    a = np.radians(turn_deg)
+    r, big = inner_radius_m, outer_radius_m
+    rc = (2.0 / 3.0) * (big ** 3 - r ** 3) / (big ** 2 - r ** 2) * np.sin(a / 2) / (a / 2)
+    return float(rc), float(rc * a)
