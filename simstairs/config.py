@@ -37,12 +37,33 @@ class ConfigError(ValueError):
 
 def to_schema(schema: type[T], cfg: Any) -> T:
     """Validate a DictConfig/dict against a dataclass schema; unknown keys and wrong types
-    raise `ConfigError` naming the key and the value."""
+    raise `ConfigError` naming the key and the value. A mapping field the config gives
+    (e.g. `stairs.kind_weights`) is the config's mapping, not merged into the default one:
+    `{u_turn: 1.0}` means u-turns only."""
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema), cfg)
-        return OmegaConf.to_object(merged)  # type: ignore[return-value]
+        obj = OmegaConf.to_object(merged)
     except Exception as e:  # omegaconf raises several error types; all name the key
         raise ConfigError(f"invalid {schema.__name__} config: {e}") from e
+    _given_mappings(obj, cfg)
+    return obj  # type: ignore[return-value]
+
+
+def _given_mappings(obj: Any, src: Any) -> None:
+    """In the dataclass `obj` (the merged config), cut every dict field that `src` (the
+    given config) sets down to the keys `src` gives, recursively."""
+    import dataclasses
+
+    if not dataclasses.is_dataclass(obj) or not hasattr(src, "keys"):
+        return
+    for f in dataclasses.fields(obj):
+        if f.name not in src:
+            continue
+        value, given = getattr(obj, f.name), src[f.name]
+        if isinstance(value, dict) and hasattr(given, "keys"):
+            setattr(obj, f.name, {k: value[k] for k in given})
+        else:
+            _given_mappings(value, given)
 
 
 def load_preset(schema: type[T], path: str | Path) -> T:

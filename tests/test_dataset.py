@@ -191,3 +191,19 @@ def test_mixed_sensor_draws_a_camera_per_frame(tmp_path):
     assert len(seen) >= 2
     run(_cfg(tmp_path / "again", n=6, shard_size=6, seed=3, sensor=sensor_preset("mixed")))
     assert _digest(out) == _digest(tmp_path / "again")
+
+
+def test_a_kind_mapping_is_the_given_one_in_every_worker(tmp_path):
+    """`stairs.kind_weights={u_turn: 1.0}` draws u-turns only: the workers rebuild the
+    config from its YAML, and a merge into the defaults had added the default kinds back
+    (a spiral-only set came out 60 % other kinds)."""
+    from simstairs.config import to_schema
+    from simstairs.procgen.spec import StairRanges
+
+    cfg = _cfg(tmp_path / "u", n=4, stairs=StairRanges(kind_weights={"u_turn": 1.0}))
+    run(cfg)
+    ds = SimDataset(tmp_path / "u")
+    assert {ds[i].meta["spec"]["kind"] for i in range(len(ds))} == {"u_turn"}
+    got = to_schema(GenerateConfig, {"stairs": {"kind_weights": {"spiral": 1}}})
+    assert got.stairs.kind_weights == {"spiral": 1.0}
+    assert to_schema(GenerateConfig, {}).stairs.kind_weights == StairRanges().kind_weights

@@ -24,6 +24,7 @@ from omegaconf import OmegaConf
 from simstairs.procgen.geometry import build_geometry
 from simstairs.procgen.spec import StairRanges, sample_spec, validate_ranges
 from simstairs.procgen.truth import stair_truth
+from simstairs.config import to_schema
 from simstairs.dataset.format import Sample, ShardError, read_shard, shard_bytes, write_shard
 from simstairs.io.files import (atomic_write_bytes, ensure_out_dir, remove_stale_temps,
                                 temp_path)
@@ -228,9 +229,8 @@ def _init_worker(cfg_yaml: str, single_thread_gl: bool = False, in_pool: bool = 
     if single_thread_gl:
         # one llvmpipe thread per worker process: the workers already fill the cores
         os.environ["LP_NUM_THREADS"] = "1"
-    cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
-                                              OmegaConf.create(cfg_yaml)))
-    _WORKER = SampleMaker(cfg)  # type: ignore[arg-type]
+    # (not merged into the defaults: a mapping such as stairs.kind_weights stays as given)
+    _WORKER = SampleMaker(to_schema(GenerateConfig, OmegaConf.create(cfg_yaml)))
 
 
 def _fault_hook(shard: int, out: Path) -> None:
@@ -373,9 +373,7 @@ def _run_ray(cfg: GenerateConfig, cfg_yaml: str, tasks, out: Path, bar) -> None:
         class ShardActor:
             def __init__(self, yaml: str):
                 os.environ["LP_NUM_THREADS"] = "1"
-                c = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(GenerateConfig),
-                                                        OmegaConf.create(yaml)))
-                self.maker = SampleMaker(c)  # type: ignore[arg-type]
+                self.maker = SampleMaker(to_schema(GenerateConfig, OmegaConf.create(yaml)))
 
             def make(self, start: int, stop: int) -> bytes:
                 return shard_bytes([self.maker.make(i) for i in range(start, stop)])
