@@ -112,7 +112,9 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
             y0, y1 = st.y_offset - 0.5 * st.width, st.y_offset + 0.5 * st.width
             b.span("landing", FLOOR, OTHER, 0, spec.landing_material, st, st.s0, st.s1,
                    st.z_top - slab, st.z_top, y0, y1)
-            if st.z_top - slab > 1e-3:  # support under the slab, set back behind the riser
+            if st.z_top - slab > 1e-3 and spec.kind != "spiral":
+                # support under the slab, set back behind the riser (a spiral's landing is
+                # held by the column: a support would stand over the treads below it)
                 b.span("support", OTHER, OTHER, 0, spec.landing_material, st, tr + 0.02, st.s1,
                        0.0, st.z_top - slab, y0, y1)
         else:
@@ -132,7 +134,15 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
                    st.z_below - below - (0.01 if k == 1 else 0.0), st.z_top - 0.5 * slab_above,
                    -hw, hw)
     _floor(b, spec, layout)
-    _walls_stringers_rails(b, spec, layout)
+    if spec.kind == "spiral":
+        # the column inside the treads' inner ends (a square post its corners just inside)
+        side = 1.0 if spec.turn == "left" else -1.0
+        half = 0.7 * spec.spiral_inner_radius_m
+        height = spec.total_rise_m + spec.wall_height_m
+        b.add("column", OTHER, OTHER, 0, spec.wall_material,
+              [0.0, side * spec.walkline_radius_m, 0.5 * height], np.eye(3), [half, half, 0.5 * height])
+    else:
+        _walls_stringers_rails(b, spec, layout)
     for i, c in enumerate(spec.clutter):
         yaw = c.yaw_rad
         R = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])

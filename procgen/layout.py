@@ -7,6 +7,7 @@ never read back from a mesh.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,8 +73,43 @@ def _left(u: np.ndarray) -> np.ndarray:
     return np.cross(Z, u)
 
 
+def _spiral_layout(spec: StairSpec) -> list[StepLayout]:
+    """A spiral: each tread a rectangle centred on the walkline (radius r = inner radius +
+    width / 2 about the column's axis), its long side radial, its short side 2 r tan(a / 2)
+    along the walkline's tangent (a the step's turn, its going / r), so consecutive treads
+    meet on the walkline, overlap in plan nearer the axis and part beyond it. Tread 1's
+    front edge is centred on the origin facing +x; the axis stands at y = +r (turn left,
+    counter-clockwise seen from above) or -r (right). The going is the walkline's arc r a."""
+    side = 1.0 if spec.turn == "left" else -1.0
+    r = spec.walkline_radius_m
+    axis = np.array([0.0, side * r, 0.0])
+    steps: list[StepLayout] = []
+    z, phi = 0.0, 0.0
+    for k in range(1, spec.num_steps + 1):
+        rise = spec.rises_m[k - 1]
+        landing = k == spec.num_steps
+        a = spec.spiral_turns_rad()[k - 1]
+        theta = phi + 0.5 * a  # the tread's centre angle
+        u = np.array([math.cos(theta), side * math.sin(theta), 0.0])
+        centre = axis + r * np.array([math.sin(theta), -side * math.cos(theta), 0.0])
+        length = 2.0 * r * math.tan(0.5 * a)
+        depth = spec.top_landing_depth_m if landing else length
+        origin = centre - 0.5 * length * u
+        origin[2] = z
+        steps.append(StepLayout(
+            k=k, is_landing=landing, origin=origin, u=u, v=_left(u), z_below=z,
+            z_top=z + rise, s0=-spec.nosing_m, s1=depth, width=spec.width_m,
+            slope_rad=0.0 if landing else spec.tread_slopes_rad[k - 1],
+            going_m=depth if landing else spec.goings_m[k - 1], flight=0))
+        z += rise
+        phi += a
+    return steps
+
+
 def stair_layout(spec: StairSpec) -> list[StepLayout]:
     """Per-rise layout of `spec` in the stair frame; one `StepLayout` per rise k = 1..num_steps."""
+    if spec.kind == "spiral":
+        return _spiral_layout(spec)
     steps: list[StepLayout] = []
     origin = np.zeros(3)
     u = np.array([1.0, 0.0, 0.0])

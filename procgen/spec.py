@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 
-KINDS = ("straight", "straight_landing", "l_turn", "u_turn")
+KINDS = ("straight", "straight_landing", "l_turn", "u_turn", "spiral")
 SIDES = ("none", "left", "right", "both")
 TREAD_STYLES = ("slab", "metal_sheet")
 MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
+
+
+SPIRAL_MAX_TURN_DEG = 45.0  # a spiral's treads are rectangles about their centre line
 
 
 class SpecError(ValueError):
@@ -71,6 +74,10 @@ class StairSpec:
     turn: str = "left"
     #: u_turn: the lateral gap (m) between the two flights (0: they share a wall line)
     flight_gap_m: float = 0.0
+    #: spiral: radius (m) of the treads' inner ends about the column's axis; the treads run
+    #: out to it + width_m, and the going is measured along the walkline, the circle
+    #: through the treads' centres (radius `walkline_radius_m`)
+    spiral_inner_radius_m: float = 0.0
     side_walls: str = "none"
     wall_height_m: float = 1.0
     stringers: bool = False
@@ -110,6 +117,16 @@ class StairSpec:
     @property
     def total_rise_m(self) -> float:
         return float(sum(self.rises_m))
+
+    @property
+    def walkline_radius_m(self) -> float:
+        """spiral: the walkline's radius, the treads' centre line (inner radius + width / 2)."""
+        return self.spiral_inner_radius_m + 0.5 * self.width_m
+
+    def spiral_turns_rad(self) -> tuple[float, ...]:
+        """spiral: the turn (rad) of each step about the axis, its going over the walkline
+        radius (one entry per rise)."""
+        return tuple(g / self.walkline_radius_m for g in self.goings_m)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -162,6 +179,25 @@ def validate_spec(s: StairSpec) -> None:
             raise _bad("mid_landing_depth_m", s.mid_landing_depth_m, "must be > 0")
     if s.flight_gap_m < 0:
         raise _bad("flight_gap_m", s.flight_gap_m, "must be >= 0")
+    if s.kind == "spiral":
+        if not s.spiral_inner_radius_m > 0:
+            raise _bad("spiral_inner_radius_m", s.spiral_inner_radius_m,
+                       "must be > 0 for kind 'spiral' (the column's room)")
+        worst = max(s.goings_m) / s.walkline_radius_m
+        if worst > math.radians(SPIRAL_MAX_TURN_DEG):
+            raise _bad("goings_m", s.goings_m, f"turn a spiral by up to "
+                       f"{math.degrees(worst):.1f} deg a step about a walkline of radius "
+                       f"{s.walkline_radius_m:.3f} m; at most {SPIRAL_MAX_TURN_DEG} deg")
+        for name in ("side_walls", "handrail"):
+            if getattr(s, name) != "none":
+                raise _bad(name, getattr(s, name), "must be 'none' for kind 'spiral'")
+        if s.stringers or s.clutter:
+            raise _bad("stringers" if s.stringers else "clutter",
+                       s.stringers if s.stringers else len(s.clutter),
+                       "are not built for kind 'spiral' (False / none)")
+    elif s.spiral_inner_radius_m != 0:
+        raise _bad("spiral_inner_radius_m", s.spiral_inner_radius_m,
+                   f"must be 0 unless kind is 'spiral' (kind {s.kind!r})")
     for name in ("rise_m", "going_m", "width_m", "tread_thickness_m", "top_landing_depth_m",
                  "riser_thickness_m", "wall_height_m", "stringer_width_m", "stringer_depth_m",
                  "handrail_height_m"):
@@ -234,6 +270,11 @@ class StairRanges:
     mid_landing_depth_m: list[float] = field(default_factory=lambda: [0.8, 1.6])
     #: u_turn: the lateral gap between its two flights
     u_turn_gap_m: list[float] = field(default_factory=lambda: [0.0, 0.4])
+    #: spiral: the turn per step (deg) and the radius of the treads' inner ends (m); the
+    #: width is the treads' radial length, the going the walkline's (so the walkline's
+    #: radius follows from the going and the turn, the inner radius at least its lower bound)
+    spiral_turn_deg: list[float] = field(default_factory=lambda: [18.0, 30.0])
+    spiral_inner_radius_m: list[float] = field(default_factory=lambda: [0.1, 0.5])
     #: weights of none/left/right/both
     side_wall_weights: dict[str, float] = field(
         default_factory=lambda: {"none": 0.3, "left": 0.2, "right": 0.2, "both": 0.3})
@@ -287,7 +328,8 @@ def validate_ranges(ranges: StairRanges) -> None:
     branch that uses it): SpecError naming the field and the value."""
     for name, lb in (("num_steps", 1), ("rise_m", 0.0), ("going_m", 0.0), ("width_m", 0.0),
                      ("nosing_m", 0.0), ("tread_thickness_m", 0.0), ("top_landing_depth_m", 0.0),
-                     ("mid_landing_depth_m", 0.0), ("u_turn_gap_m", 0.0), ("yaw_deg", None),
+                     ("mid_landing_depth_m", 0.0), ("u_turn_gap_m", 0.0),
+                     ("spiral_turn_deg", 1.0), ("spiral_inner_radius_m", 0.01), ("yaw_deg", None),
                      ("offset_m", None)):
         _check_range(name, getattr(ranges, name), lb)
     for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
@@ -358,12 +400,24 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     offset = tuple(float(x) for x in rng.uniform(off_lo, off_hi, 2))
     # drawn last, and only for this kind: the other kinds' specs keep their draws
     gap = u("u_turn_gap_m", 0.0) if kind == "u_turn" else 0.0
+    inner = 0.0
+    if kind == "spiral":
+        turn_rad = math.radians(min(u("spiral_turn_deg", 1.0), SPIRAL_MAX_TURN_DEG - 5.0))
+        lo_r, hi_r = _check_range("spiral_inner_radius_m", ranges.spiral_inner_radius_m, 0.01)
+        # the walkline radius the going and the turn ask for, its inner end kept in range,
+        # and every tread's jittered going within the turn limit
+        inner = min(max(going / turn_rad - 0.5 * width, lo_r), hi_r)
+        inner = max(inner, max(goings) / math.radians(SPIRAL_MAX_TURN_DEG) - 0.5 * width)
+        turn = "left" if rng.random() < 0.5 else "right"
+        walls, rail, stringers, clutter = "none", "none", False, []
+        mid_after, mid_depth = 0, 0.0
     return StairSpec(
         kind=kind, num_steps=n, rise_m=rise, going_m=going, width_m=width, nosing_m=nosing,
         tread_thickness_m=thickness, rises_m=rises, goings_m=goings, tread_slopes_rad=slopes,
         open_risers=open_risers, tread_style=style,
         top_landing_depth_m=u("top_landing_depth_m", 0.0), mid_landing_after=mid_after,
-        mid_landing_depth_m=mid_depth, turn=turn, flight_gap_m=gap, side_walls=walls,
+        mid_landing_depth_m=mid_depth, turn=turn, flight_gap_m=gap,
+        spiral_inner_radius_m=inner, side_walls=walls,
         stringers=stringers,
         handrail=rail, clutter=tuple(clutter), tread_material=tread_mat,
         riser_material=str(rng.choice(["painted", "wood", "concrete"])),

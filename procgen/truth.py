@@ -30,6 +30,9 @@ class StairTruth:
     rise_m: (S,) h_k; going_m: (S,) d_k (landings: their depth);
     ascent_dir: (S, 3) unit horizontal ascent direction of each step;
     up: (3,) unit up vector; T_frame_stair: (4, 4) pose of the stair frame in this frame.
+    walkline_radius_m: spiral: the radius of the walkline (the treads' centre line) about
+    the column's axis, along which going_m is measured (its arc per step); NaN for
+    straight flights, whose going is along the ascent direction.
     """
 
     frame: str
@@ -52,6 +55,7 @@ class StairTruth:
     ascent_dir: np.ndarray
     up: np.ndarray
     T_frame_stair: np.ndarray
+    walkline_radius_m: float = float("nan")
 
     @property
     def num_treads(self) -> int:
@@ -117,6 +121,8 @@ class StairTruth:
             v = getattr(self, f.name)
             if isinstance(v, np.ndarray):
                 v = np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+            elif isinstance(v, float) and np.isnan(v):
+                v = None
             out[f.name] = v
         return out
 
@@ -124,7 +130,11 @@ class StairTruth:
     def from_dict(d: dict[str, Any]) -> StairTruth:
         kw = {}
         for f in fields(StairTruth):
+            if f.name not in d:  # a field added since (its default)
+                continue
             v = d[f.name]
+            if v is None and f.name == "walkline_radius_m":
+                v = float("nan")
             if isinstance(v, list):
                 v = np.asarray(v)
                 if v.dtype == object:
@@ -175,5 +185,6 @@ def stair_truth(spec: StairSpec) -> StairTruth:
         rise_m=np.array([st.rise_m for st in layout]),
         going_m=np.array([st.going_m for st in layout]),
         ascent_dir=np.array([st.u for st in layout]), up=np.array([0.0, 0.0, 1.0]),
-        T_frame_stair=np.eye(4))
+        T_frame_stair=np.eye(4),
+        walkline_radius_m=spec.walkline_radius_m if spec.kind == "spiral" else float("nan"))
     return stair.transformed(stair_pose(spec), "world")

@@ -90,3 +90,16 @@ def test_a_mapping_override_replaces_the_mapping():
     assert cfg.stairs.kind_weights == {"l_turn": 2.0, "straight": 1.0}
     with pytest.raises(ConfigError, match="kind_weights"):
         compose("scene", ["stairs.kind_weights=[1, 2]"])
+
+
+def test_spiral_scene_loads_in_mujoco(tmp_path):
+    assert main(["scene", "stairs.kind_weights={spiral:1.0}", "seed=3", f"out={tmp_path}",
+                 "render=false"]) == 0
+    spec = StairSpec.from_dict(json.loads((tmp_path / "spec.json").read_text()))
+    assert spec.kind == "spiral"
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(model.ngeom)]
+    assert sum(n.startswith("tread_") for n in names) == spec.num_steps - 1
+    assert any(n.startswith("column_") for n in names)
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["walkline_radius_m"] == pytest.approx(spec.walkline_radius_m)

@@ -70,7 +70,7 @@ def test_treads_cut_by_the_border_have_no_direction():
         cen.append(c)
     cen, idx = np.array(cen), np.arange(1, 4)
     curved = flight_shape(xz, cen, idx, 0.3)
-    assert curved.kind == "curved" and curved.walkline_radius_m == pytest.approx(2.0)
+    assert curved.kind == "curved" and curved.walkline_radius_m == pytest.approx(2.0, abs=0.1)
     assert curved.walkline_going_m == pytest.approx(2.0 * np.radians(12.0), rel=0.05)
     cut = flight_shape(xz, cen, idx, 0.3, np.zeros(3, bool))
     assert cut.kind == "straight" and "direction" in cut.why

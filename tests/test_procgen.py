@@ -248,8 +248,8 @@ def test_bad_per_step_arrays():
 def test_bad_ranges():
     with pytest.raises(SpecError, match="rise_m"):
         sample_spec(StairRanges(rise_m=[0.2, 0.1]), np.random.default_rng(0))
-    with pytest.raises(SpecError, match="kind_weights.*spiral"):
-        sample_spec(StairRanges(kind_weights={"spiral": 1.0}), np.random.default_rng(0))
+    with pytest.raises(SpecError, match="kind_weights.*winder"):
+        sample_spec(StairRanges(kind_weights={"winder": 1.0}), np.random.default_rng(0))
     with pytest.raises(TypeError, match="Generator"):
         sample_spec(StairRanges(), 42)  # type: ignore[arg-type]
 
@@ -316,3 +316,70 @@ def test_u_turn_two_opposite_flights_beside_each_other(seed):
                 assert labels.cls_top[gid[0]] == FLOOR
             else:
                 assert labels.cls_top[gid[0]] == TREAD and labels.step[gid[0]] == k
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_spiral_treads_turn_about_the_column_on_the_walkline(seed):
+    ranges = StairRanges(kind_weights={"spiral": 1.0}, num_steps=[4, 14])
+    spec = sample_spec(ranges, np.random.default_rng(seed))
+    assert spec.kind == "spiral" and spec.spiral_inner_radius_m >= 0.1
+    assert spec.side_walls == "none" and not spec.stringers and not spec.clutter
+    truth = stair_truth(spec)
+    treads = ~truth.is_landing
+    assert int(treads.sum()) == spec.num_steps - 1
+    assert sum(truth.rise_m) == pytest.approx(spec.total_rise_m)
+    assert truth.tread_center[-1, 2] == pytest.approx(spec.total_rise_m)
+    r = spec.walkline_radius_m
+    assert truth.walkline_radius_m == pytest.approx(r)
+    side = 1.0 if spec.turn == "left" else -1.0
+    T = np.linalg.inv(truth.T_frame_stair)  # world -> stair frame
+    c = truth.tread_center @ T[:3, :3].T + T[:3, 3]
+    a = truth.ascent_dir @ T[:3, :3].T
+    axis = np.array([0.0, side * r])
+    # every tread's centre (bar the nosing's offset along its tangent) on the walkline, its
+    # ascent direction the walkline's tangent, its long side radial
+    off = c[treads, :2] - axis + 0.5 * spec.nosing_m * a[treads, :2]
+    np.testing.assert_allclose(np.linalg.norm(off, axis=1), r, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", off, a[treads, :2]), 0.0, atol=1e-9)
+    # the tread angles sum to the flight's turn: the going along the walkline over r per step
+    ang = np.unwrap(np.arctan2(a[:, 1], a[:, 0]))
+    turns = spec.spiral_turns_rad()
+    np.testing.assert_allclose(np.diff(ang), side * 0.5 * (np.array(turns[:-1]) + turns[1:]),
+                               atol=1e-9)
+    # ... so from tread 1's front edge to the landing's the flight turns by their sum
+    front = lambda i: side * ang[i] - 0.5 * turns[i]  # noqa: E731
+    assert front(len(turns) - 1) - front(0) == pytest.approx(sum(turns[:-1]))
+    np.testing.assert_allclose(truth.going_m[treads], np.array(spec.goings_m)[treads], atol=1e-12)
+    assert all(g / r <= math.radians(45.0) + 1e-12 for g in spec.goings_m)
+    # rays down at each tread's centre and part-way to its outer corners hit it first
+    geom = build_geometry(spec)
+    model, labels = compile_model(geom)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    gid = np.zeros(1, np.int32)
+    radial_out = lambda q: np.linalg.norm(q[:2] - (truth.T_frame_stair[:3, :3] @ [0, side * r, 0]  # noqa: E731
+                                                    + truth.T_frame_stair[:3, 3])[:2])
+    for i, k in enumerate(truth.step_index):
+        if truth.is_landing[i]:
+            continue
+        ctr = truth.tread_center[i]
+        outer = [q for q in truth.tread_corners[i] if radial_out(q) > radial_out(ctr)]
+        for p in [ctr] + [ctr + 0.6 * (q - ctr) for q in outer]:
+            dist = mujoco.mj_ray(model, data, p + [0, 0, 0.05], np.array([0, 0, -1.0]), None, 1,
+                                 -1, gid)
+            assert dist == pytest.approx(0.05, abs=0.02)
+            assert labels.cls_top[gid[0]] == TREAD and labels.step[gid[0]] == k
+
+
+def test_spiral_spec_errors_name_the_field():
+    base = regular_spec(num_steps=6, going_m=0.3)
+    import dataclasses
+
+    with pytest.raises(SpecError, match="spiral_inner_radius_m"):
+        dataclasses.replace(base, kind="spiral")
+    with pytest.raises(SpecError, match="goings_m.*45"):
+        dataclasses.replace(base, kind="spiral", spiral_inner_radius_m=0.05, width_m=0.2)
+    with pytest.raises(SpecError, match="side_walls"):
+        dataclasses.replace(base, kind="spiral", spiral_inner_radius_m=0.3, side_walls="left")
+    with pytest.raises(SpecError, match="spiral_inner_radius_m.*straight"):
+        dataclasses.replace(base, spiral_inner_radius_m=0.3)

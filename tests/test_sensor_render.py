@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -198,3 +199,30 @@ def test_on_landing_views_stand_on_the_mid_landing(kind):
     # a straight flight has no mid landing: such a draw falls back to an ascending view
     plain = stair_truth(regular_spec(num_steps=5))
     assert not sample_viewpoint(plain, cfg, np.random.default_rng(0)).on_stair
+
+
+def test_spiral_cloud_points_on_truth_planes_and_the_oracle_rise():
+    """A rendered spiral (clean sensor): every tread point on its truth plane, and perfect
+    labels give the rise within 3 mm and a curved flight whose walkline going is within
+    10 mm of the truth's, from a camera that sees the first five treads nearly whole (of
+    treads seen in part the walkline comes out too far from the axis: docs/modeling.md)."""
+    from simstairs.modeling import model_stairs
+
+    spec = dataclasses.replace(regular_spec(num_steps=7, rise_m=0.18, going_m=0.26, width_m=0.9),
+                               kind="spiral", spiral_inner_radius_m=0.35, turn="left")
+    geom = build_geometry(spec)
+    truth = stair_truth(spec)
+    sm = scene_model(geom, INTR)
+    eye = truth.tread_center[0] + [-1.5, -1.0, 1.4]
+    c = _clean_cloud(sm, truth, _vp(look_at(eye, truth.tread_center[2])), n=10000)
+    t = c.truth
+    p = c.points.astype(float)
+    tread = c.cls == TREAD
+    assert c.num_visible_treads >= 4
+    for j in np.unique(c.step[tread]):
+        sel = tread & (c.step == j)
+        assert np.abs(p[sel] @ t.tread_normal[j - 1] - t.tread_offset[j - 1]).max() < 1e-3
+    m = model_stairs(p, c.label, up=c.up_cam, camera_frame=True, rng=np.random.default_rng(0))
+    assert m.step_height_m == pytest.approx(0.18, abs=0.003)
+    assert m.flight.kind == "curved"
+    assert m.step_depth_m == pytest.approx(0.26, abs=0.010)

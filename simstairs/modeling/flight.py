@@ -10,9 +10,10 @@ the corrected frame:
 * **curved** (a spiral, a helical flight): three or more treads with a direction, a steady
   turn per step (the least-squares slope of theta over the step indices) of at least
   CURVE_MIN_DEG, every tread within CURVE_FIT_DEG of that line, and the centres going
-  round a circle (algebraic least squares fit, radius R) at the same rate: their angles
-  phi about its centre turn by dphi / dn within max(CURVE_FIT_DEG, a quarter) of the
-  treads' turn, and every tread pointing at the circle's centre within RADIAL_TOL_DEG
+  round the axis (the least-squares meeting point of the treads' lines, each through its
+  centre along its direction) at the same rate: their angles phi about it turn by dphi / dn
+  within max(CURVE_FIT_DEG, a quarter) of the treads' turn, and every tread pointing at the
+  axis within RADIAL_TOL_DEG
   (a narrow view's image border cuts straight treads ever more obliquely with range:
   a steady turn of their footprints, but not about their own centres). The going is then measured along the walkline through the tread centres,
   R |dphi / dn| (`walkline_radius_m`, `walkline_going_m`);
@@ -77,22 +78,21 @@ def _direction_deg(xz: np.ndarray) -> float | None:
     return math.degrees(math.atan2(a[1], a[0])) % 180.0
 
 
-def _circle(xz: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """(centre (2,), radius) of the least-squares circle x^2 + z^2 + D x + E z + F = 0
-    through points (K >= 3, 2); None when they are (nearly) collinear."""
-    A = np.c_[xz, np.ones(xz.shape[0])]
-    b = -(xz ** 2).sum(axis=1)
-    sol, _, rank, sv = np.linalg.lstsq(A, b, rcond=None)
-    if rank < 3 or sv[-1] < 1e-9 * sv[0]:
+def _meeting_point(points: np.ndarray, dirs_deg: np.ndarray) -> np.ndarray | None:
+    """(2,) least-squares meeting point of the lines through points (K, 2) along directions
+    dirs_deg (K,); None when they are (nearly) parallel."""
+    t = np.radians(dirs_deg)
+    d = np.stack([np.cos(t), np.sin(t)], axis=1)
+    P = np.eye(2)[None] - d[:, :, None] * d[:, None, :]  # projections across each line
+    A, b = P.sum(axis=0), np.einsum("kij,kj->i", P, points)
+    if np.linalg.cond(A) > 1e6:
         return None
-    c = -0.5 * sol[:2]
-    r2 = float(c @ c - sol[2])
-    return (c, math.sqrt(r2)) if r2 > 0 else None
+    return np.linalg.solve(A, b)
 
 
 def _radial(dirs_deg: np.ndarray, centres: np.ndarray, axis: np.ndarray) -> float:
     """Largest angle (deg) between a tread's direction (mod 180) and the line from the
-    circle's centre `axis` (2,) to the tread's centre (rows of centres (K, 2))."""
+    axis point `axis` (2,) to the tread's centre (rows of centres (K, 2))."""
     v = centres - axis
     radial = np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 180.0
     dev = np.abs((dirs_deg - radial + 90.0) % 180.0 - 90.0)
@@ -132,16 +132,18 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
         slope, icpt = np.polyfit(nn, theta, 1)
         resid = float(np.max(np.abs(theta - (icpt + slope * nn))))
         if abs(slope) >= CURVE_MIN_DEG and resid <= CURVE_FIT_DEG:
-            circ = _circle(cen)
-            if circ is not None:
-                c, radius = circ
-                phi = np.unwrap(np.arctan2(cen[:, 1] - c[1], cen[:, 0] - c[0]))
+            # the axis: where the treads' lines (through their centres, along their
+            # directions) meet: a partly seen radial tread keeps both
+            axis = _meeting_point(cen[have], raw)
+            if axis is not None:
+                phi = np.unwrap(np.arctan2(cen[:, 1] - axis[1], cen[:, 0] - axis[0]))
                 dphi = float(np.polyfit(n, phi, 1)[0])
-            # the centres go round the circle as the treads turn (a straight flight's noisy
-            # directions leave its centres on a line: a huge circle, hardly any angle)
-            if circ is not None and abs(math.degrees(dphi) - slope) <= max(
+            # the centres go round the axis as the treads turn (a straight flight's noisy
+            # directions meet far off, and its centres hardly turn about that point)
+            if axis is not None and abs(math.degrees(dphi) - slope) <= max(
                     CURVE_FIT_DEG, 0.25 * abs(slope)) and _radial(
-                        raw, cen[have], c) <= RADIAL_TOL_DEG:
+                        raw, cen[have], axis) <= RADIAL_TOL_DEG:
+                radius = float(np.median(np.linalg.norm(cen - axis, axis=1)))
                 return FlightShape(
                     "curved", turn_deg_per_step=float(slope), walkline_radius_m=radius,
                     walkline_going_m=radius * abs(dphi),
