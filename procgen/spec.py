@@ -271,10 +271,12 @@ class StairRanges:
     #: u_turn: the lateral gap between its two flights
     u_turn_gap_m: list[float] = field(default_factory=lambda: [0.0, 0.4])
     #: spiral: the turn per step (deg) and the radius of the treads' inner ends (m); the
-    #: width is the treads' radial length, the going the walkline's (so the walkline's
-    #: radius follows from the going and the turn, the inner radius at least its lower bound)
+    #: going is the walkline's (so the walkline's radius follows from the going and the
+    #: turn, the inner radius kept in its range)
     spiral_turn_deg: list[float] = field(default_factory=lambda: [18.0, 30.0])
     spiral_inner_radius_m: list[float] = field(default_factory=lambda: [0.1, 0.5])
+    #: spiral: the treads' radial length (in place of width_m: spirals are narrow)
+    spiral_width_m: list[float] = field(default_factory=lambda: [0.6, 1.2])
     #: weights of none/left/right/both
     side_wall_weights: dict[str, float] = field(
         default_factory=lambda: {"none": 0.3, "left": 0.2, "right": 0.2, "both": 0.3})
@@ -329,7 +331,8 @@ def validate_ranges(ranges: StairRanges) -> None:
     for name, lb in (("num_steps", 1), ("rise_m", 0.0), ("going_m", 0.0), ("width_m", 0.0),
                      ("nosing_m", 0.0), ("tread_thickness_m", 0.0), ("top_landing_depth_m", 0.0),
                      ("mid_landing_depth_m", 0.0), ("u_turn_gap_m", 0.0),
-                     ("spiral_turn_deg", 1.0), ("spiral_inner_radius_m", 0.01), ("yaw_deg", None),
+                     ("spiral_turn_deg", 1.0), ("spiral_inner_radius_m", 0.01),
+                     ("spiral_width_m", 0.0), ("yaw_deg", None),
                      ("offset_m", None)):
         _check_range(name, getattr(ranges, name), lb)
     for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
@@ -402,6 +405,7 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     gap = u("u_turn_gap_m", 0.0) if kind == "u_turn" else 0.0
     inner = 0.0
     if kind == "spiral":
+        width = u("spiral_width_m", 0.0)
         turn_rad = math.radians(min(u("spiral_turn_deg", 1.0), SPIRAL_MAX_TURN_DEG - 5.0))
         lo_r, hi_r = _check_range("spiral_inner_radius_m", ranges.spiral_inner_radius_m, 0.01)
         # the walkline radius the going and the turn ask for, its inner end kept in range,
