@@ -115,3 +115,22 @@ def test_riser_points_under_a_tread_label_do_not_halve_the_rise():
     assert len(rows) >= 8
     for r in rows:
         assert r["h_m"] is not None and abs(r["h_m"] - r["true_h_m"]) < 0.25 * r["true_h_m"], r
+
+
+def test_kind_cases_gate_the_rise_and_report_the_flight():
+    from simstairs.eval.kinds import KindCasesConfig, format_kind_cases, run_kind_cases
+
+    res = run_kind_cases(KindCasesConfig(kinds=["spiral", "u_turn"], scenes=1, views=2),
+                         progress=False)
+    rows = res["cases"]
+    assert len(rows) == 4 and res["ok"]
+    spiral = [r for r in rows if r["kind"] == "spiral"]
+    assert all(r["scored"] and r["HE_m"] <= 0.005 for r in spiral)
+    assert {r["flight"] for r in spiral} == {"curved"}
+    assert "| spiral | 2 (2) |" in format_kind_cases(res)
+    # a tolerance no model meets fails the cases
+    tight = run_kind_cases(KindCasesConfig(kinds=["u_turn"], scenes=1, views=1,
+                                           case_HE_m=1e-9), progress=False)
+    assert not tight["ok"] and tight["cases"][0]["fails"]
+    with pytest.raises(ValueError, match="winder"):
+        run_kind_cases(KindCasesConfig(kinds=["winder"]), progress=False)

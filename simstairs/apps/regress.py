@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from simstairs.eval.failures import format_failures, run_failures
+from simstairs.eval.kinds import format_kind_cases, run_kind_cases
 from simstairs.eval.regress import RegressConfig, format_report, run_suite
 from simstairs.io.files import ensure_out_dir, write_json
 
@@ -14,6 +15,13 @@ def run(cfg: RegressConfig, progress: bool = True) -> int:
     out = ensure_out_dir(cfg.out)
     res = run_suite(cfg, progress=progress)
     report = format_report(res)
+    if cfg.kinds.enabled:
+        kinds = run_kind_cases(cfg.kinds, cfg.n_points, cfg.backend, cfg.modeling,
+                               cfg.min_visible_points, progress=progress)
+        res["kinds"] = kinds
+        res["ok"] = res["ok"] and kinds["ok"]
+        report += ("\n\nOther stair kinds (perfect labels, sampled ascending views, gated on "
+                   f"HE <= {1000 * cfg.kinds.case_HE_m:.0f} mm):\n\n" + format_kind_cases(kinds))
     if cfg.failures.enabled:
         fail = run_failures(cfg.failures, progress=progress)
         res["failures"] = fail

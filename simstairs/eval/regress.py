@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from simstairs.eval.failures import FailureConfig
+from simstairs.eval.kinds import KindCasesConfig
 from simstairs.eval.metrics import aggregate, frame_errors
 from simstairs.eval.truth import frame_truth
 from simstairs.modeling import ModelingConfig, model_stairs
@@ -86,6 +87,8 @@ class RegressConfig:
     ablation_views: list[str] = field(default_factory=lambda: ["pitched45", "yawed30"])
     #: the failure-mode suite (simstairs.eval.failures), run after the fixed cases
     failures: FailureConfig = field(default_factory=FailureConfig)
+    #: cases on the other stair kinds (simstairs.eval.kinds), gated on the rise
+    kinds: KindCasesConfig = field(default_factory=KindCasesConfig)
     out: str = "regress"
 
 
