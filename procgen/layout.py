@@ -106,10 +106,61 @@ def _spiral_layout(spec: StairSpec) -> list[StepLayout]:
     return steps
 
 
+def _winder_layout(spec: StairSpec) -> list[StepLayout]:
+    """An L-turn whose corner is `winder_count` winders: flight 1 along +x up to the rise
+    before mid_landing_after, then K rectangles fanned about the corner's inner point by
+    90 / K deg each, centred on the walkline half the width from that point (as a spiral's
+    about its axis, going (width / 2) x 90 / K deg), then flight 2 at 90 deg to the turn's
+    side, and the top landing."""
+    side = 1.0 if spec.turn == "left" else -1.0
+    r = spec.walkline_radius_m
+    a = 0.5 * math.pi / spec.winder_count
+    u0 = np.array([1.0, 0.0, 0.0])
+    v0 = _left(u0)
+    steps: list[StepLayout] = []
+    origin, u, z = np.zeros(3), u0.copy(), 0.0
+    pivot = None
+    for k in range(1, spec.num_steps + 1):
+        rise = spec.rises_m[k - 1]
+        landing = k == spec.num_steps
+        slope = 0.0 if landing else spec.tread_slopes_rad[k - 1]
+        if spec.is_winder(k):
+            if pivot is None:  # the corner's inner point, beside the first winder's nosing
+                pivot = origin + side * r * v0
+            j = k - spec.mid_landing_after
+            theta = (j + 0.5) * a
+            tu = math.cos(theta) * u0 + side * math.sin(theta) * v0
+            centre = pivot + r * (math.sin(theta) * u0 - side * math.cos(theta) * v0)
+            length = 2.0 * r * math.tan(0.5 * a)
+            o = centre - 0.5 * length * tu
+            o[2] = z
+            steps.append(StepLayout(
+                k=k, is_landing=False, origin=o, u=tu, v=_left(tu), z_below=z, z_top=z + rise,
+                s0=-spec.nosing_m, s1=length, width=spec.width_m, slope_rad=slope,
+                going_m=r * a, flight=1))
+            z += rise
+            if j == spec.winder_count - 1:  # flight 2 leaves the corner at 90 deg
+                u = side * v0
+                origin = pivot + r * u0
+                origin[2] = z
+            continue
+        depth = spec.top_landing_depth_m if landing else spec.goings_m[k - 1]
+        steps.append(StepLayout(
+            k=k, is_landing=landing, origin=origin.copy(), u=u.copy(), v=_left(u), z_below=z,
+            z_top=z + rise, s0=-spec.nosing_m, s1=depth, width=spec.width_m, slope_rad=slope,
+            going_m=depth, flight=0 if pivot is None else 2))
+        z += rise
+        origin = origin + depth * u
+        origin[2] = z
+    return steps
+
+
 def stair_layout(spec: StairSpec) -> list[StepLayout]:
     """Per-rise layout of `spec` in the stair frame; one `StepLayout` per rise k = 1..num_steps."""
     if spec.kind == "spiral":
         return _spiral_layout(spec)
+    if spec.kind == "winder":
+        return _winder_layout(spec)
     steps: list[StepLayout] = []
     origin = np.zeros(3)
     u = np.array([1.0, 0.0, 0.0])

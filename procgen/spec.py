@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-KINDS = ("straight", "straight_landing", "l_turn", "u_turn", "spiral")
+KINDS = ("straight", "straight_landing", "l_turn", "u_turn", "spiral", "winder")
 SIDES = ("none", "left", "right", "both")
 TREAD_STYLES = ("slab", "metal_sheet")
 MATERIALS = ("concrete", "wood", "carpet", "tile", "painted", "metal", "stone", "plaster")
@@ -78,6 +78,9 @@ class StairSpec:
     #: out to it + width_m, and the going is measured along the walkline, the circle
     #: through the treads' centres (radius `walkline_radius_m`)
     spiral_inner_radius_m: float = 0.0
+    #: winder: an L-turn whose corner is this many tapered treads (winders) instead of a
+    #: landing, fanned about the corner's inner point; the first is rise mid_landing_after
+    winder_count: int = 0
     side_walls: str = "none"
     wall_height_m: float = 1.0
     stringers: bool = False
@@ -120,8 +123,14 @@ class StairSpec:
 
     @property
     def walkline_radius_m(self) -> float:
-        """spiral: the walkline's radius, the treads' centre line (inner radius + width / 2)."""
+        """spiral: the walkline's radius, the treads' centre line (inner radius + width / 2);
+        winder: the winders' walkline about the corner's inner point (width / 2)."""
         return self.spiral_inner_radius_m + 0.5 * self.width_m
+
+    def is_winder(self, k: int) -> bool:
+        """True if rise k (1-based) ends at a winder."""
+        return (self.kind == "winder"
+                and self.mid_landing_after <= k < self.mid_landing_after + self.winder_count)
 
     def spiral_turns_rad(self) -> tuple[float, ...]:
         """spiral: the turn (rad) of each step about the axis, its going over the walkline
@@ -198,6 +207,22 @@ def validate_spec(s: StairSpec) -> None:
     elif s.spiral_inner_radius_m != 0:
         raise _bad("spiral_inner_radius_m", s.spiral_inner_radius_m,
                    f"must be 0 unless kind is 'spiral' (kind {s.kind!r})")
+    if s.kind == "winder":
+        if not isinstance(s.winder_count, (int, np.integer)) or not 2 <= s.winder_count <= 6:
+            raise _bad("winder_count", s.winder_count, "must be an integer in [2, 6] for kind "
+                       "'winder'")
+        if not 1 <= s.mid_landing_after <= s.num_steps - s.winder_count - 1:
+            raise _bad("mid_landing_after", s.mid_landing_after,
+                       f"(the first winder) must be in [1, {s.num_steps - s.winder_count - 1}] "
+                       f"for {s.winder_count} winders and num_steps={s.num_steps}")
+        for name in ("side_walls", "handrail"):
+            if getattr(s, name) != "none":
+                raise _bad(name, getattr(s, name), "must be 'none' for kind 'winder'")
+        if s.stringers:
+            raise _bad("stringers", s.stringers, "are not built for kind 'winder' (False)")
+    elif s.winder_count != 0:
+        raise _bad("winder_count", s.winder_count,
+                   f"must be 0 unless kind is 'winder' (kind {s.kind!r})")
     for name in ("rise_m", "going_m", "width_m", "tread_thickness_m", "top_landing_depth_m",
                  "riser_thickness_m", "wall_height_m", "stringer_width_m", "stringer_depth_m",
                  "handrail_height_m"):
@@ -212,6 +237,8 @@ def validate_spec(s: StairSpec) -> None:
         if r <= 0:
             raise _bad("rises_m", s.rises_m, f"entry {k} must be > 0")
     for k in s.tread_steps:
+        if s.is_winder(k):
+            continue  # a winder's going is its walkline's (width / 2 x its turn)
         g = s.goings_m[k - 1]
         if g <= 0:
             raise _bad("goings_m", s.goings_m, f"entry {k} must be > 0")
@@ -277,6 +304,10 @@ class StairRanges:
     spiral_inner_radius_m: list[float] = field(default_factory=lambda: [0.1, 0.5])
     #: spiral: the treads' radial length (in place of width_m: spirals are narrow)
     spiral_width_m: list[float] = field(default_factory=lambda: [0.6, 1.2])
+    #: winder: the least and most winders that turn the corner (90 deg between them); the
+    #: count is the one whose going on the walkline (half the width from the corner's inner
+    #: point) is nearest the flight's going
+    winder_count: list[int] = field(default_factory=lambda: [2, 6])
     #: weights of none/left/right/both
     side_wall_weights: dict[str, float] = field(
         default_factory=lambda: {"none": 0.3, "left": 0.2, "right": 0.2, "both": 0.3})
@@ -332,7 +363,7 @@ def validate_ranges(ranges: StairRanges) -> None:
                      ("nosing_m", 0.0), ("tread_thickness_m", 0.0), ("top_landing_depth_m", 0.0),
                      ("mid_landing_depth_m", 0.0), ("u_turn_gap_m", 0.0),
                      ("spiral_turn_deg", 1.0), ("spiral_inner_radius_m", 0.01),
-                     ("spiral_width_m", 0.0), ("yaw_deg", None),
+                     ("spiral_width_m", 0.0), ("winder_count", 2), ("yaw_deg", None),
                      ("offset_m", None)):
         _check_range(name, getattr(ranges, name), lb)
     for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
@@ -365,8 +396,8 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     kind = _choice(rng, "kind_weights", ranges.kind_weights, KINDS)
     n_lo, n_hi = _check_range("num_steps", ranges.num_steps, 1)
     if kind != "straight":
-        n_lo = max(n_lo, 3)
-        if n_hi < 3:
+        n_lo = max(n_lo, 3 if kind != "winder" else 6)
+        if n_hi < n_lo:
             kind, n_lo = "straight", _check_range("num_steps", ranges.num_steps, 1)[0]
     n = int(rng.integers(int(n_lo), int(n_hi) + 1))
     rise = u("rise_m", 0.0)
@@ -403,7 +434,14 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
     offset = tuple(float(x) for x in rng.uniform(off_lo, off_hi, 2))
     # drawn last, and only for this kind: the other kinds' specs keep their draws
     gap = u("u_turn_gap_m", 0.0) if kind == "u_turn" else 0.0
-    inner = 0.0
+    inner, winders = 0.0, 0
+    if kind == "winder":
+        w_lo, w_hi = _check_range("winder_count", ranges.winder_count, 2)
+        best = round(0.25 * math.pi * width / going)  # (width / 2) x (90 deg / K) = going
+        winders = int(min(max(best, w_lo), min(w_hi, 6), n - 3))
+        mid_after = 1 + (mid_after - 1) % (n - winders - 1)  # the first winder
+        mid_depth = 0.0
+        walls, rail, stringers = "none", "none", False
     if kind == "spiral":
         width = u("spiral_width_m", 0.0)
         turn_rad = math.radians(min(u("spiral_turn_deg", 1.0), SPIRAL_MAX_TURN_DEG - 5.0))
@@ -421,7 +459,7 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
         open_risers=open_risers, tread_style=style,
         top_landing_depth_m=u("top_landing_depth_m", 0.0), mid_landing_after=mid_after,
         mid_landing_depth_m=mid_depth, turn=turn, flight_gap_m=gap,
-        spiral_inner_radius_m=inner, side_walls=walls,
+        spiral_inner_radius_m=inner, winder_count=winders, side_walls=walls,
         stringers=stringers,
         handrail=rail, clutter=tuple(clutter), tread_material=tread_mat,
         riser_material=str(rng.choice(["painted", "wood", "concrete"])),

@@ -31,8 +31,9 @@ class StairTruth:
     ascent_dir: (S, 3) unit horizontal ascent direction of each step;
     up: (3,) unit up vector; T_frame_stair: (4, 4) pose of the stair frame in this frame.
     walkline_radius_m: spiral: the radius of the walkline (the treads' centre line) about
-    the column's axis, along which going_m is measured (its arc per step); NaN for
-    straight flights, whose going is along the ascent direction.
+    the column's axis, along which going_m is measured (its arc per step); winder: the
+    winders' walkline about the corner's inner point (half the width); NaN for straight
+    flights, whose going is along the ascent direction.
     """
 
     frame: str
@@ -186,5 +187,6 @@ def stair_truth(spec: StairSpec) -> StairTruth:
         going_m=np.array([st.going_m for st in layout]),
         ascent_dir=np.array([st.u for st in layout]), up=np.array([0.0, 0.0, 1.0]),
         T_frame_stair=np.eye(4),
-        walkline_radius_m=spec.walkline_radius_m if spec.kind == "spiral" else float("nan"))
+        walkline_radius_m=(spec.walkline_radius_m if spec.kind in ("spiral", "winder")
+                           else float("nan")))
     return stair.transformed(stair_pose(spec), "world")

@@ -103,3 +103,13 @@ def test_spiral_scene_loads_in_mujoco(tmp_path):
     assert any(n.startswith("column_") for n in names)
     truth = json.loads((tmp_path / "truth.json").read_text())
     assert truth["walkline_radius_m"] == pytest.approx(spec.walkline_radius_m)
+
+
+def test_winder_scene_loads_in_mujoco(tmp_path):
+    assert main(["scene", "stairs.kind_weights={winder:1.0}", "seed=4", f"out={tmp_path}",
+                 "render=false"]) == 0
+    spec = StairSpec.from_dict(json.loads((tmp_path / "spec.json").read_text()))
+    assert spec.kind == "winder" and spec.winder_count >= 2
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(model.ngeom)]
+    assert sum(n.startswith("tread_") for n in names) == spec.num_steps - 1

@@ -77,3 +77,13 @@ def test_no_answer_and_bad_input():
     assert abs(f.h_m - H) < 1e-9 and f.d_m is None and f.cue == "none"
     with pytest.raises(ValueError, match="one entry per height"):
         fit_lattice([0.0, H, 2 * H], [0.0, D])
+
+
+def test_without_the_going_check_the_best_rise_stands():
+    # two treads a rise apart whose nosings lie 0.9 m apart along the axis (a turning flight:
+    # no going of the prior): the check halves the rise to find a going; without it, no
+    from simstairs.modeling.lattice import fit_lattice
+
+    t, s = np.array([0.0, 0.18]), np.array([0.0, 0.9])
+    assert fit_lattice(t, s).h_m == pytest.approx(0.09)
+    assert fit_lattice(t, s, check_going=False).h_m == pytest.approx(0.18)

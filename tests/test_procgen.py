@@ -248,8 +248,8 @@ def test_bad_per_step_arrays():
 def test_bad_ranges():
     with pytest.raises(SpecError, match="rise_m"):
         sample_spec(StairRanges(rise_m=[0.2, 0.1]), np.random.default_rng(0))
-    with pytest.raises(SpecError, match="kind_weights.*winder"):
-        sample_spec(StairRanges(kind_weights={"winder": 1.0}), np.random.default_rng(0))
+    with pytest.raises(SpecError, match="kind_weights.*zigzag"):
+        sample_spec(StairRanges(kind_weights={"zigzag": 1.0}), np.random.default_rng(0))
     with pytest.raises(TypeError, match="Generator"):
         sample_spec(StairRanges(), 42)  # type: ignore[arg-type]
 
@@ -383,3 +383,66 @@ def test_spiral_spec_errors_name_the_field():
         dataclasses.replace(base, kind="spiral", spiral_inner_radius_m=0.3, side_walls="left")
     with pytest.raises(SpecError, match="spiral_inner_radius_m.*straight"):
         dataclasses.replace(base, spiral_inner_radius_m=0.3)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_winders_turn_the_corner_on_the_walkline(seed):
+    ranges = StairRanges(kind_weights={"winder": 1.0}, num_steps=[6, 14])
+    spec = sample_spec(ranges, np.random.default_rng(seed))
+    K, m = spec.winder_count, spec.mid_landing_after
+    assert spec.kind == "winder" and 2 <= K <= 6 and 1 <= m <= spec.num_steps - K - 1
+    truth = stair_truth(spec)
+    assert int((~truth.is_landing).sum()) == spec.num_steps - 1  # no landing at the corner
+    assert sum(truth.rise_m) == pytest.approx(spec.total_rise_m)
+    side = 1.0 if spec.turn == "left" else -1.0
+    T = np.linalg.inv(truth.T_frame_stair)
+    a = truth.ascent_dir @ T[:3, :3].T
+    # flight 1 along +x, flight 2 at 90 deg to the turn's side, the winders fanned between
+    np.testing.assert_allclose(a[: m - 1], np.tile([1.0, 0.0, 0.0], (m - 1, 1)), atol=1e-12)
+    np.testing.assert_allclose(a[m - 1 + K:], np.tile([0.0, side, 0.0], (spec.num_steps - m + 1 - K, 1)),
+                               atol=1e-12)
+    ang = np.degrees(np.arctan2(a[m - 1:m - 1 + K, 1], a[m - 1:m - 1 + K, 0])) * side
+    np.testing.assert_allclose(ang, (np.arange(K) + 0.5) * 90.0 / K, atol=1e-9)
+    # the winders' going on the walkline, half the width from the corner's inner point
+    going_w = 0.5 * spec.width_m * np.radians(90.0 / K)
+    np.testing.assert_allclose(truth.going_m[m - 1:m - 1 + K], going_w, atol=1e-12)
+    assert truth.walkline_radius_m == pytest.approx(0.5 * spec.width_m)
+    # the count is the one whose walkline going is nearest the flight's, within the bounds
+    best = round(0.25 * np.pi * spec.width_m / spec.going_m)
+    assert K == min(max(best, 2), 6, spec.num_steps - 3)
+    # each winder centred on the walkline about the corner's inner point (its rectangle's
+    # centre shifted back by half the nosing along its direction)
+    c = truth.tread_center @ T[:3, :3].T + T[:3, 3]
+    pivot = np.array([sum(spec.goings_m[: m - 1]), side * 0.5 * spec.width_m])
+    w_c = c[m - 1:m - 1 + K, :2] + 0.5 * spec.nosing_m * a[m - 1:m - 1 + K, :2]
+    np.testing.assert_allclose(np.linalg.norm(w_c - pivot, axis=1), 0.5 * spec.width_m,
+                               atol=1e-9)
+    # rays down at each winder's centre and towards its outer corners hit it first
+    geom = build_geometry(spec)
+    model, labels = compile_model(geom)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    gid = np.zeros(1, np.int32)
+    for i in range(m - 1, m - 1 + K):
+        ctr = truth.tread_center[i]
+        outer = [q for q in truth.tread_corners[i] if np.linalg.norm(
+            (q @ T[:3, :3].T + T[:3, 3])[:2] - pivot) > 0.5 * spec.width_m]
+        for p in [ctr] + [ctr + 0.6 * (q - ctr) for q in outer]:
+            dist = mujoco.mj_ray(model, data, p + [0, 0, 0.05], np.array([0, 0, -1.0]), None, 1,
+                                 -1, gid)
+            assert dist == pytest.approx(0.05, abs=0.02)
+            assert labels.cls_top[gid[0]] == TREAD and labels.step[gid[0]] == truth.step_index[i]
+
+
+def test_winder_spec_errors_name_the_field():
+    import dataclasses
+
+    base = regular_spec(num_steps=8, going_m=0.3)
+    with pytest.raises(SpecError, match="winder_count"):
+        dataclasses.replace(base, kind="winder", winder_count=1, mid_landing_after=2)
+    with pytest.raises(SpecError, match="mid_landing_after"):
+        dataclasses.replace(base, kind="winder", winder_count=3, mid_landing_after=6)
+    with pytest.raises(SpecError, match="winder_count.*straight"):
+        dataclasses.replace(base, winder_count=3)
+    ok = dataclasses.replace(base, kind="winder", winder_count=3, mid_landing_after=2)
+    assert [ok.is_winder(k) for k in range(1, 9)] == [False, True, True, True] + [False] * 4

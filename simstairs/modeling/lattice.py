@@ -209,7 +209,7 @@ def _line(n: np.ndarray, y: np.ndarray, series: np.ndarray):
 
 
 def fit_lattice(heights, nosings=None, *, backs=None, risers=None, weights=None,
-                priors: StairPriors = PRIORS) -> LatticeFit:
+                priors: StairPriors = PRIORS, check_going: bool = True) -> LatticeFit:
     """Fit the lattice (1)-(3) of the module docstring.
 
     heights: (K,) m, tread heights along the stair's up axis, signed so that they grow in
@@ -222,6 +222,8 @@ def fit_lattice(heights, nosings=None, *, backs=None, risers=None, weights=None,
       heights and nosings; their integer is the upper level they lead to.
     weights: (K,) > 0 inlier counts: a tread's vote is min(1, weight / FULL_SUPPORT), and of
       two treads on one lattice position the heavier stays; None: every vote 1.
+    check_going: step 3 of the module docstring; False takes the best-scoring rise (a
+      turning or curved flight's nosings lie on no one axis, so no going checks it).
     Returns a LatticeFit; h_m None when fewer than two treads fit a rise in the prior.
     """
     t = np.asarray(heights, dtype=np.float64).reshape(-1)
@@ -263,7 +265,7 @@ def fit_lattice(heights, nosings=None, *, backs=None, risers=None, weights=None,
     glo, ghi = priors.going_m
     has_s = np.isfinite(s)
     chosen = None
-    for c in order:
+    for c in (order if check_going else ()):
         if inl[c].sum() < 2:
             break
         # the nosings check it (a back edge moves with what is seen of a tread)

@@ -655,9 +655,15 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
     fit, keep = None, np.ones(len(treads), dtype=bool)
     if cfg.estimator == "lattice" and method not in ("none", "identity"):
         # (uncorrected, the frame's y and z mix rise and going: no lattice to fit)
+        # a flight that turns or curves puts its nosings on no one axis: the going cannot
+        # check the rise there (it read two rises as one on winders)
+        whole0 = np.array([border is None or _border_share(ip, border) < 0.05
+                           for ip in inlier_pts])
+        shape0 = flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts],
+                              corrected[:, [0, 2]], indices, None, whole0)
         fit = _lattice(pts, _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces]),
                        inlier_pts, corrected, indices, R, [p.fit.num_inliers for p in pieces],
-                       cfg, border)
+                       cfg, border, straight=shape0.kind == "straight")
         keep = fit.height_inlier
         if fit.h_m is not None:
             for q, why in fit.rejected:
@@ -831,8 +837,10 @@ def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
     return joined if reach >= EDGE_MIN_REACH_M else joined[:0]
 
 
-def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border):
-    """The global fit (`lattice`) of the treads, with the risers seen between its levels."""
+def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
+             straight: bool = True):
+    """The global fit (`lattice`) of the treads, with the risers seen between its levels;
+    `straight` False (the treads turn): the rise is not checked by a going."""
     # heights signed to grow in step order (labels' order decides the direction)
     x = indices - indices.mean()
     sign = -1.0 if float(x @ -corrected[:, 1]) < 0 else 1.0
@@ -850,7 +858,7 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
     # above, which hides a length that changes from tread to tread
     backs = (_nosings(inl_c, inlier_pts, False, cfg.edge_percentile, border) if sign > 0
              else None)
-    fit = fit_lattice(t, nos, backs=backs, weights=weights)
+    fit = fit_lattice(t, nos, backs=backs, weights=weights, check_going=straight)
     if fit.h_m is None:
         return fit
     keep = fit.height_inlier
@@ -861,7 +869,8 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border)
                          lateral, cfg.min_points)
     if len(risers) == 0:
         return fit
-    return fit_lattice(t, nos, backs=backs, risers=risers, weights=weights)
+    return fit_lattice(t, nos, backs=backs, risers=risers, weights=weights,
+                       check_going=straight)
 
 
 def _border_share(p: np.ndarray, border: np.ndarray) -> float:
