@@ -132,5 +132,5 @@ def test_kind_cases_gate_the_rise_and_report_the_flight():
     tight = run_kind_cases(KindCasesConfig(kinds=["u_turn"], scenes=1, views=1,
                                            case_HE_m=1e-9), progress=False)
     assert not tight["ok"] and tight["cases"][0]["fails"]
-    with pytest.raises(ValueError, match="winder"):
-        run_kind_cases(KindCasesConfig(kinds=["winder"]), progress=False)
+    with pytest.raises(ValueError, match="zigzag"):
+        run_kind_cases(KindCasesConfig(kinds=["zigzag"]), progress=False)

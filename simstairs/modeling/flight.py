@@ -13,10 +13,12 @@ the corrected frame:
   round the axis (the least-squares meeting point of the treads' lines, each through its
   centre along its direction) at the same rate: their angles phi about it turn by dphi / dn
   within max(CURVE_FIT_DEG, a quarter) of the treads' turn, and every tread pointing at the
-  axis within RADIAL_TOL_DEG
-  (a narrow view's image border cuts straight treads ever more obliquely with range:
-  a steady turn of their footprints, but not about their own centres). The going is then measured along the walkline through the tread centres,
-  R |dphi / dn| (`walkline_radius_m`, `walkline_going_m`);
+  axis within RADIAL_TOL_DEG (a narrow view's image border cuts straight treads ever more
+  obliquely with range: a steady turn of their footprints, but not about their own
+  centres). The going is then measured along the walkline through the tread centres:
+  R |dphi / dn|, R their median distance from the axis (`walkline_radius_m`,
+  `walkline_going_m`; of treads seen in part the centres, and so this walkline, lie
+  outside the treads' centre line);
 * **turning** (an L- or U-turn seen across its landing): two treads more than
   TURN_MIN_DEG apart in direction without a steady turn, or a tread that lies behind the
   tread below it along the ascent axis by more than BACK_FRAC of a going (the second flight

@@ -657,10 +657,7 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         # (uncorrected, the frame's y and z mix rise and going: no lattice to fit)
         # a flight that turns or curves puts its nosings on no one axis: the going cannot
         # check the rise there (it read two rises as one on winders)
-        whole0 = np.array([border is None or _border_share(ip, border) < 0.05
-                           for ip in inlier_pts])
-        shape0 = flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts],
-                              corrected[:, [0, 2]], indices, None, whole0)
+        shape0 = _flight(inlier_pts, corrected, indices, None, R, border)
         fit = _lattice(pts, _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces]),
                        inlier_pts, corrected, indices, R, [p.fit.num_inliers for p in pieces],
                        cfg, border, straight=shape0.kind == "straight")
@@ -700,10 +697,7 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
             notes.append(f"global fit: no nosing or riser on the lattice, and the centres "
                          f"give a going of {d:.3f} m, outside StairPriors.going_m: no depth")
             d = None
-    # a tread the image border cuts has the border's shape, not a direction of its own
-    whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
-    shape = flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts], corrected[:, [0, 2]],
-                         indices, d, whole)
+    shape = _flight(inlier_pts, corrected, indices, d, R, border)
     if shape.kind == "curved":
         # a straight flight's going is no measure of a curved one: the walkline's is
         notes.append(f"curved flight ({shape.why}): the going is along the walkline through "
@@ -723,6 +717,14 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         centers_corrected=_frozen(corrected),
         navigation=tuple((tr.center, tr.normal) for tr in treads),
         timing_s=timing, reason="", notes=tuple(notes), flight=shape)
+
+
+def _flight(inlier_pts, corrected, indices, going_m, R, border) -> FlightShape:
+    """`flight_shape` of the treads (inlier points in the input frame, corrected centres);
+    a tread the image border cuts has the border's shape, not a direction of its own."""
+    whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
+    return flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts], corrected[:, [0, 2]],
+                        indices, going_m, whole)
 
 
 def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
