@@ -19,16 +19,21 @@ def test_default_preset_equals_schema_defaults():
     assert load_preset(StairRanges, conf_dir() / "stairs" / "default.yaml") == StairRanges()
 
 
-@pytest.mark.parametrize("preset", ["residential", "public", "industrial_open"])
+@pytest.mark.parametrize("preset", ["residential", "public", "industrial_open", "irregular"])
 def test_presets_compose_and_sample(preset, tmp_path):
     cfg = compose("scene", [f"stairs={preset}", "seed=5", f"out={tmp_path}", "render=false"])
     assert isinstance(cfg, SceneConfig)
     paths = scene.run(cfg)
     spec = StairSpec.from_dict(json.loads(paths["spec"].read_text()))
     lo, hi = cfg.stairs.rise_m
-    assert all(lo - 0.006 <= r <= hi + 0.006 for r in spec.rises_m)
+    j = cfg.stairs.rise_jitter_m
+    assert all(lo - j - 1e-9 <= r <= hi + j + 1e-9 for r in spec.rises_m)
     if preset == "industrial_open":
         assert spec.open_risers
+    if preset == "irregular":  # rises vary by up to +-2 cm, treads slope up to 3 deg
+        assert cfg.stairs.rise_jitter_m == 0.02 and cfg.stairs.tread_slope_deg == 3.0
+        assert max(abs(a) for a in spec.tread_slopes_rad) <= np.radians(3.0)
+        assert np.ptp(spec.rises_m) > 0.005
 
 
 def test_unknown_keys_and_bad_values_are_clear_errors():
