@@ -363,18 +363,22 @@ def _flying_pixels(z: np.ndarray, disp: np.ndarray, surface: np.ndarray, jump_m:
     rows, cols = np.nonzero(cand)
     keep = rng.random(rows.size) < prob
     rows, cols = rows[keep], cols[keep]
-    # Mix towards the neighbour across the largest jump (zero-padded: no surface = no jump).
-    zp = np.pad(np.where(surface, z, 0.0), 1)
-    dp = np.pad(disp, 1)
-    r, c = rows + 1, cols + 1
+    # Mix towards the neighbour across the largest jump (outside the image or without a
+    # surface: no jump). Only the chosen pixels' neighbours are read, not padded images.
     best = np.zeros(rows.size, dtype=z.dtype)
     d_other = disp[rows, cols].copy()
+    z_self = z[rows, cols]
     for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-        zn = zp[r + dr, c + dc]
-        jump = np.where(zn > 0, np.abs(zn - z[rows, cols]), 0.0)
+        rn, cn = rows + dr, cols + dc
+        inside = (rn >= 0) & (rn < H) & (cn >= 0) & (cn < W)
+        rn, cn = np.where(inside, rn, 0), np.where(inside, cn, 0)
+        on = inside & surface[rn, cn]
+        zn = np.where(on, z[rn, cn], np.zeros((), dtype=z.dtype))
+        dn = np.where(inside, disp[rn, cn], np.zeros((), dtype=disp.dtype))
+        jump = np.where(zn > 0, np.abs(zn - z_self), 0.0)
         better = jump > best
         best = np.where(better, jump, best)
-        d_other = np.where(better, dp[r + dr, c + dc], d_other)
+        d_other = np.where(better, dn, d_other)
     t = rng.random(rows.size).astype(np.float32)
     d_self = disp[rows, cols]
     mask = np.zeros((H, W), dtype=bool)
