@@ -73,6 +73,20 @@ def _left(u: np.ndarray) -> np.ndarray:
     return np.cross(Z, u)
 
 
+X = np.array([1.0, 0.0, 0.0])
+
+
+def _fanned(pivot: np.ndarray, u0: np.ndarray, v0: np.ndarray, side: float, r: float,
+            theta: float, a: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """A tread fanned about `pivot` (a spiral's axis, a winder corner's inner point):
+    (its direction u (3,), its centre (3,) on the walkline of radius r, its length 2 r tan(a / 2)
+    along u), theta rad from the start direction u0 towards `side` of it (v0 = left of u0)."""
+    u = math.cos(theta) * u0 + side * math.sin(theta) * v0
+    u[2] = 0.0  # horizontal (no -0.0 from the sum)
+    centre = pivot + r * (math.sin(theta) * u0 - side * math.cos(theta) * v0)
+    return u, centre, 2.0 * r * math.tan(0.5 * a)
+
+
 def _spiral_layout(spec: StairSpec) -> list[StepLayout]:
     """A spiral: each tread a rectangle centred on the walkline (radius r = inner radius +
     width / 2 about the column's axis), its long side radial, its short side 2 r tan(a / 2)
@@ -89,10 +103,8 @@ def _spiral_layout(spec: StairSpec) -> list[StepLayout]:
         rise = spec.rises_m[k - 1]
         landing = k == spec.num_steps
         a = spec.spiral_turns_rad()[k - 1]
-        theta = phi + 0.5 * a  # the tread's centre angle
-        u = np.array([math.cos(theta), side * math.sin(theta), 0.0])
-        centre = axis + r * np.array([math.sin(theta), -side * math.cos(theta), 0.0])
-        length = 2.0 * r * math.tan(0.5 * a)
+        # the tread's centre angle phi + a / 2
+        u, centre, length = _fanned(axis, X, _left(X), side, r, phi + 0.5 * a, a)
         depth = spec.top_landing_depth_m if landing else length
         origin = centre - 0.5 * length * u
         origin[2] = z
@@ -128,10 +140,7 @@ def _winder_layout(spec: StairSpec) -> list[StepLayout]:
             if pivot is None:  # the corner's inner point, beside the first winder's nosing
                 pivot = origin + side * r * v0
             j = k - spec.mid_landing_after
-            theta = (j + 0.5) * a
-            tu = math.cos(theta) * u0 + side * math.sin(theta) * v0
-            centre = pivot + r * (math.sin(theta) * u0 - side * math.cos(theta) * v0)
-            length = 2.0 * r * math.tan(0.5 * a)
+            tu, centre, length = _fanned(pivot, u0, v0, side, r, (j + 0.5) * a, a)
             o = centre - 0.5 * length * tu
             o[2] = z
             steps.append(StepLayout(

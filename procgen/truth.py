@@ -134,7 +134,7 @@ class StairTruth:
             if f.name not in d:  # a field added since (its default)
                 continue
             v = d[f.name]
-            if v is None and f.name == "walkline_radius_m":
+            if v is None:  # a scalar NaN, written as null (`to_dict`)
                 v = float("nan")
             if isinstance(v, list):
                 v = np.asarray(v)
