@@ -49,8 +49,8 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
     stands on, when known: then a tread is also looked for before the first one (index
     indices.min() - 1; 0 when the first is step 1, and the caller renumbers) if the first
     lies at least `min_stand_rises` rises from it (without a known stand height the floor
-    or landing there passed as a tread too often: oracle labels on the d455 test frames FP
-    3 -> 15 %). Returns a list of (index, (M,) int64) in increasing index.
+    or landing there passes as a tread too often). Returns a list of (index, (M,) int64)
+    in increasing index.
     """
     c = centres @ R.T
     n = indices.astype(np.float64)

@@ -1,13 +1,13 @@
 """Tread growing: extend each fitted tread over the unlabelled points of its own plane.
 
-A segmentation net often labels only part of a far tread (measured on the shipped net's d455
-test frames: a tread 2.7 m wide labelled over its left metre, stringer faces included), so
+A segmentation net often labels only part of a far tread (a wide tread labelled over one
+side of it, stringer faces included), so
 the tread's centre sits tens of centimetres beside the visible tread's. The plane fitted to
 the labelled part still predicts where the rest of the tread is: the label-0 points within
 `band_m` of that plane, connected to the labelled inliers across the tread (lateral) axis,
 belong to it when they widen it by `min_extension_m` or more (else the tread was labelled
-across, and what joined are stray points of its risers and side faces: with the sample's
-own labels, growing anyway took FP 1 -> 6 % on the d455 test frames). Growth is lateral
+across, and what joined are stray points of its risers and side faces, which growing
+anyway turns into false treads on perfect labels). Growth is lateral
 only: the points must also lie within the inliers' extent along the ascent axis (plus
 `forward_margin_m`), because forward the plane runs into what is not the tread (a side wall
 cut by the band is a line of points along the flight; an ascending flight's top tread runs

@@ -782,16 +782,17 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
 def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
                 lateral: tuple[float, float], min_points: int) -> np.ndarray:
     """(R, 2) (signed height, z) of the risers seen among free points (corrected frame,
-    (M, 3)): for each level v in 0 .. n_hi, of the points between the levels v - 1 and v
-    (the middle half of the rise) within the treads' lateral extent, those within
-    RISER_SPREAD_M / 2 of the densest 2 cm bin of z form a riser (a vertical face across the
-    flight) when they are at least `min_points` and half of the band's points."""
-    hs = -sign * free_c[:, 1]
+    (M, 3)): for each level v in 0 .. n_hi, of the points between the levels v - 1 and v,
+    a quarter to half a rise above the lower one (a riser's foot: the nosing and the front
+    face of a thick tread above overhang its top), within the treads' lateral extent, those
+    within RISER_SPREAD_M / 2 of the densest 2 cm bin of z form a riser (a vertical face
+    across the flight) when they are at least `min_points` and half of the band's points."""
+    up = -free_c[:, 1]  # height along the corrected up axis
     lat = (free_c[:, 0] >= lateral[0]) & (free_c[:, 0] <= lateral[1])
     out = []
     for v in range(0, n_hi + 1):
-        lo, hi = t0 + (v - 0.75) * h, t0 + (v - 0.25) * h
-        z = free_c[lat & (hs > lo) & (hs < hi), 2]
+        below = min(sign * (t0 + (v - 1) * h), sign * (t0 + v * h))
+        z = free_c[lat & (up > below + 0.25 * h) & (up < below + 0.5 * h), 2]
         if z.size < min_points:
             continue
         counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))

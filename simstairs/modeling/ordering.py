@@ -351,13 +351,11 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          made it deep: with `level_cell_m` > 0, `_fill_gaps` takes back a horizontal
          component of it (cells of level_cell_m) that fills a gap of the flight or extends
          it by one rise where the other levels' centres put a tread (within `flight_tol` x
-         their spacing per rise; the shipped net's seed-300 d455 set, off -> on: FN 16 ->
-         14 %; on the test set the modeling's completion finds those treads too);
+         their spacing per rise);
        - the lowest or highest level when its flat surface, all points at its height
          joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
          or landing whose near strip was called tread (0 turns this off; 0.6 m: goings
-         <= 0.40 m plus a nosing, top landings >= 0.8 m; the shipped net, five eval seeds
-         of the seed-200 d455 set, 1 m -> 0.6 m: FP 27.0 -> 21.6 %, DE 20.3 -> 19.5 mm).
+         <= 0.40 m plus a nosing, top landings >= 0.8 m).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
     2. Direction: ascending when the levels rise as they recede from the camera (sign of
        the point-weighted covariance of level height and distance from the camera along
@@ -379,19 +377,17 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        height, stay. Otherwise, with `ahead_only` and a known `cam_height_m`, only the
        levels ahead of the stand height stay (above it ascending, below it descending):
        what the net calls tread on the other side (the floor below an ascent, a wall top
-       or a rail above a descent) is not a step the robot is approaching (the shipped
-       net's d455 test frames, off -> on: CPE 91 -> 55 mm, FP 25 -> 23 %; seed-300 set CPE
-       50 -> 30, FP 17 -> 15; from an estimated stand height instead it lost treads, test
-       FN 12 -> 19, so it needs the known one).
+       or a rail above a descent) is not a step the robot is approaching (from an
+       estimated stand height instead it lost treads, so it needs the known one).
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels (not under `MIN_RISE_M`, 8 cm, when any gap reaches it), so a
-       missed tread or a mid landing uses up a number, as the truth labels do. Before that, with `stray_levels` and 4 or more levels, one level
-       that splits a rise is left out (`_stray_level`: without it the rise read is >= 1.6x
-       larger and fits every gap, and it lies off the flight or leaves 2 or more numbers
-       unheld): a clutter patch at an in-between height had halved the rise and numbered
-       the treads 2 apart (the shipped net over 8 point-subset draws, seed-200 d455 set:
-       DE 28.0 -> 25.8 mm, HE 7.6 -> 6.4; the seed-300 set unchanged).
+       missed tread or a mid landing uses up a number, as the truth labels do. Before
+       that, with `stray_levels` and 4 or more levels, one level that splits a rise is
+       left out (`_stray_level`: without it the rise read is >= 1.6x larger and fits
+       every gap, and it lies off the flight or leaves 2 or more numbers unheld): a
+       clutter patch at an in-between height halves the rise and numbers the treads 2
+       apart.
     4. The first or last level is dropped when its horizontal centre distance to its
        neighbour per number exceeds `max_run_m` (0 turns this off): no stair has such
        a run (goings <= 0.4 m; a mid landing, <= 1.6 m deep in the generator, uses up a
