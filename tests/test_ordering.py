@@ -89,15 +89,25 @@ def test_floor_called_tread_is_not_a_step():
     # without the depth check the surface check (lowest level, 0.8 m > 0.6 m) drops it
     alone = order_by_height(c.points, mask, c.up, max_tread_depth_m=0)
     assert np.array_equal(alone[treads], c.labels[treads]) and not alone[~treads].any()
+    # without both checks the floor has nothing under it (no riser, no lower ground): with
+    # nothing known of the ground, not a step either
     off = order_by_height(c.points, mask, c.up, max_tread_depth_m=0, max_surface_depth_m=0)
-    assert off[treads].min() == 2
+    assert np.array_equal(off[treads], c.labels[treads]) and not off[~treads].any()
+    # ... unless something lies below it (here a ledge 0.3 m down behind the robot)
+    pw = np.c_[np.random.default_rng(5).uniform(-3.0, -2.5, (60, 1)),
+               np.random.default_rng(6).uniform(-0.5, 0.5, (60, 1)), np.full((60, 1), -0.3)]
+    pts = np.concatenate([c.points, _to_cam(c, pw)])
+    off = order_by_height(pts, np.r_[mask, np.zeros(60, bool)], c.up, max_tread_depth_m=0,
+                          max_surface_depth_m=0)
+    assert off[:len(c.points)][treads].min() == 2
     # a tread-sized floor patch at the stand surface's height: step 0, not step 1
     mask = treads | _floor_patch(c, -0.45, -0.15)
     got = order_by_height(c.points, mask, c.up)
     assert np.array_equal(got[treads], c.labels[treads]) and not got[~treads].any()
-    # the stand check alone: the surface check (the patch's floor is 0.8 m deep) off
-    assert order_by_height(c.points, mask, c.up, stand_tol_m=0,
-                           max_surface_depth_m=0)[treads].min() == 2
+    # the stand check alone: the surface check (the patch's floor is 0.8 m deep) off, and
+    # the ledge in view (else the patch, with nothing under it, is no step either)
+    assert order_by_height(pts, np.r_[mask, np.zeros(60, bool)], c.up, stand_tol_m=0,
+                           max_surface_depth_m=0)[:len(c.points)][treads].min() == 2
 
 
 def _stair_with_top(x_hi: float, half_width: float, height: float, n: int, seed: int):
@@ -213,10 +223,11 @@ def test_top_landing_strip_called_tread_is_not_a_step():
 
 def test_known_camera_height_finds_the_stand_surface():
     """The floor near the robot's feet out of view, a tread-sized floor patch in front of
-    the stair called tread: no level ground is left to estimate the stand height from, so
-    the patch becomes "step 1"; with the camera's height above the floor known (leg
-    kinematics, 1 cm off) it is the stand surface, step 0, and the treads keep their
-    numbers. A wrong height (a tread's) drops that tread instead."""
+    the stair called tread: no level ground is left to estimate the stand height from. The
+    patch has nothing under it, so it is not a step; with a ledge below it in view (behind
+    the robot) that does not tell, and the patch becomes "step 1"; with the camera's height
+    above the floor known (leg kinematics, 1 cm off) it is the stand surface, step 0, and
+    the treads keep their numbers. A wrong height (a tread's) drops that tread instead."""
     c = analytic_stair_cloud(noise_m=0.003, rng=np.random.default_rng(4))  # camera 1.2 m up
     patch = _floor_patch(c, -0.45, -0.15)
     keep = (c.labels > 0) | patch | ((c.labels == 0) & ~_floor_patch(c, -10, 10))
@@ -224,6 +235,13 @@ def test_known_camera_height_finds_the_stand_surface():
     treads = lab > 0
     mask = treads | patch
     assert stand_height(pts[~mask], c.up / np.linalg.norm(c.up)) is None
+    blind = order_by_height(pts, mask, c.up)
+    assert np.array_equal(blind[treads], lab[treads]) and not blind[patch].any()
+    ledge = _to_cam(c, np.c_[np.linspace(-3.0, -2.5, 60), np.linspace(-0.5, 0.5, 60),
+                             np.full(60, -0.3)])
+    pts, lab = np.concatenate([pts, ledge]), np.r_[lab, np.zeros(60, np.int64)]
+    patch, treads = np.r_[patch, np.zeros(60, bool)], lab > 0
+    mask = treads | patch
     blind = order_by_height(pts, mask, c.up)
     assert blind[patch].min() == 1 and blind[treads].min() == 2
     got = order_by_height(pts, mask, c.up, cam_height_m=1.21)
@@ -482,3 +500,12 @@ def test_rise_is_never_under_the_minimum():
     np.testing.assert_array_equal(_numbers(np.array([0.0, 0.17, 0.51, 0.68])), [1, 2, 4, 5])
     # all gaps under the minimum (not a stair): their median
     assert _rise(np.array([0.03, 0.05, 0.04])) == 0.04
+
+
+def test_first_tread_with_its_riser_below_is_kept_without_ground():
+    # no floor in view and nothing known of the ground: tread 1 stays a step, its riser
+    # lies below it (a floor strip has nothing below it: test_floor_called_tread_is_not_a_step)
+    c = analytic_stair_cloud(noise_m=0.003, floor=False, rng=np.random.default_rng(12))
+    treads = c.labels > 0
+    assert stand_height(c.points[~treads], c.up / np.linalg.norm(c.up)) is None
+    assert np.array_equal(order_by_height(c.points, treads, c.up), c.labels)

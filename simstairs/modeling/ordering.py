@@ -379,6 +379,10 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        what the net calls tread on the other side (the floor below an ascent, a wall top
        or a rail above a descent) is not a step the robot is approaching (from an
        estimated stand height instead it lost treads, so it needs the known one).
+       With no stand height at all (none estimated, none known), an ascent's lowest level
+       is a step only when at least `min_points` points lie more than MIN_RISE_M / 2
+       below it (its riser, or the ground seen past an open riser): the floor in front
+       of a flight, called tread, has nothing below it.
     3. Step 1 is the lowest level when ascending, the highest when descending; each next
        level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
        consecutive levels (not under `MIN_RISE_M`, 8 cm, when any gap reaches it), so a
@@ -498,6 +502,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         ahead = level_h > h0 + stand_tol_m if ascending else level_h < h0 - stand_tol_m
         if not ahead.all():
             keep = ahead
+    if keep is None and ascending and h0 is None:
+        # nothing known of the ground: a step has its riser, or the ground seen past an
+        # open riser, below it; the floor in front of a flight has nothing below it
+        under = int((h_all < level_h[0] - 0.5 * MIN_RISE_M).sum())
+        if under < min_points:
+            keep = np.arange(len(pieces)) > 0
     if keep is not None:
         pieces, level_h = [p for p, k in zip(pieces, keep) if k], level_h[keep]
         if len(pieces) <= 1:
