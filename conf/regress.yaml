@@ -79,5 +79,5 @@ failures:
   enabled: true
   seed: 0
   views_per_camera: 10
-  gate: [drop_one, merge]
+  gate: [drop_one, merge, floor_strip]
   gate_sensors: [clean]

@@ -184,7 +184,7 @@ class FailureConfig:
     corruptions: list[str] = field(default_factory=lambda: list(CORRUPTIONS))
     #: the corruption kinds whose targets decide the exit code; the others are run and
     #: reported with their figures (the kinds the modeling does not yet meet the targets on)
-    gate: list[str] = field(default_factory=lambda: ["drop_one", "merge"])
+    gate: list[str] = field(default_factory=lambda: ["drop_one", "merge", "floor_strip"])
     #: the sensors whose rows of the gated kinds decide it (D455 noise: 10 views are too
     #: few; one noise-limited case is 3.6 % of a row)
     gate_sensors: list[str] = field(default_factory=lambda: ["clean"])
