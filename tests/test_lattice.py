@@ -87,3 +87,23 @@ def test_without_the_going_check_the_best_rise_stands():
     t, s = np.array([0.0, 0.18]), np.array([0.0, 0.9])
     assert fit_lattice(t, s).h_m == pytest.approx(0.09)
     assert fit_lattice(t, s, check_going=False).h_m == pytest.approx(0.18)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_riser_read_at_its_foot_not_at_the_slab_front_above(sign):
+    # corrected frame (x across, -y up, z along the flight); levels 0 and 1 a rise of
+    # 0.17 m apart (in step order: up for an ascent, down for a descent); the riser between
+    # them at z = 1.0 over its whole height, and the front face of a 7 cm thick tread above,
+    # a 3 cm nosing ahead of it, with more points: the cue is the riser's
+    from simstairs.modeling.model import _riser_cues
+
+    rng = np.random.default_rng(0)
+    h, t0 = 0.17, 0.4
+    low = min(sign * t0, sign * (t0 + h))  # the lower level's height
+    riser = np.c_[rng.uniform(-0.5, 0.5, 300), -(low + rng.uniform(0.0, h, 300)),
+                  np.full(300, 1.0)]
+    front = np.c_[rng.uniform(-0.5, 0.5, 600), -(low + rng.uniform(h - 0.07, h, 600)),
+                  np.full(600, 0.97)]
+    got = _riser_cues(np.concatenate([riser, front]), sign, t0, h, 1, (-0.5, 0.5), 30)
+    assert got.shape == (1, 2) and abs(got[0, 1] - 1.0) < 0.005
+    assert got[0, 0] == pytest.approx(t0 + 0.5 * h)
