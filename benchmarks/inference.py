@@ -52,7 +52,7 @@ def _stages(clouds, checkpoint: str) -> tuple[dict[str, list[float]], list[float
     import torch
     from scipy.spatial import cKDTree
 
-    from simstairs.modeling.ordering import order_by_height
+    from simstairs.ordering import order_by_height
     from simstairs.nn.ops import collate_indices, compute_indices, estimate_normals, \
         normals_and_tree_beside
     from simstairs.nn.pointnet2 import _input_indices, _to_all_points, fuse_for_inference, \

@@ -113,7 +113,7 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
     if name == "oracle":
         return _oracle
     if name == "oracle_height":
-        from simstairs.modeling.ordering import order_by_height
+        from simstairs.ordering import order_by_height
 
         def _oracle_height(points, *, up=None, labels=None, rng=None, cam_height_m=None,
                            info=None):

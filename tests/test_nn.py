@@ -463,7 +463,7 @@ def test_fuse_for_inference_keeps_the_logits(width, normals, tmp_path):
 def test_predict_labels_height_order_renumbers_the_nets_treads():
     from dataclasses import replace
 
-    from simstairs.modeling.ordering import order_by_height
+    from simstairs.ordering import order_by_height
 
     rng = np.random.default_rng(8)
     cfg = tiny_cfg()

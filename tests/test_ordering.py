@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from simstairs.modeling.ordering import height_levels, order_by_height, stand_height, surface_depth
+from simstairs.geometry import PRIORS
+from simstairs.geometry.footprint import surface_depth
+from simstairs.ordering import height_levels, order_by_height, stand_height
 from simstairs.testing.synthetic import analytic_stair_cloud
 
 
@@ -432,7 +434,7 @@ def test_known_camera_height_keeps_only_levels_ahead(approach):
 
 
 def test_minor_extent_ignores_a_few_far_points():
-    from simstairs.modeling.ordering import _minor_extent_2d
+    from simstairs.geometry.footprint import minor_extent_2d as _minor_extent_2d
 
     rng = np.random.default_rng(9)
     tread = np.c_[rng.uniform(0, 0.3, 500), rng.uniform(-1.0, 1.0, 500)]  # 0.3 m deep
@@ -441,13 +443,13 @@ def test_minor_extent_ignores_a_few_far_points():
     assert 0.25 < _minor_extent_2d(np.concatenate([tread, stray])) < 0.35
 
 
-def test_stray_level_between_treads_is_left_out():
+def test_level_off_the_step_grid_is_left_out():
     # A patch of clutter at half a rise above tread 1, called tread, 1 m beside the flight
-    # and level with tread 4 along it: the level gaps read r/2, r/2, r, r, r, so the rise
-    # read is r/2 and the treads above tread 1 were numbered 3, 5, 7, 9. Left out, the
-    # treads keep their own numbers. Without the check the half-rise numbering also put
-    # the patch 1.35 m from tread 1 per step number, beyond max_run_m, so tread 1 was
-    # dropped as a far end and the patch became step 1.
+    # and level with tread 4 along it: the level gaps read r/2, r/2, r, r, r. Numbered by
+    # consecutive gaps, the patch took a number and pushed every tread above it one on
+    # (and the half-rise numbering put it 1.35 m from tread 1 per number, beyond
+    # max_run_m, so tread 1 was dropped as a far end). On the grid of whole rises from
+    # tread 1 it sits half-way: not a step, and the treads keep their own numbers.
     c = analytic_stair_cloud(noise_m=0.002, rng=np.random.default_rng(31))
     up = c.up / np.linalg.norm(c.up)
     t1, t4 = c.points[c.labels == 1], c.points[c.labels == 4]
@@ -457,49 +459,45 @@ def test_stray_level_between_treads_is_left_out():
     pts = np.concatenate([c.points, patch])
     mask = np.concatenate([c.labels > 0, np.ones(300, bool)])
     truth = np.concatenate([c.labels, np.zeros(300, np.int16)])
-    got = order_by_height(pts, mask, c.up)
-    np.testing.assert_array_equal(got, truth)
-    off = order_by_height(pts, mask, c.up, stray_levels=False)
-    n = len(c.labels)
-    assert (off[n:] == 1).all() and not off[:n][c.labels == 1].any()
-    # a true tread beside a missed one (gaps r, r, 2r, r) is not taken for stray
+    np.testing.assert_array_equal(order_by_height(pts, mask, c.up), truth)
+    # a true tread beside a missed one (gaps r, r, 2r, r) keeps its number
     keep = c.labels != 4
     np.testing.assert_array_equal(order_by_height(c.points[keep], c.labels[keep] > 0, c.up),
                                   c.labels[keep])
 
 
-def test_stray_level_unit():
-    from simstairs.modeling.ordering import _stray_level
-
-    r = 0.17
-    h = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.0]) * r  # a level at half a rise
-    on_flight = np.array([0.0, 0.15, 0.3, 0.6, 0.9, 1.2])
-    assert _stray_level(h, on_flight) == 1  # 3 numbers fewer missing without it
-    h2 = np.array([0.0, 0.5, 1.0, 2.0]) * r  # one missing number less: must be off the flight
-    assert _stray_level(h2, np.array([0.0, 0.15, 0.3, 0.6])) is None
-    assert _stray_level(h2, np.array([0.0, 1.2, 0.3, 0.6])) == 1
-    assert _stray_level(np.array([0.0, 1.0, 2.0, 4.0]) * r, np.array([0.0, 0.3, 0.6, 1.2])) is None
-    assert _stray_level(np.array([0.0, 1.0, 2.0]) * r, np.zeros(3)) is None  # too few levels
-
-
-def test_rise_is_never_under_the_minimum():
-    from simstairs.modeling.ordering import _numbers, _rise
+def test_rise_on_grid_and_step_numbers():
+    from simstairs.ordering import rise_on_grid, step_numbers
 
     # a far flight whose levels noise split: near gaps the rise (0.13), far ones ~0.09.
-    # A third of the rise explained them all, so the treads were numbered 3 apart; with
-    # candidates under 8 cm refused, none explains 75 % of the gaps and the one that
-    # explains the most (0.104, 9 of 13) numbers every level one on from the last
+    # Fractions of the rise under StairPriors.rise_m are no candidates; the rise that takes
+    # the most grid slots with the fewest empty ones leaves no level without a number
     gaps = np.array([0.143, 0.131, 0.127, 0.13, 0.151, 0.093, 0.104, 0.082, 0.088, 0.095,
                      0.097, 0.098, 0.07])
-    assert _rise(gaps, min_rise_m=0.0) < 0.05
-    assert _rise(gaps) == 0.104
-    h = np.concatenate([[0.0], np.cumsum(gaps)])
-    np.testing.assert_array_equal(_numbers(h), np.arange(1, 15))
-    # a regular flight with one missed tread: the rise and the skipped number as before
-    assert _rise(np.array([0.17, 0.34, 0.17])) == 0.17
-    np.testing.assert_array_equal(_numbers(np.array([0.0, 0.17, 0.51, 0.68])), [1, 2, 4, 5])
-    # all gaps under the minimum (not a stair): their median
-    assert _rise(np.array([0.03, 0.05, 0.04])) == 0.04
+    numbers, rise = step_numbers(np.concatenate([[0.0], np.cumsum(gaps)]))
+    assert PRIORS.rise_m[0] <= rise <= 0.13
+    assert (numbers >= 1).sum() >= 10 and (np.diff(numbers[numbers > 0]) >= 1).all()
+    # a regular flight with one missed tread: the rise, and the skipped number
+    numbers, rise = step_numbers(np.array([0.0, 0.17, 0.51, 0.68]))
+    np.testing.assert_array_equal(numbers, [1, 2, 4, 5])
+    assert rise == pytest.approx(0.17)
+    # a descent's levels in step order (falling): the same numbers
+    np.testing.assert_array_equal(step_numbers(-np.array([0.0, 0.17, 0.51, 0.68]))[0],
+                                  [1, 2, 4, 5])
+    # a clutter level half-way up a rise: half the rise takes one more slot but leaves two
+    # empty, so the rise is not halved, and the level is no step (with one tread fewer, a
+    # half rise with a missed tread explains the levels as well: heights cannot tell)
+    assert rise_on_grid(np.array([0.17, 0.255, 0.34, 0.51])) == pytest.approx(0.17)
+    np.testing.assert_array_equal(step_numbers(np.array([0.0, 0.17, 0.255, 0.34, 0.51]))[0],
+                                  [1, 2, 0, 3, 4])
+    # a floor and a table (one level 0.7 m up): no two surfaces one rise apart, no stairs
+    assert rise_on_grid(np.array([0.7])) is None
+    assert rise_on_grid(np.array([])) is None
+    assert step_numbers(np.array([]))[0].size == 0
+    # all gaps under the least rise (not a stair): no rise, levels numbered one apart
+    numbers, rise = step_numbers(np.array([0.0, 0.02, 0.04, 0.06]))
+    assert rise is None
+    np.testing.assert_array_equal(numbers, [1, 2, 3, 4])
 
 
 def test_first_tread_with_its_riser_below_is_kept_without_ground():

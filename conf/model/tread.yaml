@@ -1,7 +1,7 @@
 # The shipped recipe: lite PointNet++ that labels tread vs non-step (num_steps 1) from xyz +
 # estimated normals, input points drawn with weights range^2 (far treads keep more); the
 # step order is read off the tread heights (order: height, see
-# simstairs.modeling.ordering). Learns far faster on 2 CPU cores than the paper's 17-way
+# simstairs.ordering). Learns far faster on 2 CPU cores than the paper's 17-way
 # order labels (README, "Training"). Schema simstairs.nn.pointnet2.PointNet2Config
 num_steps: 1
 width: lite

@@ -83,32 +83,11 @@ class BaselineConfig:
         and wall points out) ...
       FOOTPRINT_CELL_M: ... and when it falls in the plane's horizontal footprint: the grid
         cells of this size holding the plane's inliers, dilated by one cell.
-      COMPONENT_CELL_RAD: a plane's points are split into surfaces connected in the image:
-        cells of this size in the tangent plane (x / z, y / z; 0.03 is about 13 px of a
-        D455 at 848 px), 8-neighbourhood, so a box top at a tread's height is a surface of
-        its own while a tread stays whole at any range.
-      COMPONENT_CELL_M: the same on a horizontal grid (m), for clouds that are not in a
-        camera optical frame (e.g. a z-up map with up=(0, 0, 1)).
 
-    Which planes are steps, and their order
-      UNDER_CAMERA_M: a plane whose far edge lies less than this ahead of the camera along
-        the ascent direction is under the robot (the surface it stands on).
-      BORDER_MARGIN_DEG: a plane reaches the bottom image border when its steepest ray is
-        within this angle of the cloud's steepest ray (the cloud's own bottom edge, "down"
-        being -up projected on the image; camera optical frames only).
-      MIN_ELONGATION: a tread-sized plane votes for the ascent axis (its horizontal minor
-        axis) only when its major extent is at least this times its minor extent.
-      AXIS_AGREE_DEG: minor axes within this angle agree; an elongated plane at most
-        MAX_WALL_TOP_M wide and at least 1.5 MAX_WALL_TOP_M long whose minor axis is
-        further than this from the ascent axis (a wall top, rail or stringer top running
-        along the stair) is not a step.
-      MAX_WALL_TOP_M: see AXIS_AGREE_DEG (side walls are about 0.1 m thick).
-      ORDER_TOL_M: steps must get further from the camera along the ascent axis as their
-        number grows, give or take this much (the heaviest such chain is kept).
-      RISE_FRAC_TOL: a plane whose height above the reference surface is further than this
-        fraction of a rise from a whole number of rises is not a step (tables, boxes).
+    Which surfaces are steps, and their order: `simstairs.ordering.surfaces` (its numbers
+    are documented there); then
       complete_steps: look for missed steps where the staircase found so far predicts them
-        (gaps inside the flight and beyond its last step; `order.complete_steps`): far
+        (gaps inside the flight and beyond its last step; `complete.complete_steps`): far
         treads on a noisy cloud often have too few points with a usable normal to form a
         plane of their own.
     """
@@ -143,15 +122,6 @@ ASSIGN_MIN_M = 0.006
 ASSIGN_MAX_FRAC = 0.45
 ASSIGN_MAX_TILT_DEG = 60.0
 FOOTPRINT_CELL_M = 0.05
-COMPONENT_CELL_RAD = 0.03
-COMPONENT_CELL_M = 0.1
-UNDER_CAMERA_M = 0.25
-BORDER_MARGIN_DEG = 2.0
-MIN_ELONGATION = 1.5
-AXIS_AGREE_DEG = 30.0
-MAX_WALL_TOP_M = 0.2
-ORDER_TOL_M = 0.1
-RISE_FRAC_TOL = 0.3
 
 
 def _bad(name: str, value: object, why: str) -> ValueError:

@@ -15,16 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simstairs.geometry import CAM_UP
+from simstairs.geometry.footprint import horizontal_basis
 from simstairs.modeling.planes import refit_plane
 
 from .config import (UP_PRIOR_DEG, UP_MAX_ROLL_DEG, UP_SUPPORT_DEG, UP_CANDIDATES, MAX_NORMAL_TILT_DEG,
                      MAX_PLANES, MAX_PLANE_TILT_DEG, ASSIGN_SIGMA, ASSIGN_MIN_M,
                      ASSIGN_MAX_FRAC, ASSIGN_MAX_TILT_DEG, FOOTPRINT_CELL_M, BaselineConfig)
 
-__all__ = ["Plane", "voxel_downsample", "estimate_normals", "estimate_up", "horizontal_basis",
+__all__ = ["Plane", "voxel_downsample", "estimate_normals", "estimate_up",
            "extract_planes", "assign_points", "pooled_up"]
 
-CAM_UP = np.array([0.0, -1.0, 0.0])  # up of a level camera in the optical frame
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,15 +156,6 @@ def estimate_up(normals: np.ndarray, cfg: BaselineConfig,
         v = members.sum(axis=0)
         best = v / np.linalg.norm(v)
     return best, int(np.count_nonzero(nrm @ best >= cos_s))
-
-
-def horizontal_basis(up: np.ndarray) -> np.ndarray:
-    """(2, 3) orthonormal rows spanning the plane orthogonal to `up` (deterministic)."""
-    ref = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    e1 = ref - (ref @ up) * up
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(up, e1)
-    return np.stack([e1, e2])
 
 
 def pooled_up(planes: list[Plane], prior: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ A classical plane-segmentation baseline in the spirit of the paper's benchmark
    least 6 mm), normal not near-vertical, inside the plane's horizontal footprint.
 5. Surfaces: each plane's points split into parts connected in the image; parts of one
    plane covering the same stretch of the ascent axis merged back (a tread cut by rails).
-6. `order.order_surfaces` decides which surfaces are steps and numbers them: the ascent
+6. `simstairs.ordering.order_surfaces` decides which surfaces are steps and numbers them: the ascent
    axis from the treads' shape (wider than deep); floors/landings by depth along it (more
    than `max_tread_depth_m`); the stand surface (floor, top landing or the robot's own
    tread) as the nearest surface that reaches the first step from the robot's side; the
@@ -51,7 +51,9 @@ import numpy as np
 from simstairs.validation import check_points, unit_vector
 
 from .config import BaselineConfig, as_config
-from .order import complete_steps, order_surfaces, split_components
+from simstairs.ordering import order_surfaces, split_components
+
+from .complete import complete_steps
 from .planes import assign_points, estimate_normals, extract_planes, voxel_downsample
 from .up import up_and_planes
 
@@ -158,8 +160,8 @@ def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = Non
     timing["assign"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    comps = split_components(work, owner, planes, u, cfg)
-    descs, f3, direction, rise = order_surfaces(work, comps, u, cfg)
+    comps = split_components(work, owner, planes, u, cfg.min_plane_points)
+    descs, f3, direction, rise = order_surfaces(work, comps, u, cfg.min_plane_points)
     labels = np.zeros(work.shape[0], dtype=np.int16)
     for d in descs:
         if d.role == "step":

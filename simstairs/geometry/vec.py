@@ -1,12 +1,15 @@
-"""The cross product of two 3-vectors without numpy's per-call overhead (`np.cross` spends
-about 20 us a call on axis handling; the modeling takes some fifty a frame). Same formula,
-so the same bits as `np.cross` (tested)."""
+"""The up of the camera optical frame, and the cross product of two 3-vectors without
+numpy's per-call overhead (`np.cross` spends about 20 us a call on axis handling; the
+modeling takes some fifty a frame). Same formula, so the same bits as `np.cross` (tested)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross3"]
+__all__ = ["CAM_UP", "cross3"]
+
+# gravity up of a level camera in its optical frame (x right, y down, z forward)
+CAM_UP = np.array([0.0, -1.0, 0.0])
 
 
 def cross3(a, b) -> np.ndarray:

@@ -7,7 +7,7 @@ step 1 when the robot's stand surface is two rises or more from it (the net ofte
 near, low step 1 floor), predicts where a tread must be: one rise and one going from its
 neighbours. The unlabelled points there, within a band about that height, form the tread
 when they are enough, deep enough along the flight to be a tread (not a riser's or
-nosing's strip), their flat surface (`ordering.surface_depth`) is no deeper than a tread,
+nosing's strip), their flat surface (`footprint.surface_depth`) is no deeper than a tread,
 and they do not run on towards the robot at the same height: before step 1 an ascending
 flight has the floor there and a descending one the landing the robot stands on. A patch
 under the camera itself is the robot's own tread (the truth's step 0), and is not taken.
@@ -20,9 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from simstairs.geometry.footprint import components, flat_surface_depth
 from simstairs.geometry.quantile import median, percentile
-
-from .ordering import _components, _surface_depth
 
 __all__ = ["missing_treads"]
 
@@ -79,7 +78,7 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
         idx = np.flatnonzero(sel)
         if idx.size < min_points:
             continue
-        comp = max(_components(xy_all[idx], cell_m), key=len)
+        comp = max(components(xy_all[idx], cell_m), key=len)
         idx = idx[comp]
         if idx.size < min_points:
             continue
@@ -100,7 +99,7 @@ def missing_treads(points: np.ndarray, free: np.ndarray, R: np.ndarray, centres:
             expected = idx.size / max(f95 - f5, 1e-3) * front_m
             if np.count_nonzero(front) > front_frac * expected:
                 continue
-        if max_surface_m > 0 and _surface_depth(height, xy_all, idx) > max_surface_m:
+        if max_surface_m > 0 and flat_surface_depth(height, xy_all, idx) > max_surface_m:
             continue  # part of a floor or landing
         found.append((k, idx.astype(np.int64)))
     return found

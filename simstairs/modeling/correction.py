@@ -30,14 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from simstairs.geometry.quantile import median, percentile
-from simstairs.geometry.vec import cross3
+from simstairs.geometry.vec import CAM_UP, cross3
 
 from .planes import PlaneFit, fit_plane
 
 __all__ = ["RiserFit", "stair_up", "centre_forward", "tread_forward", "find_riser",
            "frame_from_up_forward", "minimal_rotation"]
 
-CAM_UP = np.array([0.0, -1.0, 0.0])  # camera optical frame: y points down
 
 # the riser search (`find_riser`)
 RISER_MARGIN_FRAC = 0.15       # of the rise, off each end of the band between two treads

@@ -20,9 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from simstairs.geometry.footprint import cell_labels
 from simstairs.geometry.quantile import percentile
-
-from .ordering import cell_labels
 
 __all__ = ["grow_treads"]
 
@@ -38,7 +37,7 @@ def grow_treads(points: np.ndarray, free: np.ndarray, seeds: list[np.ndarray],
     offset m) with normal . p + offset = 0. R: (3, 3) rows lateral (x), down (y), forward
     (z) axes. band_m: most point-to-plane distance. cell_m: grid cell (m) of the
     connectivity test in the (lateral, forward) plane: a free point joins when its cell
-    connects to a cell of the seed through occupied cells (`ordering.cell_labels`,
+    connects to a cell of the seed through occupied cells (`footprint.cell_labels`,
     8-connected: a diagonal neighbour is a neighbour, for sparse far points).
     forward_margin_m: how far beyond the seed's extent along the forward axis (its
     edge_percentile and 100 - edge_percentile percentiles) a point may lie. min_extension_m: a tread grows only when the joining

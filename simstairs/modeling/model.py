@@ -23,10 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from simstairs.geometry import PRIORS
-from simstairs.geometry.footprint import horizontal, minor_extent
+from simstairs.geometry.footprint import cell_labels, horizontal, minor_extent
 from simstairs.geometry.quantile import median, percentile
 from simstairs.geometry.vec import cross3
-from simstairs.modeling.ordering import cell_labels
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config

@@ -427,7 +427,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     labels go back to all N points by their nearest selected point (scipy cKDTree).
     With cfg.use_normals, `normals` (N, 3) are used, or estimated (kNN PCA) when None.
     With cfg.order = "height" the tread points are numbered by
-    `simstairs.modeling.ordering.order_by_height` with `up` (gravity up in the points'
+    `simstairs.ordering.order_by_height` with `up` (gravity up in the points'
     frame; default (0, -1, 0), which is exact for align_up nets fed aligned points) and
     `cam_height_m` (the camera's height above the robot's stand surface, if known).
     cfg defaults to the model's; rng to default_rng(0) (a deterministic subset).
@@ -476,7 +476,7 @@ def predict_labels(model: PointNet2Seg, points: np.ndarray, cfg: PointNet2Config
     if passes > 1:
         out = prob.argmax(axis=1).astype(np.int16)
     if cfg.order == "height":
-        from simstairs.modeling.ordering import order_by_height
+        from simstairs.ordering import order_by_height
 
         out = order_by_height(pts, out > 0, up, cam_height_m=cam_height_m)
     return out

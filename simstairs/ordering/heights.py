@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from simstairs.geometry import PRIORS
-from simstairs.geometry.footprint import horizontal as _horizontal
-from simstairs.geometry.footprint import minor_extent as _minor_extent
-from simstairs.geometry.footprint import minor_extent_2d as _minor_extent_2d
-from simstairs.modeling.correction import CAM_UP
+from simstairs.geometry import CAM_UP, PRIORS
+from simstairs.geometry.footprint import components, flat_surface_depth, horizontal, minor_extent
 from simstairs.validation import unit_vector
 
-__all__ = ["cell_labels", "height_levels", "order_by_height", "stand_height", "surface_depth"]
+from .rise import rise_on_grid, step_numbers
+
+__all__ = ["height_levels", "order_by_height", "stand_height"]
 
 
 def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
@@ -60,44 +59,28 @@ def height_levels(h: np.ndarray, *, bin_m: float = 0.01, sigma_m: float = 0.015,
     return [np.flatnonzero((piece == j) & near) for j in range(lev.size)]
 
 
-def cell_labels(xy: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
-    """((M,) int component 1..n of each point, n): the 8-connected components of the cells
-    (`cell_m` grid, m) that points xy (M, 2) m occupy in a plane."""
-    from scipy import ndimage
-
-    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
-    occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
-    occupied[ij[:, 0], ij[:, 1]] = True
-    comp, n = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
-    return comp[ij[:, 0], ij[:, 1]], int(n)
-
-
-def _components(xy: np.ndarray, cell_m: float) -> list[np.ndarray]:
-    """Index arrays into xy (M, 2) m of the points of each `cell_labels` component."""
-    of, n = cell_labels(xy, cell_m)
-    return [np.flatnonzero(of == j) for j in range(1, n + 1)]
-
-
 def _fill_gaps(pieces, deep_levels, h, xy, u, sub, cell_m, flight_tol, max_depth_m, min_points,
                h_all, xy_all, idx_all, max_surface_m):
     """Levels kept (pieces, increasing height, >= 2) plus the treads recovered from the
     levels dropped as too deep (deep_levels): a tread's level also takes the tread-called
     points elsewhere at its height (clutter, a wall's foot, a far side face), which makes it
-    deeper than any tread. Of such a level, the horizontal component (`_components`, cells
-    of `cell_m`) that holds >= min_points, is no deeper than max_depth_m and lies nearest to
-    where the flight puts a tread of its height (least-squares line of the kept levels'
-    centres against height), within flight_tol x their spacing per rise, becomes a level
-    (the rest of it stays 0), when the level lies
-    - in a gap of the kept levels of >= 1.6 rises (`_rise`), >= 0.6 rises from both ends
-      of it (a missed tread, not a stray level splitting a rise), or
+    deeper than any tread. Of such a level, the horizontal component
+    (`footprint.components`, cells of `cell_m`) that holds >= min_points, is no deeper than
+    max_depth_m and lies nearest to where the flight puts a tread of its height
+    (least-squares line of the kept levels' centres against height), within flight_tol x
+    their spacing per rise, becomes a level (the rest of it stays 0), when the level lies
+    - in a gap of the kept levels of >= 1.6 rises (`rise_on_grid`), >= 0.6 rises from both
+      ends of it (a missed tread, not a level splitting a rise), or
     - 0.6-1.4 rises beyond the lowest or highest kept level, and its flat surface
-      (`_surface_depth`) is no deeper than max_surface_m (0: no check; a floor or landing
-      beyond the flight is).
+      (`footprint.flat_surface_depth`) is no deeper than max_surface_m (0: no check; a
+      floor or landing beyond the flight is).
     h (M,), xy (M, 2), sub (M, 3): heights, horizontal coordinates, points of the tread
     points; h_all, xy_all: of all points, idx_all maps tread points to them."""
     gh = np.array([np.median(h[p]) for p in pieces])
     gaps = np.diff(gh)
-    rise = _rise(gaps)
+    rise = rise_on_grid(gh[1:] - gh[0])
+    if rise is None:
+        return pieces
     gc = np.array([np.median(xy[p], axis=0) for p in pieces])
     coef, *_ = np.linalg.lstsq(np.c_[np.ones_like(gh), gh], gc, rcond=None)
     rises = np.maximum(1, np.rint(gaps / rise))
@@ -113,9 +96,9 @@ def _fill_gaps(pieces, deep_levels, h, xy, u, sub, cell_m, flight_tol, max_depth
         elif gaps[j - 1] < 1.6 * rise or min(hp - gh[j - 1], gh[j] - hp) < 0.6 * rise:
             continue
         best, best_dist = None, np.inf
-        for c in _components(xy[p], cell_m):
+        for c in components(xy[p], cell_m):
             q = p[c]
-            if q.size < min_points or _minor_extent(sub[q], u) > max_depth_m:
+            if q.size < min_points or minor_extent(sub[q], u) > max_depth_m:
                 continue
             dist = float(np.linalg.norm(np.median(xy[q], axis=0)
                                         - (coef[0] + coef[1] * np.median(h[q]))))
@@ -123,54 +106,10 @@ def _fill_gaps(pieces, deep_levels, h, xy, u, sub, cell_m, flight_tol, max_depth
                 best, best_dist = q, dist
         if best is not None and best_dist <= flight_tol * spacing:
             if end and max_surface_m > 0 \
-                    and _surface_depth(h_all, xy_all, idx_all[best]) > max_surface_m:
+                    and flat_surface_depth(h_all, xy_all, idx_all[best]) > max_surface_m:
                 continue
             out.append(best)
     return sorted(out, key=lambda p: float(np.median(h[p])))
-
-
-def surface_depth(points: np.ndarray, level: np.ndarray, up: np.ndarray, **params) -> float:
-    """Depth, m (`_minor_extent`), of the flat surface a height level belongs to, the net's
-    labels aside. A segmenter often calls only the near strip of the floor beyond the top
-    step (or below the last step of a descent) tread: that strip is as shallow as a tread,
-    the surface it belongs to is not.
-
-    points: (N, 3) m; level: index array of the level's points; up: (3,) unit. The surface:
-    the points within `band_m` (0.03) of the level's median height, on a horizontal grid of
-    `cell_m` (0.08) cells, without the cells that also hold points up to `wall_m` (0.3)
-    above or below the band (walls, risers, stair sides: a wall beside a tread would
-    otherwise join it with a long strip), 8-connected to a cell of the level's own points.
-    params: band_m, cell_m, wall_m (metres)."""
-    u = unit_vector(up)
-    return _surface_depth(points @ u, _horizontal(points, u), np.asarray(level), **params)
-
-
-def _surface_depth(h: np.ndarray, xy: np.ndarray, level: np.ndarray, band_m: float = 0.03,
-                   cell_m: float = 0.08, wall_m: float = 0.3) -> float:
-    """surface_depth on precomputed heights h (N,) and horizontal coordinates xy (N, 2)."""
-    from scipy import ndimage
-
-    hl = h - float(np.median(h[level]))
-    is_level = np.zeros(h.shape[0], dtype=bool)
-    is_level[level] = True
-    near = np.abs(hl) < wall_m
-    xy_near = xy[near]
-    ij = np.floor(xy_near / cell_m).astype(np.int64)
-    ij -= ij.min(axis=0)
-    shape = tuple(ij.max(axis=0) + 1)
-    cell = ij[:, 0] * shape[1] + ij[:, 1]
-    in_band = np.abs(hl[near]) < band_m
-    # flat cells: with in-band points and no off-band ones (those are vertical: walls)
-    flat = (np.bincount(cell[in_band], minlength=shape[0] * shape[1]) > 0) \
-        & (np.bincount(cell[~in_band], minlength=shape[0] * shape[1]) == 0)
-    comp, _ = ndimage.label(flat.reshape(shape), structure=np.ones((3, 3), dtype=bool))
-    point_comp = comp.reshape(-1)[cell]
-    seeds = np.unique(point_comp[is_level[near] & (point_comp > 0)])
-    if seeds.size == 0:
-        return 0.0
-    keep = np.zeros(int(comp.max()) + 1, dtype=bool)
-    keep[seeds] = True
-    return _minor_extent_2d(xy_near[keep[point_comp] & in_band])
 
 
 def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int = 10,
@@ -212,30 +151,6 @@ def stand_height(points: np.ndarray, up: np.ndarray, frac: float = 0.05, k: int 
 MIN_RISE_M = PRIORS.rise_m[0]  # no stair rises less
 
 
-def _rise(gaps: np.ndarray, tol: float = 0.25, share: float = 0.75,
-          min_rise_m: float = MIN_RISE_M) -> float:
-    """The rise that explains consecutive level gaps (m) as whole multiples: the largest
-    candidate (each gap and its half) that puts at least `share` of the gaps within `tol`
-    of a multiple >= 1. A missed tread or a landing doubles a gap, which a median of two
-    gaps cannot tell; a stray level splitting a rise leaves a minority of half gaps.
-    Candidates under `min_rise_m` are not rises (levels split by noise on a far flight
-    left a third of the rise explaining every gap, and the treads numbered 3 apart); when
-    no candidate at or above it reaches the share, the one that explains the most gaps
-    (the larger of equals). Gaps all under min_rise_m: their median."""
-    cands = sorted(set(gaps.tolist()) | set((gaps / 2).tolist()), reverse=True)
-    best, best_share = None, -1.0
-    for r in cands:
-        if r < min_rise_m:
-            break
-        q = gaps / r
-        fits = float(((np.abs(q - np.rint(q)) <= tol) & (np.rint(q) >= 1)).mean())
-        if fits >= share:
-            return float(r)
-        if fits > best_share:
-            best, best_share = r, fits
-    return float(best) if best is not None else float(np.median(gaps))
-
-
 def _level_share(h_all: np.ndarray, h_level: np.ndarray, hm: float,
                  band_m: float = 0.03) -> float:
     """Share of all points within `band_m` of a level's median height `hm` that are the
@@ -260,57 +175,11 @@ def _drop_far_ends(cxy: np.ndarray, numbers: np.ndarray, max_run_m: float) -> np
     its horizontal centre distance to its neighbour (cxy (K, 2) m) per step number exceeds
     `max_run_m`. Of two levels that far apart both go: which is the stair is not known,
     and keeping the larger was measured worse (more misplaced first treads)."""
-    run = np.linalg.norm(np.diff(cxy, axis=0), axis=1) / np.diff(numbers)
+    run = np.linalg.norm(np.diff(cxy, axis=0), axis=1) / np.maximum(np.diff(numbers), 1)
     keep = np.ones(cxy.shape[0], dtype=bool)
     keep[0] = run[0] <= max_run_m
     keep[-1] = run[-1] <= max_run_m
     return keep
-
-
-def _numbers(level_h: np.ndarray) -> np.ndarray:
-    """Step numbers of levels in step order from their heights (m): 1, then each next
-    max(1, round(|dh| / `_rise`)) on."""
-    gaps = np.abs(np.diff(level_h))
-    rise = _rise(gaps)
-    return np.concatenate([[1], 1 + np.cumsum(np.maximum(1, np.rint(gaps / rise)))])
-
-
-def _stray_level(level_h: np.ndarray, level_s: np.ndarray, tol: float = 0.25,
-                 factor: float = 1.6, flight_tol: float = 0.5) -> int | None:
-    """Index of an interior level that splits a rise (a clutter patch at an in-between
-    height), or None. level_h (K,) heights, level_s (K,) positions along the going axis,
-    m, of the levels in step order, K >= 4. A stray level makes the gaps beside it
-    fractions of the rise, so `_rise` settles on a fraction of it and the treads above are
-    numbered 2 apart (a depth error of a whole going per tread). The level is a candidate
-    when without it `_rise` is at least `factor` times larger and explains every remaining
-    gap within `tol` of a whole multiple (the best fit of several). Heights alone cannot
-    tell it from a true tread next to a missed one (gaps r, r, 2r read as 2r, 2r without
-    the second level), so it is stray only when it lies off the flight: more than
-    `flight_tol` of the spacing per step number (the line through the other levels'
-    positions against their numbers with it kept, i.e. half a going where the rise read
-    was halved) from where that line puts it; or when it leaves 2 or more numbers that no
-    level holds."""
-    if level_h.size < 4:
-        return None
-    r = _rise(np.abs(np.diff(level_h)))
-    best, best_err = None, np.inf
-    for j in range(1, level_h.size - 1):
-        gaps = np.abs(np.diff(np.delete(level_h, j)))
-        r2 = _rise(gaps)
-        q = gaps / r2
-        err = float(np.max(np.abs(q - np.rint(q))))
-        if r2 >= factor * r and err <= tol and np.all(np.rint(q) >= 1) and err < best_err:
-            best, best_err = j, err
-    if best is None:
-        return None
-    n = _numbers(level_h)
-    # with it, the flight has this many more numbers no level holds (missed treads)
-    n2 = _numbers(np.delete(level_h, best))
-    extra_missing = (n[-1] - n[0] + 1 - n.size) - (n2[-1] - n2[0] + 1 - n2.size)
-    others = np.delete(np.arange(level_h.size), best)
-    going, s0 = np.polyfit(n[others], level_s[others], 1)
-    off = abs(level_s[best] - (s0 + going * n[best]))
-    return best if off > flight_tol * abs(going) or extra_missing >= 2 else None
 
 
 def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray | None = None,
@@ -322,8 +191,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
                     cam_height_tol_m: float = 0.08, level_cell_m: float = 0.1,
-                    flight_tol: float = 0.5, ahead_only: bool = True,
-                    stray_levels: bool = True) -> np.ndarray:
+                    flight_tol: float = 0.5, ahead_only: bool = True) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 
     points: (N, 3) metres, a frame with the camera at its origin and z its optical axis
@@ -353,7 +221,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
          it by one rise where the other levels' centres put a tread (within `flight_tol` x
          their spacing per rise);
        - the lowest or highest level when its flat surface, all points at its height
-         joined to it, is deeper than `max_surface_depth_m` (`surface_depth`): a floor
+         joined to it, is deeper than `max_surface_depth_m` (`footprint.surface_depth`): a floor
          or landing whose near strip was called tread (0 turns this off; 0.6 m: goings
          <= 0.40 m plus a nosing, top landings >= 0.8 m).
        These are what a segmenter most often calls tread wrongly (flat, level ground).
@@ -383,15 +251,12 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
        is a step only when at least `min_points` points lie more than MIN_RISE_M / 2
        below it (its riser, or the ground seen past an open riser): the floor in front
        of a flight, called tread, has nothing below it.
-    3. Step 1 is the lowest level when ascending, the highest when descending; each next
-       level is max(1, round(|dh| / r)) numbers on, r = `_rise` of the height gaps between
-       consecutive levels (not under `MIN_RISE_M`, 8 cm, when any gap reaches it), so a
-       missed tread or a mid landing uses up a number, as the truth labels do. Before
-       that, with `stray_levels` and 4 or more levels, one level that splits a rise is
-       left out (`_stray_level`: without it the rise read is >= 1.6x larger and fits
-       every gap, and it lies off the flight or leaves 2 or more numbers unheld): a
-       clutter patch at an in-between height halves the rise and numbers the treads 2
-       apart.
+    3. Step 1 is the lowest level when ascending, the highest when descending; a level
+       u above (below) it is 1 + round(u / r) (`rise.step_numbers`), r the rise that puts
+       the most levels on a grid of whole rises from step 1 (`rise.rise_on_grid`, in
+       StairPriors.rise_m), so a missed tread or a mid landing uses up a number, as the
+       truth labels do; a level off that grid (a clutter patch half-way up a rise) is not
+       a step.
     4. The first or last level is dropped when its horizontal centre distance to its
        neighbour per number exceeds `max_run_m` (0 turns this off): no stair has such
        a run (goings <= 0.4 m; a mid landing, <= 1.6 m deep in the generator, uses up a
@@ -422,7 +287,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     h = h_all[idx]
     pieces = [p for p in height_levels(h, sigma_m=sigma_m, min_sep_m=min_sep_m,
                                        min_points=min_points) if p.size]
-    xy_all = _horizontal(pts, u)
+    xy_all = horizontal(pts, u)
     h0 = None
     if stand_tol_m > 0:
         # not from all points: close to a stair, the nearest level points are tread 1's
@@ -444,7 +309,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
             pieces = [p for p in pieces if not stands_on(p)]
     deep_levels: list[np.ndarray] = []
     if max_tread_depth_m > 0:
-        deep = [_minor_extent(sub[p], u) > max_tread_depth_m for p in pieces]
+        deep = [minor_extent(sub[p], u) > max_tread_depth_m for p in pieces]
         deep_levels = [p for p, d in zip(pieces, deep) if d]
         pieces = [p for p, d in zip(pieces, deep) if not d]
     if max_surface_depth_m > 0 and pieces:
@@ -452,7 +317,8 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         # ends on (a landing between treads is caught by max_tread_depth_m)
         ends = {0, len(pieces) - 1}
         pieces = [p for j, p in enumerate(pieces)
-                  if j not in ends or _surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
+                  if j not in ends
+                  or flat_surface_depth(h_all, xy_all, idx[p]) <= max_surface_depth_m]
     if level_cell_m > 0 and deep_levels and len(pieces) >= 2:
         pieces = _fill_gaps(pieces, deep_levels, h, xy_all[idx], u, sub, level_cell_m,
                             flight_tol, max_tread_depth_m, min_points, h_all, xy_all, idx,
@@ -513,23 +379,24 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
         if len(pieces) <= 1:
             return _one_or_none(labels, idx, pieces)
     order = np.arange(len(pieces)) if ascending else np.arange(len(pieces))[::-1]
-    if stray_levels and a is not None and len(pieces) >= 4:
-        s_lev = np.array([np.median(xy[p] @ a) for p in pieces])
-        j = _stray_level(level_h[order], s_lev[order], flight_tol=flight_tol)
-        if j is not None:
-            order = np.delete(order, j)
-    numbers = _numbers(level_h[order])
-    if max_run_m > 0:
-        cxy = np.array([np.median(xy[pieces[j]], axis=0) for j in order])
-        keep = _drop_far_ends(cxy, numbers, max_run_m)
+    numbers, order = _on_grid(level_h, order)
+    if order.size > 1 and max_run_m > 0:
+        keep = _drop_far_ends(np.array([np.median(xy[pieces[j]], axis=0) for j in order]),
+                              numbers, max_run_m)
         if not keep.all():
-            order = order[keep]
-            if order.size <= 1:
-                return _one_or_none(labels, idx, [pieces[j] for j in order])
-            numbers = _numbers(level_h[order])
+            numbers, order = _on_grid(level_h, order[keep])
+    if order.size <= 1:
+        return _one_or_none(labels, idx, [pieces[j] for j in order])
     for number, j in zip(numbers.astype(np.int64), order):
         labels[idx[pieces[j]]] = min(int(number), np.iinfo(np.int16).max)
     return labels
+
+
+def _on_grid(level_h: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(step numbers, level indices) of the levels `order` (in step order) that
+    `rise.step_numbers` puts on the step grid; level_h (K,) m, all levels' heights."""
+    numbers, _ = step_numbers(level_h[order])
+    return numbers[numbers > 0], order[numbers > 0]
 
 
 def _one_or_none(labels: np.ndarray, idx: np.ndarray, pieces: list[np.ndarray]) -> np.ndarray:

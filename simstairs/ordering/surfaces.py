@@ -1,6 +1,6 @@
 """Which horizontal surfaces are steps, and their order from the robot.
 
-Input: the points assigned to each horizontal plane (`planes.assign_points`), split into
+Input: the points assigned to each horizontal plane (`baselines.planes.assign_points`), split into
 connected components (`split_components`). `order_surfaces` merges the components of one
 plane that cover the same stretch of the ascent axis into surfaces (a tread cut by rails
 or posts is one surface; a box top at a tread's height elsewhere is another surface of the
@@ -10,14 +10,14 @@ Rules (frames: the camera optical frame, up given; s = horizontal coordinate alo
 ascent axis measured from the camera's foot point, robust 2-98 % quantile extents):
 
 * Ascent axis f: each elongated tread-sized surface (minor horizontal extent at most
-  StairPriors.tread_depth_max_m, major/minor >= min_elongation) votes for its minor axis (a tread is
+  StairPriors.tread_depth_max_m, major/minor >= MIN_ELONGATION) votes for its minor axis (a tread is
   wider than deep); the axis with the most votes (ties: most points) wins, refined as the
   minor eigenvector of the agreeing surfaces' pooled scatter and signed away from the
-  camera. Narrow surfaces (at most max_wall_top_m wide, at least 1.5 times that long)
+  camera. Narrow surfaces (at most MAX_WALL_TOP_M wide, at least 1.5 times that long)
   elongated across it (wall tops, rails) are rejected; in a camera frame so is any
   surface above the camera (an underside seen through open risers).
 * A surface deeper than StairPriors.tread_depth_max_m along f is a floor or landing; so is every
-  surface of its height level. A surface whose far edge is within under_camera_m of the
+  surface of its height level. A surface whose far edge is within UNDER_CAMERA_M of the
   camera's foot is under the robot.
 * Stand surface (the floor of an ascent, the top landing of a descent, the robot's own
   tread on the stair): see `_stand_surface`. It is step 0.
@@ -27,13 +27,13 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
   their points).
 * Rise r: the rise in StairPriors.rise_m that puts the most height levels (signed
   along the direction, from the reference) on a grid of whole rises with the fewest empty
-  slots (`_rise`); none: no staircase. A level u above the reference is round(u / r)
-  steps from it; levels more than rise_frac_tol of a rise off the grid, or less than half
+  slots (`rise.rise_on_grid`); none: no staircase. A level u above the reference is round(u / r)
+  steps from it; levels more than `RISE_FRAC_TOL` of a rise off the grid, or less than half
   a rise away, are not steps. Floor / landing levels use up
   their number (the truth labels skip mid landings the same way) but are labelled 0.
 * Steps must recede from the camera as their number grows, by at most StairPriors.tread_depth_max_m
   a step (unless a landing lies between): the heaviest chain (by points) of candidates
-  with increasing number and s so ordered (within order_tol_m) is kept,
+  with increasing number and s so ordered (within ORDER_TOL_M) is kept,
   plus same-level surfaces overlapping a kept one along s; the rest (boxes, tables) are
   rejected.
 """
@@ -42,18 +42,44 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from simstairs.geometry import PRIORS
+from simstairs.geometry.footprint import horizontal_basis
 
-from .config import (ASSIGN_SIGMA, ASSIGN_MIN_M, ASSIGN_MAX_TILT_DEG, COMPONENT_CELL_RAD,
-                     COMPONENT_CELL_M, UNDER_CAMERA_M, BORDER_MARGIN_DEG, MIN_ELONGATION,
-                     AXIS_AGREE_DEG, MAX_WALL_TOP_M, ORDER_TOL_M, RISE_FRAC_TOL,
-                     BaselineConfig)
-from .planes import Plane, horizontal_basis
+from .rise import RISE_FRAC_TOL, rise_on_grid
 
-__all__ = ["SurfaceDesc", "image_down", "split_components", "order_surfaces", "complete_steps"]
+if TYPE_CHECKING:
+    from simstairs.baselines.planes import Plane
+
+__all__ = ["SurfaceDesc", "image_down", "split_components", "order_surfaces", "ORDER_TOL_M"]
+
+# The stage's internal numbers, each in one place.
+# A plane's points are split into surfaces connected in the image: cells of COMPONENT_CELL_RAD
+# in the tangent plane (x / z, y / z; 0.03 is about 13 px of a D455 at 848 px), so a box top
+# at a tread's height is a surface of its own while a tread stays whole at any range; the
+# same on a horizontal grid of COMPONENT_CELL_M (m) for clouds not in a camera optical frame.
+COMPONENT_CELL_RAD = 0.03
+COMPONENT_CELL_M = 0.1
+# a surface whose far edge lies less than this ahead of the camera's foot along the ascent
+# axis is under the robot (the surface it stands on), m
+UNDER_CAMERA_M = 0.25
+# a surface reaches the bottom image border when its steepest ray is within this of the
+# cloud's steepest ray ("down" being -up projected on the image; optical frames only), deg
+BORDER_MARGIN_DEG = 2.0
+# a tread-sized surface votes for the ascent axis (its horizontal minor axis) only when its
+# major extent is at least this times its minor extent
+MIN_ELONGATION = 1.5
+# minor axes within this agree, deg; an elongated surface at most MAX_WALL_TOP_M wide and at
+# least 1.5 MAX_WALL_TOP_M long whose minor axis is further than this from the ascent axis
+# (a wall top, rail or stringer top along the stair) is not a step (walls are ~0.1 m thick)
+AXIS_AGREE_DEG = 30.0
+MAX_WALL_TOP_M = 0.2
+# steps recede from the camera along the ascent axis as their number grows, give or take
+# this much (m; the heaviest such chain is kept)
+ORDER_TOL_M = 0.1
 
 
 @dataclass(eq=False)
@@ -123,14 +149,14 @@ def image_down(points: np.ndarray, up: np.ndarray) -> np.ndarray | None:
 
 
 def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
-                     up: np.ndarray, cfg: BaselineConfig) -> list[SurfaceDesc]:
+                     up: np.ndarray, min_points: int) -> list[SurfaceDesc]:
     """Split each plane's points (owner == j) into connected components, of any size.
 
     In a camera frame (`image_down`) connectivity is taken in the image (the tangent plane
     x / z, y / z), where a frame's points are evenly dense at any range: cells of
-    component_cell_rad. In any other frame, on a horizontal grid of component_cell_m.
+    COMPONENT_CELL_RAD. In any other frame, on a horizontal grid of COMPONENT_CELL_M.
     Points are grouped into 8-connected components of occupied cells; levels with fewer
-    than min_plane_points points are left out. `order_surfaces` later merges components
+    than min_points points are left out. `order_surfaces` later merges components
     of one level that cover the same stretch of the ascent axis (a tread cut into pieces
     by rails, posts or noise) and drops what stays small.
     """
@@ -148,7 +174,7 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
         cell = COMPONENT_CELL_M
         plane_xy = points @ basis.T
     for j, start, cnt in zip(levels.tolist(), starts.tolist(), counts.tolist()):
-        if j < 0 or cnt < cfg.min_plane_points:
+        if j < 0 or cnt < min_points:
             continue
         idx = order[start:start + cnt]
         span = np.ptp(plane_xy[idx], axis=0)
@@ -167,7 +193,7 @@ def split_components(points: np.ndarray, owner: np.ndarray, planes: list[Plane],
     return out
 
 
-def _measure(d: SurfaceDesc, f2: np.ndarray | None, cfg: BaselineConfig) -> None:
+def _measure(d: SurfaceDesc, f2: np.ndarray | None) -> None:
     """Footprint measures of d (minor axis, extents; along f2 when given)."""
     x = d.ab - d.ab.mean(axis=0)
     _, vecs = np.linalg.eigh(x.T @ x)
@@ -184,11 +210,11 @@ def _measure(d: SurfaceDesc, f2: np.ndarray | None, cfg: BaselineConfig) -> None
 
 
 def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
-                      cfg: BaselineConfig) -> list[SurfaceDesc]:
+                      min_points: int) -> list[SurfaceDesc]:
     """Merge the components of each level whose stretches along the ascent axis overlap
-    (within order_tol_m): pieces of one tread, or of one floor, become one surface; a box
+    (within ORDER_TOL_M): pieces of one tread, or of one floor, become one surface; a box
     top at a tread's height elsewhere along the axis stays apart. Surfaces with fewer
-    than min_plane_points points are dropped."""
+    than min_points points are dropped."""
     out = []
     by_level: dict[int, list[SurfaceDesc]] = {}
     for d in comps:
@@ -209,7 +235,7 @@ def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
                 groups.append([lo, hi, [d]])
         for _, _, members in groups:
             n = sum(m.count for m in members)
-            if n < cfg.min_plane_points:
+            if n < min_points:
                 continue
             idx = np.concatenate([m.idx for m in members])
             ab = np.concatenate([m.ab for m in members])
@@ -217,7 +243,7 @@ def _merge_along_axis(comps: list[SurfaceDesc], f2: np.ndarray,
     return out
 
 
-def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | None:
+def _ascent_axis(descs: list[SurfaceDesc]) -> np.ndarray | None:
     """(2,) ascent axis in basis coordinates (see the module docstring), or None."""
     tread_sized = [d for d in descs if d.minor_extent <= PRIORS.tread_depth_max_m
                    and not d.across]
@@ -251,14 +277,14 @@ def _ascent_axis(descs: list[SurfaceDesc], cfg: BaselineConfig) -> np.ndarray | 
     return f2
 
 
-def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
+def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, min_points: int
                    ) -> tuple[SurfaceDesc | None, SurfaceDesc | None]:
     """(the surface the robot stands on, step 1), or (None, None) when it is not in view.
 
     The robot stands at s = 0 on a surface that reaches the first step (the floor reaches
     riser 1, the top landing its nosing, the robot's own tread the next riser or nosing).
     Candidates: surfaces not behind the camera's foot (far edge s >= 0, median s >=
-    -under_camera_m / 2: the tread behind an on-stair robot is out), nearest near edge
+    -UNDER_CAMERA_M / 2: the tread behind an on-stair robot is out), nearest near edge
     first. A candidate is the stand surface when
       * it extends towards the robot: a floor/landing level, under the robot, or cut by
         the bottom image border;
@@ -266,15 +292,15 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
         or below it; the nearest such is the would-be step 1 (a wall top or rail a metre
         above is not);
       * inside the stair's lateral corridor (the lateral span of the tread-sized surfaces
-        ahead) it has points in front of that step (at least min_plane_points / 2): this
+        ahead) it has points in front of that step (at least min_points / 2): this
         rejects the floor seen beside or below a stair the robot stands on, and the floor
         at the bottom of a descent (hidden under the stair in front of the first step);
       * a tread-sized candidate neither under the robot nor part of a floor/landing level
         (so: cut by the image border) may be step 1 with the robot's own tread out of view.
-        It is the stand surface when it is deeper (by order_tol_m) than the step beyond,
+        It is the stand surface when it is deeper (by ORDER_TOL_M) than the step beyond,
         or when it ends further ahead than a step 1 could: the camera of a robot standing
         on a tread is above about the tread's middle, so step 1 ends within 1.5 goings
-        (+ order_tol_m) of the camera's foot (going = far edge to far edge of the two).
+        (+ ORDER_TOL_M) of the camera's foot (going = far edge to far edge of the two).
         Otherwise, and always when a floor/landing one rise further on the robot's side
         reaches as near (the robot's level, seen beside the stair), it is step 1.
     A floor/landing candidate that fails is skipped (the floor beside the stair); the first
@@ -303,7 +329,7 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
                 x = d.ab @ perp
                 front |= (cl >= np.quantile(x, 0.02)) & (cl <= np.quantile(x, 0.98)) & \
                     (cs <= d.s_lo + ORDER_TOL_M)
-            ok = int(front.sum()) >= max(3, cfg.min_plane_points // 2)
+            ok = int(front.sum()) >= max(3, min_points // 2)
         if ok and not floorish and not c.under:
             going = nxt.s_hi - c.s_hi  # far edge to far edge: one going either way
             side = np.sign(c.height - nxt.height)  # where the robot's level would be
@@ -323,11 +349,10 @@ def _stand_surface(live: list[SurfaceDesc], f2: np.ndarray, cfg: BaselineConfig
     return None, None
 
 
-def _best_chain(cands: list[SurfaceDesc], landings: list[float],
-                cfg: BaselineConfig) -> set[int]:
+def _best_chain(cands: list[SurfaceDesc], landings: list[float]) -> set[int]:
     """ids of the candidates forming the heaviest chain (by points) with strictly
     increasing step number and s_mid growing by 0 .. StairPriors.tread_depth_max_m per step (within
-    order_tol_m; no upper bound across a landing: `landings` are their heights)."""
+    ORDER_TOL_M; no upper bound across a landing: `landings` are their heights)."""
     cands = sorted(cands, key=lambda d: (d.step, d.s_mid))
     n = len(cands)
     if n == 0:
@@ -362,50 +387,8 @@ def _reject(descs, why: str) -> None:
             d.why = d.why or why
 
 
-def _rise(u: np.ndarray, cfg: BaselineConfig) -> float | None:
-    """The rise that puts the most levels on a grid of whole rises from the reference.
-
-    u: (L,) level heights above the reference (signed along the direction, > 0).
-    Candidates are the level gaps u_i - u_j and heights u_i divided by 1-3 and lying in
-    StairPriors.rise_m. Each is refitted by least squares over its on-grid levels
-    (within half of rise_frac_tol of a whole number of rises, at most 0.15) and scored by
-    the number of distinct grid slots taken minus half the number of empty slots below the
-    highest one (half the true rise fits every level too, and loses); ties go to the larger
-    rise. A candidate needs two surfaces one rise apart (the reference counts), so a floor
-    and a table are no staircase. A box between the floor and step 1 does not halve the
-    rise the way a median of consecutive gaps would. None when no candidate qualifies.
-    """
-    if u.size == 0:
-        return None
-    tol = min(0.15, 0.5 * RISE_FRAC_TOL)
-    diffs = np.abs(u[:, None] - u[None, :])[np.triu_indices(u.size, 1)]
-    base = np.concatenate([u, diffs])
-    cands = np.concatenate([base / n for n in (1, 2, 3)])
-    cands = np.unique(np.round(cands[(cands >= PRIORS.rise_m[0]) & (cands <= PRIORS.rise_m[1])],
-                               4))
-    best, best_key = None, None
-    for r in cands.tolist():
-        for _ in range(2):
-            n = np.round(u / r)
-            on = (n >= 1) & (np.abs(u / r - n) <= tol)
-            if not on.any():
-                break
-            r = float(u[on] @ n[on] / (n[on] @ n[on]))
-        n = np.round(u / r)
-        on = (n >= 1) & (np.abs(u / r - n) <= tol)
-        if not on.any() or not PRIORS.rise_m[0] <= r <= PRIORS.rise_m[1]:
-            continue
-        slots = set(n[on].astype(int).tolist())
-        if not any(k - 1 in slots or k == 1 for k in slots):
-            continue  # no two surfaces one rise apart (e.g. floor and a table): no stairs
-        key = (len(slots) - 0.5 * (max(slots) - len(slots)), r)
-        if best_key is None or key > best_key:
-            best, best_key = r, key
-    return best
-
-
 def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
-                   cfg: BaselineConfig
+                   min_points: int
                    ) -> tuple[list[SurfaceDesc], np.ndarray | None, str, float | None]:
     """Merge the components (`split_components`) into surfaces and set the role / step /
     why of each (see the module docstring).
@@ -415,17 +398,17 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     ascent_dir (3,) or None, direction "up" / "down" / "unknown", rise_m or None).
     """
     basis = horizontal_basis(up)
-    large = [d for d in comps if d.count >= cfg.min_plane_points]
+    large = [d for d in comps if d.count >= min_points]
     for d in large:
-        _measure(d, None, cfg)
-    f2 = _ascent_axis(large, cfg) if large else None
+        _measure(d, None)
+    f2 = _ascent_axis(large) if large else None
     if f2 is None:
         _reject(large, "no tread-sized surface in the cloud")
         return large, None, "unknown", None
-    descs = _merge_along_axis(comps, f2, cfg)
+    descs = _merge_along_axis(comps, f2, min_points)
     for d in descs:
-        _measure(d, f2, cfg)
-    f2 = _ascent_axis(descs, cfg)  # again on whole surfaces; marks wall tops
+        _measure(d, f2)
+    f2 = _ascent_axis(descs)  # again on whole surfaces; marks wall tops
     if f2 is None:
         _reject(descs, "no tread-sized surface in the cloud")
         return descs, None, "unknown", None
@@ -440,7 +423,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
         ray = np.arctan(sgn * points[:, axis] / np.maximum(points[:, 2], 1e-6))
         bottom_ray = float(ray.max())
     for d in descs:
-        _measure(d, f2, cfg)
+        _measure(d, f2)
         d.bottom = down is not None and bool(ray[d.idx].max() >= bottom_ray - margin)
     big_levels = {d.level for d in descs if d.big}
     for d in descs:
@@ -452,7 +435,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
                 d.why = "above the camera: the underside of a surface (open risers)"
     live = [d for d in descs if not d.across]
 
-    stand, step1 = _stand_surface(live, f2, cfg)
+    stand, step1 = _stand_surface(live, f2, min_points)
     ahead = [d for d in live if not d.big and not d.level_big and not d.under
              and d.s_mid >= 0 and (stand is None or d.level != stand.level)]
     if not ahead:
@@ -483,7 +466,7 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     others = sorted((lv for lv, u in lv_height.items() if lv != ref_level and u > 0),
                     key=lambda lv: lv_height[lv])
     us = [lv_height[lv] for lv in others]
-    rise = _rise(np.array(us), cfg)
+    rise = rise_on_grid(np.array(us))
     if rise is None:
         for d in live:
             d.role = "rejected" if d.role != "stand" else d.role
@@ -512,12 +495,13 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
             continue
         d.step = step_of[d.level]
         if d.level_big:
-            d.role, d.why = "landing", "floor/landing level (deeper than StairPriors.tread_depth_max_m)"
+            d.role = "landing"
+            d.why = "floor/landing level (deeper than StairPriors.tread_depth_max_m)"
         elif d.under:
             d.step, d.why = 0, "under the robot"
         else:
             cands.append(d)
-    chain = _best_chain(cands, [d.height for d in live if d.level_big], cfg)
+    chain = _best_chain(cands, [d.height for d in live if d.level_big])
     kept = [d for d in cands if id(d) in chain]
     for d in cands:
         sibling = any(e.level == d.level and e.s_lo - ORDER_TOL_M <= d.s_mid
@@ -528,91 +512,3 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
             d.step, d.why = 0, "out of order along the ascent axis (box, table, ...)"
     _reject(descs, "not a step")
     return descs, f3, ("up" if sign > 0 else "down"), rise
-
-
-def complete_steps(points: np.ndarray, normals: np.ndarray, owner: np.ndarray,
-                   labels: np.ndarray, descs: list[SurfaceDesc], up: np.ndarray,
-                   ascent_dir: np.ndarray, rise: float, direction: str,
-                   cfg: BaselineConfig) -> np.ndarray:
-    """Sequence completion: look for the steps the plane extraction missed (far treads
-    whose estimated normals are too poor to make candidates) where the staircase found so
-    far predicts them, and label them.
-
-    Needs at least two labelled steps (for the going g: median distance along the ascent
-    axis per step). For each missing number k - inside the flight (gaps) and beyond its
-    last step (one missing step may be skipped) - the step is predicted at height
-    h_last + k' * rise (signed by the direction) and centre s_last + k' * g; it is accepted
-    when at least min_plane_points points that belong to no plane lie there: within the
-    last step's assignment band of that height, within 0.6 g of that centre along the
-    axis, inside the steps' lateral span (+ order_tol_m), normal not near-vertical
-    (assign_max_tilt_deg). Its height is then refined as their mean, and the search goes
-    on from it. labels: (N,) int16, updated copy returned.
-    """
-    by_k: dict[int, SurfaceDesc] = {}
-    for d in descs:  # one surface per step number: the largest
-        if d.role == "step" and (d.step not in by_k or d.count > by_k[d.step].count):
-            by_k[d.step] = d
-    steps = [by_k[k] for k in sorted(by_k)]
-    if len(steps) < 2 or direction not in ("up", "down"):
-        return labels
-    sign = 1.0 if direction == "up" else -1.0
-    basis = horizontal_basis(up)
-    f2 = basis @ ascent_dir
-    f2 /= np.linalg.norm(f2)
-    perp = np.array([-f2[1], f2[0]])
-    ks = np.array([d.step for d in steps], dtype=np.float64)
-    sm = np.array([d.s_mid for d in steps])
-    per = np.diff(sm) / np.diff(ks)
-    g = float(np.median(per))
-    if not g > 0.05:
-        return labels
-    free = np.flatnonzero(owner < 0)
-    if free.size < cfg.min_plane_points:
-        return labels
-    ab = points[free] @ basis.T
-    s_f, l_f, h_f = ab @ f2, ab @ perp, points[free] @ up
-    with np.errstate(invalid="ignore"):
-        flat = ~(np.abs(normals[free] @ up) < math.cos(math.radians(ASSIGN_MAX_TILT_DEG)))
-    lat_lo = min(float(np.quantile(d.ab @ perp, 0.02)) for d in steps) - ORDER_TOL_M
-    lat_hi = max(float(np.quantile(d.ab @ perp, 0.98)) for d in steps) + ORDER_TOL_M
-    ok_f = flat & (l_f >= lat_lo) & (l_f <= lat_hi)
-    taken = np.zeros(free.size, dtype=bool)
-    out = labels.copy()
-
-    def search(k_from: int, h_from: float, s_from: float, band: float, k: int):
-        """Points of step k predicted from a step (k_from, h_from, s_from): (sel, h)."""
-        n = k - k_from
-        h0, s0 = h_from + sign * rise * n, s_from + g * n
-        sel = ok_f & ~taken & (np.abs(s_f - s0) <= 0.6 * g)
-        for _ in range(2):
-            cand = sel & (np.abs(h_f - h0) < band)
-            if np.count_nonzero(cand) < cfg.min_plane_points:
-                return None, h0
-            h0 = float(h_f[cand].mean())
-        return cand, h0
-
-    def band_of(d: SurfaceDesc) -> float:
-        return min(max(ASSIGN_MIN_M, ASSIGN_SIGMA * d.plane.spread_m),
-                   0.4 * rise)
-
-    # gaps inside the flight, then beyond its last step
-    anchors = [(d.step, d.height, d.s_mid, band_of(d)) for d in steps]
-    for (k0, h0, s0, b0), (k1, _, _, _) in zip(anchors[:-1], anchors[1:]):
-        for k in range(k0 + 1, k1):
-            sel, _ = search(k0, h0, s0, b0, k)
-            if sel is not None:
-                taken |= sel
-                out[free[sel]] = k
-    k0, h0, s0, b0 = anchors[-1]
-    k, misses = k0 + 1, 0
-    while misses <= 1 and k <= k0 + 30:
-        sel, h_new = search(k0, h0, s0, b0, k)
-        if sel is None:
-            misses += 1
-        else:
-            taken |= sel
-            out[free[sel]] = k
-            k0, h0, s0 = k, h_new, float(np.median(s_f[sel]))
-            misses = 0
-        k += 1
-    return out
