@@ -107,3 +107,33 @@ def test_riser_read_at_its_foot_not_at_the_slab_front_above(sign):
     got = _riser_cues(np.concatenate([riser, front]), sign, t0, h, 1, (-0.5, 0.5), 30)
     assert got.shape == (1, 2) and abs(got[0, 1] - 1.0) < 0.005
     assert got[0, 0] == pytest.approx(t0 + 0.5 * h)
+
+
+def test_a_gap_one_riser_face_spans_is_one_rise():
+    # Two winder treads seen from the foot (kinds case: winder, scene 0, view 1): their
+    # centres lie 0.87 m apart along the riser's normal (a winder's outer going), so the
+    # going check read the 0.196 m rise as two of 0.098 with an empty position between.
+    # The riser between them is one vertical face spanning the whole height difference: one
+    # rise, whatever the going (which then lies outside StairPriors.going_m: no depth).
+    from simstairs.eval.truth import frame_truth
+    from simstairs.modeling import model_stairs
+    from simstairs.procgen.spec import StairRanges, sample_spec
+    from simstairs.procgen.truth import stair_truth
+    from simstairs.sensor.config import sensor_preset
+    from simstairs.sensor.pipeline import render_cloud
+    from simstairs.sensor.viewpoint import ViewpointConfig, sample_viewpoint
+
+    spec = sample_spec(StairRanges(kind_weights={"winder": 1.0}, num_steps=[5, 10]),
+                       np.random.default_rng([0, 7, 0, 0]))
+    rng = np.random.default_rng([0, 8, 0, 0, 1])
+    vp = sample_viewpoint(stair_truth(spec), ViewpointConfig(
+        approach_weights={"ascending": 1.0}, height_m=[0.8, 1.4], distance_m=[0.8, 2.0]), rng)
+    cloud, renderer = render_cloud(spec, vp, sensor_preset("clean"), 10000, rng)
+    renderer.close()
+    treads = [k for k in np.unique(cloud.label) if k > 0 and (cloud.label == k).sum() >= 30]
+    assert len(treads) == 2
+    truth = frame_truth(cloud, 30)
+    assert truth.step_height_m > 0.18
+    m = model_stairs(cloud.points, cloud.label)
+    assert m.step_height_m == pytest.approx(truth.step_height_m, abs=3e-3)
+    assert list(m.fit.n[m.fit.height_inlier]) == [0, 1]

@@ -34,7 +34,7 @@ class KindCasesConfig:
     """The kinds' cases (see the module docstring). case_HE_m: metres."""
 
     enabled: bool = True
-    kinds: list[str] = field(default_factory=lambda: ["l_turn", "u_turn", "spiral"])
+    kinds: list[str] = field(default_factory=lambda: ["l_turn", "u_turn", "spiral", "winder"])
     scenes: int = 2
     views: int = 2
     sensor: str = "clean"

@@ -869,10 +869,49 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     lateral = tuple(percentile(lat, [5.0, 95.0]))
     risers = _riser_cues(free_c, sign, t0, fit.h_m, int(fit.n.max()) + 1,
                          lateral, cfg.min_points)
-    if len(risers) == 0:
-        return fit
-    return fit_lattice(t, nos, backs=backs, risers=risers, weights=weights,
-                       check_going=straight)
+    if len(risers):
+        fit = fit_lattice(t, nos, backs=backs, risers=risers, weights=weights,
+                          check_going=straight)
+    if straight and fit.h_m is not None and _one_face_gap(free_c, sign, t, fit, lateral,
+                                                          cfg.min_points):
+        # a gap of the lattice that one riser face spans is one rise: the going that
+        # split it (a winder's outer going, say) does not decide the rise
+        best = fit_lattice(t, nos, backs=backs, risers=risers if len(risers) else None,
+                           weights=weights, check_going=False)
+        if best.h_m is not None and best.h_m > fit.h_m:
+            return best
+    return fit
+
+
+def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, fit: LatticeFit,
+                  lateral: tuple[float, float], min_points: int) -> bool:
+    """Whether some pair of consecutive kept treads with an empty lattice position between
+    them has one vertical face (a riser) spanning at least 3/4 of their height difference:
+    the free points (corrected frame) between their heights and within the treads' lateral
+    extent, within RISER_SPREAD_M / 2 of the densest 2 cm bin along the flight, at least
+    min_points, 5-95 % height span. A missed tread leaves two risers, each spanning half the
+    gap or less; a face seen in part spans less and decides nothing. t: the treads' signed
+    heights (as `fit_lattice`'s)."""
+    keep = np.flatnonzero(fit.height_inlier)
+    keep = keep[np.argsort(fit.n[keep])]
+    tf = -sign * free_c[:, 1]
+    lat = (free_c[:, 0] >= lateral[0]) & (free_c[:, 0] <= lateral[1])
+    for a, b in zip(keep[:-1], keep[1:]):
+        if fit.n[b] - fit.n[a] < 2:
+            continue
+        lo, hi = sorted((float(t[a]), float(t[b])))
+        sel = lat & (tf > lo + 0.01) & (tf < hi - 0.01)
+        z = free_c[sel, 2]
+        if z.size < min_points:
+            continue
+        counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))
+        mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
+        face = np.abs(z - mode) <= RISER_SPREAD_M / 2
+        if face.sum() >= min_points:
+            span = np.diff(percentile(tf[sel][face], [5.0, 95.0]))[0]
+            if span >= 0.75 * (hi - lo):
+                return True
+    return False
 
 
 def _border_share(p: np.ndarray, border: np.ndarray) -> float:
