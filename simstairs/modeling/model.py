@@ -778,6 +778,14 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
     return out
 
 
+def _densest_face(z: np.ndarray) -> np.ndarray:
+    """(M,) bool: the positions z (M,) m along the flight within RISER_SPREAD_M / 2 of their
+    densest 2 cm bin (a vertical face across the flight, seen edge-on in z)."""
+    counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))
+    mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
+    return np.abs(z - mode) <= RISER_SPREAD_M / 2
+
+
 def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
                 lateral: tuple[float, float], min_points: int) -> np.ndarray:
     """(R, 2) (signed height, z) of the risers seen among free points (corrected frame,
@@ -794,9 +802,7 @@ def _riser_cues(free_c: np.ndarray, sign: float, t0: float, h: float, n_hi: int,
         z = free_c[lat & (up > below + 0.25 * h) & (up < below + 0.5 * h), 2]
         if z.size < min_points:
             continue
-        counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))
-        mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
-        face = z[np.abs(z - mode) <= RISER_SPREAD_M / 2]
+        face = z[_densest_face(z)]
         if face.size >= max(min_points, 0.5 * z.size):
             out.append((t0 + (v - 0.5) * h, float(median(face))))
     return np.array(out).reshape(-1, 2)
@@ -904,9 +910,7 @@ def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, fit: LatticeFi
         z = free_c[sel, 2]
         if z.size < min_points:
             continue
-        counts = np.bincount(((z - z.min()) / 0.02).astype(np.int64))
-        mode = z.min() + (np.argmax(counts) + 0.5) * 0.02
-        face = np.abs(z - mode) <= RISER_SPREAD_M / 2
+        face = _densest_face(z)
         if face.sum() >= min_points:
             span = np.diff(percentile(tf[sel][face], [5.0, 95.0]))[0]
             if span >= 0.75 * (hi - lo):

@@ -2,7 +2,7 @@
 
 A PointNet++ trained with `model.order=height` predicts tread (any k >= 1) vs non-step; the
 order of the treads, a global property of the view, is then read off the heights here
-instead of being learnt. numpy only.
+instead of being learnt (`order_by_height`). numpy and scipy.
 """
 
 from __future__ import annotations
