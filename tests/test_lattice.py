@@ -137,3 +137,26 @@ def test_a_gap_one_riser_face_spans_is_one_rise():
     m = model_stairs(cloud.points, cloud.label)
     assert m.step_height_m == pytest.approx(truth.step_height_m, abs=3e-3)
     assert list(m.fit.n[m.fit.height_inlier]) == [0, 1]
+
+
+def test_a_face_outside_the_gap_does_not_join_two_rises():
+    # Treads 1 and 3 labelled, tread 2 missed (core modeling, no completion): a gap of two
+    # rises. A vertical face in front of tread 1 spanning both rises (a box front, a wall
+    # across the view) is no riser between them: the gap stays two rises. Without the
+    # bound along the flight it read as one rise of 0.24 m (a val frame's clutter did so).
+    from simstairs.modeling import ModelingConfig, model_stairs
+    from simstairs.testing.synthetic import analytic_stair_cloud
+
+    cfg = ModelingConfig(refine=[])
+    c = analytic_stair_cloud(rise_m=0.12, going_m=0.32, num_steps=4, noise_m=0.001,
+                             rng=np.random.default_rng(3))
+    up = c.up / np.linalg.norm(c.up)
+    lab = np.where(np.isin(c.labels, [1, 3]), c.labels, 0)
+    rng = np.random.default_rng(0)
+    across, height = rng.uniform(-0.3, 0.3, 600), rng.uniform(0.01, 0.23, 600)
+    face = (c.points[c.labels == 1].mean(axis=0) - 0.45 * c.R_true[2]
+            + across[:, None] * c.R_true[0] + height[:, None] * up)
+    m = model_stairs(np.concatenate([c.points, face]),
+                     np.concatenate([lab, np.zeros(600, lab.dtype)]), up=c.up, cfg=cfg)
+    assert m.step_height_m == pytest.approx(0.12, abs=2e-3)
+    assert list(m.fit.n[m.fit.height_inlier]) == [0, 2]

@@ -878,8 +878,9 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     if len(risers):
         fit = fit_lattice(t, nos, backs=backs, risers=risers, weights=weights,
                           check_going=straight)
-    if straight and fit.h_m is not None and _one_face_gap(free_c, sign, t, fit, lateral,
-                                                          cfg.min_points):
+    tread_z = np.array([float(median(ic[:, 2])) for ic in inl_c])
+    if straight and fit.h_m is not None and _one_face_gap(free_c, sign, t, tread_z, fit,
+                                                          lateral, cfg.min_points):
         # a gap of the lattice that one riser face spans is one rise: the going that
         # split it (a winder's outer going, say) does not decide the rise
         best = fit_lattice(t, nos, backs=backs, risers=risers if len(risers) else None,
@@ -889,15 +890,16 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     return fit
 
 
-def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, fit: LatticeFit,
-                  lateral: tuple[float, float], min_points: int) -> bool:
+def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, tread_z: np.ndarray,
+                  fit: LatticeFit, lateral: tuple[float, float], min_points: int) -> bool:
     """Whether some pair of consecutive kept treads with an empty lattice position between
     them has one vertical face (a riser) spanning at least 3/4 of their height difference:
-    the free points (corrected frame) between their heights and within the treads' lateral
+    the free points (corrected frame) between their heights, between their median positions
+    along the flight (where a riser between them stands) and within the treads' lateral
     extent, within RISER_SPREAD_M / 2 of the densest 2 cm bin along the flight, at least
     min_points, 5-95 % height span. A missed tread leaves two risers, each spanning half the
     gap or less; a face seen in part spans less and decides nothing. t: the treads' signed
-    heights (as `fit_lattice`'s)."""
+    heights (as `fit_lattice`'s); tread_z: their median positions along +z."""
     keep = np.flatnonzero(fit.height_inlier)
     keep = keep[np.argsort(fit.n[keep])]
     tf = -sign * free_c[:, 1]
@@ -906,7 +908,9 @@ def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, fit: LatticeFi
         if fit.n[b] - fit.n[a] < 2:
             continue
         lo, hi = sorted((float(t[a]), float(t[b])))
-        sel = lat & (tf > lo + 0.01) & (tf < hi - 0.01)
+        z_lo, z_hi = sorted((float(tread_z[a]), float(tread_z[b])))
+        sel = lat & (tf > lo + 0.01) & (tf < hi - 0.01) & (free_c[:, 2] > z_lo) \
+            & (free_c[:, 2] < z_hi)
         z = free_c[sel, 2]
         if z.size < min_points:
             continue
