@@ -160,3 +160,31 @@ def test_a_face_outside_the_gap_does_not_join_two_rises():
                      np.concatenate([lab, np.zeros(600, lab.dtype)]), up=c.up, cfg=cfg)
     assert m.step_height_m == pytest.approx(0.12, abs=2e-3)
     assert list(m.fit.n[m.fit.height_inlier]) == [0, 2]
+
+
+def test_tread_edges_are_read_where_the_flight_runs():
+    # Failure-mode suite, seed 0, d455 camera, clean sensor, view 3, 5 % label flips: points
+    # flipped to a tread's label beside the flight (floor, walls) set that tread's nosing and
+    # back edge, and the going came out 0.177 m for 0.394. Read across the other treads'
+    # joint width only, the edges are the stair's own.
+    from simstairs.eval.failures import CORRUPTIONS, FailureConfig, _draw_clouds, _tilted
+    from simstairs.eval.metrics import frame_errors
+    from simstairs.eval.truth import frame_truth
+    from simstairs.modeling import model_stairs
+
+    cfg = FailureConfig(seed=0, views_per_camera=4)
+    ci = [c.name for c in cfg.cameras].index("d455")
+    si = list(cfg.sensors).index("clean")
+    renderer = None
+    for vi, cloud, vp, renderer in _draw_clouds(cfg, "clean", cfg.cameras[ci],
+                                                np.random.default_rng([0, ci, si]), renderer):
+        if vi == 3:
+            break
+    renderer.close()
+    krng = np.random.default_rng([0, ci, si, vi, len("flips_5pct")])
+    lab = CORRUPTIONS["flips_5pct"](cloud.label.astype(np.int64), cloud, krng)
+    m = model_stairs(cloud.points, lab, rng=np.random.default_rng(0),
+                     up=_tilted(cloud.up_cam, 1.0, krng), camera_frame=True,
+                     cam_height_m=float(vp.height_m))
+    fe = frame_errors(m, frame_truth(cloud, 30))
+    assert fe["depth_error_m"] < 0.01 and fe["height_error_m"] < 0.01

@@ -137,9 +137,12 @@ def test_tread_riser_without_riser_aligns_tread_only():
     m = model_stairs(c.points, c.labels, cfg=ModelingConfig(correction="tread_riser"))
     assert m.correction_method == "tread" and any("no riser" in n for n in m.notes)
     np.testing.assert_allclose(m.R @ c.up, [0, -1, 0], atol=1e-9)
-    # Heights are right once up is aligned; depth keeps the yaw error d*cos(yaw).
+    # Heights are right once up is aligned; the pairs' depth keeps the yaw error d*cos(yaw)
+    # (the frame is not turned to the flight), and so, in part, does the global fit's: the
+    # nosings, slanted in that frame, are read across the treads' joint width
     assert abs(m.step_height_m - RISE) < 1e-6
-    assert abs(m.step_depth_m - GOING * math.cos(math.radians(25))) < 1e-6
+    np.testing.assert_allclose(m.step_depths_m, GOING * math.cos(math.radians(25)), atol=1e-6)
+    assert GOING * math.cos(math.radians(25)) - 1e-6 < m.step_depth_m < GOING
 
 
 def test_gravity_correction():

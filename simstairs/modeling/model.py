@@ -845,6 +845,29 @@ def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
     return joined if reach >= EDGE_MIN_REACH_M else joined[:0]
 
 
+def _in_corridor(tread_c: list[np.ndarray], min_points: int, margin_m: float = 0.05
+                 ) -> list[np.ndarray]:
+    """Per tread (corrected frame, (M, 3)), the bool mask of its points across the flight
+    (x) within the other treads' joint 5-95 % extent (+ margin_m): a stair's edges run
+    across its own width; a floor or landing labelled as a tread reaches beside the flight,
+    where its boundary is no step's edge. A tread keeps all its points when fewer than
+    min_points (or half of them) lie there."""
+    ext = [percentile(q[:, 0], [5.0, 95.0]) if q.shape[0] else (np.nan, np.nan)
+           for q in tread_c]
+    out = []
+    for i, q in enumerate(tread_c):
+        others = [e for j, e in enumerate(ext) if j != i and np.isfinite(e[0])]
+        keep = np.ones(q.shape[0], dtype=bool)
+        if others:
+            lo = min(e[0] for e in others) - margin_m
+            hi = max(e[1] for e in others) + margin_m
+            inside = (q[:, 0] >= lo) & (q[:, 0] <= hi)
+            if inside.sum() >= max(min_points, 0.5 * q.shape[0]):
+                keep = inside
+        out.append(keep)
+    return out
+
+
 def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
              straight: bool = True):
     """The global fit (`lattice`) of the treads, with the risers seen between its levels;
@@ -858,14 +881,21 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     free_c = free_cam @ R.T
     ext = [_on_plane_beyond(ic, free_c, cfg.plane_dist_m, cfg.min_points, sign > 0)
            for ic in inl_c]
-    # the nosing where each tread's surface ends, not where its label does
-    nos = _nosings([np.concatenate([ic, free_c[e]]) for ic, e in zip(inl_c, ext)],
-                   [np.concatenate([ip, free_cam[e]]) for ip, e in zip(inlier_pts, ext)],
+    # the nosing where each tread's surface ends, not where its label does; both edges
+    # where the flight runs (`_in_corridor`)
+    surf_c = [np.concatenate([ic, free_c[e]]) for ic, e in zip(inl_c, ext)]
+    surf_cam = [np.concatenate([ip, free_cam[e]]) for ip, e in zip(inlier_pts, ext)]
+    ok = _in_corridor(surf_c, cfg.min_points)
+    nos = _nosings([q[k] for q, k in zip(surf_c, ok)], [q[k] for q, k in zip(surf_cam, ok)],
                    sign > 0, cfg.edge_percentile, border)
     # back edges: seen from the front on an ascent; a descent sees them behind the nosing
     # above, which hides a length that changes from tread to tread
-    backs = (_nosings(inl_c, inlier_pts, False, cfg.edge_percentile, border) if sign > 0
-             else None)
+    backs = None
+    if sign > 0:
+        ok = _in_corridor(inl_c, cfg.min_points)
+        backs = _nosings([q[k] for q, k in zip(inl_c, ok)],
+                         [q[k] for q, k in zip(inlier_pts, ok)], False, cfg.edge_percentile,
+                         border)
     fit = fit_lattice(t, nos, backs=backs, weights=weights, check_going=straight)
     if fit.h_m is None:
         return fit
