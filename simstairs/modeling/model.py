@@ -845,11 +845,14 @@ def _on_plane_beyond(tread_c: np.ndarray, free_c: np.ndarray, dist_m: float,
     return joined if reach >= EDGE_MIN_REACH_M else joined[:0]
 
 
-def _in_corridor(tread_c: list[np.ndarray], min_points: int, margin_m: float = 0.05
-                 ) -> list[np.ndarray]:
+CORRIDOR_MARGIN_M = 0.05  # a tread's edges: across the other treads' width plus this
+ONE_FACE_SPAN = 0.75  # a riser face spanning this share of a lattice gap makes it one rise
+
+
+def _in_corridor(tread_c: list[np.ndarray], min_points: int) -> list[np.ndarray]:
     """Per tread (corrected frame, (M, 3)), the bool mask of its points across the flight
-    (x) within the other treads' joint 5-95 % extent (+ margin_m): a stair's edges run
-    across its own width; a floor or landing labelled as a tread reaches beside the flight,
+    (x) within the other treads' joint 5-95 % extent (+ CORRIDOR_MARGIN_M): a stair's edges
+    run across its own width; a floor or landing labelled as a tread reaches beside the flight,
     where its boundary is no step's edge. A tread keeps all its points when fewer than
     min_points (or half of them) lie there."""
     ext = [percentile(q[:, 0], [5.0, 95.0]) if q.shape[0] else (np.nan, np.nan)
@@ -859,8 +862,8 @@ def _in_corridor(tread_c: list[np.ndarray], min_points: int, margin_m: float = 0
         others = [e for j, e in enumerate(ext) if j != i and np.isfinite(e[0])]
         keep = np.ones(q.shape[0], dtype=bool)
         if others:
-            lo = min(e[0] for e in others) - margin_m
-            hi = max(e[1] for e in others) + margin_m
+            lo = min(e[0] for e in others) - CORRIDOR_MARGIN_M
+            hi = max(e[1] for e in others) + CORRIDOR_MARGIN_M
             inside = (q[:, 0] >= lo) & (q[:, 0] <= hi)
             if inside.sum() >= max(min_points, 0.5 * q.shape[0]):
                 keep = inside
@@ -923,13 +926,14 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
 def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, tread_z: np.ndarray,
                   fit: LatticeFit, lateral: tuple[float, float], min_points: int) -> bool:
     """Whether some pair of consecutive kept treads with an empty lattice position between
-    them has one vertical face (a riser) spanning at least 3/4 of their height difference:
-    the free points (corrected frame) between their heights, between their median positions
-    along the flight (where a riser between them stands) and within the treads' lateral
-    extent, within RISER_SPREAD_M / 2 of the densest 2 cm bin along the flight, at least
-    min_points, 5-95 % height span. A missed tread leaves two risers, each spanning half the
-    gap or less; a face seen in part spans less and decides nothing. t: the treads' signed
-    heights (as `fit_lattice`'s); tread_z: their median positions along +z."""
+    them has one vertical face (a riser) spanning at least ONE_FACE_SPAN of their height
+    difference: the free points (corrected frame) between their heights, between their
+    median positions along the flight (where a riser between them stands) and within the
+    treads' lateral extent, within RISER_SPREAD_M / 2 of the densest 2 cm bin along the
+    flight, at least min_points, 5-95 % height span. A missed tread leaves two risers, each
+    spanning half the gap or less; a face seen in part spans less and decides nothing. t:
+    the treads' signed heights (as `fit_lattice`'s); tread_z: their median positions
+    along +z."""
     keep = np.flatnonzero(fit.height_inlier)
     keep = keep[np.argsort(fit.n[keep])]
     tf = -sign * free_c[:, 1]
@@ -947,7 +951,7 @@ def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, tread_z: np.nd
         face = _densest_face(z)
         if face.sum() >= min_points:
             span = np.diff(percentile(tf[sel][face], [5.0, 95.0]))[0]
-            if span >= 0.75 * (hi - lo):
+            if span >= ONE_FACE_SPAN * (hi - lo):
                 return True
     return False
 
