@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from simstairs.validation import unit_vector
+
 from .quantile import percentile_columns
 from .vec import cross3
 
@@ -77,8 +79,7 @@ def surface_depth(points: np.ndarray, level: np.ndarray, up: np.ndarray, **param
     above or below the band (walls, risers, stair sides: a wall beside a tread would
     otherwise join it with a long strip), 8-connected to a cell of the level's own points.
     params: band_m, cell_m, wall_m (metres)."""
-    u = np.asarray(up, dtype=np.float64)
-    u = u / np.linalg.norm(u)
+    u = unit_vector(up)
     return flat_surface_depth(points @ u, horizontal(points, u), np.asarray(level), **params)
 
 

@@ -916,8 +916,8 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
                                                           lateral, cfg.min_points):
         # a gap of the lattice that one riser face spans is one rise: the going that
         # split it (a winder's outer going, say) does not decide the rise
-        best = fit_lattice(t, nos, backs=backs, risers=risers if len(risers) else None,
-                           weights=weights, check_going=False)
+        best = fit_lattice(t, nos, backs=backs, risers=risers, weights=weights,
+                           check_going=False)
         if best.h_m is not None and best.h_m > fit.h_m:
             return best
     return fit
