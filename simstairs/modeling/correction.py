@@ -154,14 +154,33 @@ EDGE_MIN_SPAN_M = 0.25  # an edge shorter than this across the flight gives no d
 EDGE_MAX_MAD_M = 0.015  # a nosing is straight: its bins' median deviation from the line
 
 
+BORDER_TAN = 0.01  # a point this near (tan of the angle, ~0.6 deg) the image's edge is on it
+
+
+def image_border(pts: np.ndarray) -> np.ndarray:
+    """(4,) the inner box (x/z min, max, y/z min, max; tan of the angles off the optical
+    axis) of a camera-frame cloud (N, 3, z > 0) within which a point is not on the image's
+    border: the cloud's extremes moved in by BORDER_TAN."""
+    tx, ty = pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2]
+    return np.array([tx.min() + BORDER_TAN, tx.max() - BORDER_TAN,
+                     ty.min() + BORDER_TAN, ty.max() - BORDER_TAN])
+
+
+def at_border(p: np.ndarray, border: np.ndarray) -> np.ndarray:
+    """(M,) bool: camera-frame points p (M, 3) on the image's border (outside the inner box
+    `border` of `image_border`)."""
+    tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
+    return (tx <= border[0]) | (tx >= border[1]) | (ty <= border[2]) | (ty >= border[3])
+
+
 def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
-                border: np.ndarray | None = None, border_tan: float = 0.01):
+                border: np.ndarray | None = None):
     """(slope ds/dl of one tread's nosing edge in the (l = u x f, f) plane, lateral span m)
     or None: per EDGE_BIN_M bin across the flight the 5th (nosing_low) or 95th percentile
     of the points along f, a Theil-Sen line through them, kept when it spans at least
     EDGE_MIN_SPAN_M and the bins lie within EDGE_MAX_MAD_M (median) of it. With `border`
-    (camera-frame points: the image's extreme x/z, y/z), a bin whose edge point lies within
-    `border_tan` of it is left out: there the image cuts the tread, not its nosing."""
+    (camera-frame points: `image_border`), a bin whose edge point is on the border
+    (`at_border`) is left out: there the image cuts the tread, not its nosing."""
     lat = cross3(u, f)
     a, s = p @ lat, p @ f
     if a.size < 50:
@@ -182,10 +201,7 @@ def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
     outer = start[full] if nosing_low else start[full] + counts[full] - 1
     keep = np.ones(full.size, dtype=bool)
     if border is not None:
-        e = p[order[outer]]
-        tx, ty = e[:, 0] / e[:, 2], e[:, 1] / e[:, 2]
-        keep = ~((tx <= border[0] + border_tan) | (tx >= border[1] - border_tan)
-                 | (ty <= border[2] + border_tan) | (ty >= border[3] - border_tan))
+        keep = ~at_border(p[order[outer]], border)
     xs = list(lo + (full[keep] + 0.5) * EDGE_BIN_M)
     ys = list(ss[rank[keep]])
     if len(xs) < 5:

@@ -29,8 +29,8 @@ from simstairs.geometry.vec import cross3
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
-from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, centre_forward, edge_forward, find_riser,
-                         frame_from_up_forward,
+from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, at_border, centre_forward,
+                         edge_forward, find_riser, frame_from_up_forward, image_border,
                          minimal_rotation, shape_forward, stair_up, tread_forward)
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
@@ -533,7 +533,7 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         return _no_model("plane fit failed for every tread group", up_ref, timing, t0, notes)
 
     t = time.perf_counter()
-    border = _image_border(pts) if camera_frame and (pts[:, 2] > 0).all() else None
+    border = image_border(pts) if camera_frame and (pts[:, 2] > 0).all() else None
     centres = np.array([p.fit.center for p in pieces])
     normals = np.array([p.normal for p in pieces])
     indices = np.array([p.index for p in pieces], dtype=np.int64)
@@ -734,17 +734,6 @@ def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
     return free
 
 
-BORDER_TAN = 0.01  # within this (tan of the angle, ~0.6 deg) of the image's edge: cut by it
-# (correction._edge_slope's border_tan default is the same value)
-
-
-def _image_border(pts: np.ndarray) -> np.ndarray | None:
-    """(4,) the extreme x/z and y/z (tan of the angles off the optical axis) of a camera-frame
-    cloud (N, 3): the image's border as the cloud shows it."""
-    tx, ty = pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2]
-    return np.array([tx.min(), tx.max(), ty.min(), ty.max()])
-
-
 def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool,
              edge_pct: float, border: np.ndarray | None) -> np.ndarray:
     """(K,) nosing-edge position of each tread along the corrected +z, NaN where not seen:
@@ -766,10 +755,7 @@ def _nosings(inl_c: list[np.ndarray], inl_cam: list[np.ndarray], ascending: bool
             b = np.floor((pc[:, 0] - pc[:, 0].min()) / EDGE_BIN_M).astype(np.int64)
             order = np.lexsort((z if ascending else -z, b))  # by bin, nosing side first
             first = order[np.r_[True, np.diff(b[order]) != 0]]
-            p = pm[first]
-            tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
-            cut = ((tx <= border[0] + BORDER_TAN) | (tx >= border[1] - BORDER_TAN)
-                   | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN))
+            cut = at_border(pm[first], border)
             if cut.mean() > 0.5:
                 continue
             if cut.any():
@@ -957,10 +943,8 @@ def _one_face_gap(free_c: np.ndarray, sign: float, t: np.ndarray, tread_z: np.nd
 
 
 def _border_share(p: np.ndarray, border: np.ndarray) -> float:
-    """Share of camera-frame points p (M, 3) within BORDER_TAN of the image border."""
-    tx, ty = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
-    return float(((tx <= border[0] + BORDER_TAN) | (tx >= border[1] - BORDER_TAN)
-                  | (ty <= border[2] + BORDER_TAN) | (ty >= border[3] - BORDER_TAN)).mean())
+    """Share of camera-frame points p (M, 3) on the image border (`at_border`)."""
+    return float(at_border(p, border).mean())
 
 
 def _occupancy(xy: np.ndarray, cell_m: float = 0.1) -> float:
