@@ -14,7 +14,8 @@ caller's), "estimated" (from the cloud: `simstairs.baselines.up`, baseline and p
 `cam_height_m`: the camera's height (m) above the surface the robot stands on, where the
 robot knows it (leg kinematics); the segmenters that number treads by `order_by_height`
 (`oracle_height`, `pointnet2` with model.order=height) then use it for the stand height
-(it confirms or replaces the estimate from the points). The others ignore it.
+(it confirms or replaces the estimate from the points), the baseline for its stand surface
+(`order_surfaces`). `oracle` ignores it.
 """
 
 from __future__ import annotations
@@ -128,7 +129,8 @@ def get_segmenter(name: str, baseline: Any = None, checkpoint: str = "",
 
         def _baseline(points, *, up=None, labels=None, rng=None, cam_height_m=None,
                       info=None):
-            res = segment_baseline_result(points, up=up, cfg=bcfg, rng=rng)
+            res = segment_baseline_result(points, up=up, cfg=bcfg, rng=rng,
+                                          cam_height_m=cam_height_m)
             _report(info, res.up_source, res.up)
             return res.labels
 

@@ -331,3 +331,36 @@ def test_direction_without_a_stand_surface_is_not_turned_by_one_stray_level():
     steps = sorted((s.step, round(s.height_m, 2)) for s in r.surfaces if s.role == "step")
     assert r.direction == "up"
     assert [k for k, _ in steps] == [1, 2] and steps[1][1] > steps[0][1]
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_known_camera_height_decides_the_stand_surface(noise):
+    # An independent cast (simstairs.testing.boxcast): a camera 0.56 m up, level, at the
+    # foot of an ascent. The image's bottom cuts step 1 to a strip shallower than step 2,
+    # and the floor shows only far beside the flight, so the image alone takes step 1 for
+    # the surface the robot stands on and leaves one tread. The robot's known camera height
+    # puts its level at the floor: step 1 and 2 are numbered, and the staircase is modelled.
+    from simstairs.testing.boxcast import CAMERAS, BoxStair, BoxView, box_cloud
+
+    stair = BoxStair(rise_m=0.2, going_m=0.37, num_steps=8, width_m=1.9, nosing_m=0.015,
+                     tread_thick_m=0.045)
+    view = BoxView(np.array([-0.6, -0.2, 0.56]), -4.0, 5.0, -3.5, "ascending")
+    cam = next(c for c in CAMERAS if c.name == "pinhole_424x240_70")
+    c = box_cloud(stair, cam, view, np.random.default_rng(0), noise=noise)
+    blind = segment_baseline(c.points, up=c.up, rng=np.random.default_rng(0))
+    assert not blind[c.labels == 1].any()  # the limit this test is about
+    lab = segment_baseline(c.points, up=c.up, rng=np.random.default_rng(0),
+                           cam_height_m=c.cam_height_m)
+    for k in (1, 2):
+        assert np.mean(lab[c.labels == k] == k) > 0.95
+    m = model_stairs(c.points, lab, up=c.up, camera_frame=True, cam_height_m=c.cam_height_m,
+                     rng=np.random.default_rng(0))
+    assert m.step_height_m == pytest.approx(stair.rise_m, abs=0.003)
+    assert m.step_depth_m == pytest.approx(stair.going_m, abs=0.006)
+
+
+@pytest.mark.parametrize("h", [0.0, -0.5, float("nan"), "1"])
+def test_bad_camera_height(h):
+    pts, up = _floor_cloud(n=500)
+    with pytest.raises(ValueError, match="cam_height_m"):
+        segment_baseline(pts, up=up, cam_height_m=h)

@@ -29,7 +29,8 @@ A classical plane-segmentation baseline in the spirit of the paper's benchmark
 
 Limits: a floor/landing visible only as a strip no deeper than the step beyond it (cut by
 the image border) is taken for step 1, and a real step 1 cut by the border yet deeper
-than step 2 for the stand surface; with neither the stand surface nor step 1 in view the
+than step 2 for the stand surface (unless the caller gives the camera's height,
+`cam_height_m`); with neither the stand surface nor step 1 in view the
 nearest visible tread is called step 1 (the truth may call it 2; also when the nearest
 visible surface is a mid landing); a lone tread-sized level with no stand surface in view
 is not called a staircase (no rise to check it against); a top landing cut to a
@@ -111,7 +112,13 @@ class BaselineResult:
 
 # ----------------------------------------------------------------------------- validation
 
-def _validate(points, up, rng) -> tuple[np.ndarray, np.ndarray | None, np.random.Generator]:
+def _validate(points, up, rng, cam_height_m=None
+              ) -> tuple[np.ndarray, np.ndarray | None, np.random.Generator]:
+    if cam_height_m is not None and not (isinstance(cam_height_m, (int, float, np.integer,
+                                                                   np.floating))
+                                         and np.isfinite(cam_height_m) and cam_height_m > 0):
+        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
+                         f"{cam_height_m!r}")
     pts = check_points(points, finite=True)
     if pts.shape[0] == 0:
         raise ValueError("points must hold at least one point; got an empty cloud, shape "
@@ -128,14 +135,15 @@ def _validate(points, up, rng) -> tuple[np.ndarray, np.ndarray | None, np.random
 # ----------------------------------------------------------------------------- entry points
 
 def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = None,
-                            rng: np.random.Generator | None = None) -> BaselineResult:
+                            rng: np.random.Generator | None = None,
+                            cam_height_m: float | None = None) -> BaselineResult:
     """`segment_baseline` with its intermediate results (planes, roles, up, timing).
 
     Same arguments as `segment_baseline`; returns a BaselineResult.
     """
     t0 = time.perf_counter()
     cfg = as_config(cfg)
-    pts, up_given, rng = _validate(points, up, rng)
+    pts, up_given, rng = _validate(points, up, rng, cam_height_m)
     timing: dict[str, float] = {}
 
     t = time.perf_counter()
@@ -161,7 +169,8 @@ def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = Non
 
     t = time.perf_counter()
     comps = split_components(work, owner, planes, u, cfg.min_plane_points)
-    descs, f3, direction, rise = order_surfaces(work, comps, u, cfg.min_plane_points)
+    descs, f3, direction, rise = order_surfaces(work, comps, u, cfg.min_plane_points,
+                                                cam_height_m)
     labels = np.zeros(work.shape[0], dtype=np.int16)
     for d in descs:
         if d.role == "step":
@@ -192,7 +201,8 @@ def segment_baseline_result(points, *, up=None, cfg: BaselineConfig | None = Non
 
 
 def segment_baseline(points, *, up=None, cfg: BaselineConfig | None = None,
-                     rng: np.random.Generator | None = None) -> np.ndarray:
+                     rng: np.random.Generator | None = None,
+                     cam_height_m: float | None = None) -> np.ndarray:
     """Label stair treads in a point cloud without learning.
 
     points: (N, 3) float, metres, camera optical frame by default (x right, y down,
@@ -204,6 +214,9 @@ def segment_baseline(points, *, up=None, cfg: BaselineConfig | None = None,
     cfg: BaselineConfig (None: defaults) or a mapping of its fields.
     rng: Generator for the random choices (up candidates, Open3D's RANSAC seed); None uses
       np.random.default_rng(0), so results are reproducible without touching global state.
+    cam_height_m: the camera's height (m, > 0) above the surface the robot stands on (leg
+      kinematics), or None; with it a step 1 cut by the image border is not taken for the
+      surface the robot stands on (`simstairs.ordering.order_surfaces`).
 
     Returns (N,) int16 labels: 0 = non-step (floor, landings, risers, walls, clutter),
     k >= 1 = step order, 1 = the nearest step the robot would step onto, for ascending and
@@ -212,4 +225,5 @@ def segment_baseline(points, *, up=None, cfg: BaselineConfig | None = None,
     points that are not a non-empty finite (N, 3) array, a bad `up`, `cfg` or `rng`.
     The method and its limits: see the module docstring.
     """
-    return segment_baseline_result(points, up=up, cfg=cfg, rng=rng).labels
+    return segment_baseline_result(points, up=up, cfg=cfg, rng=rng,
+                                   cam_height_m=cam_height_m).labels

@@ -13,7 +13,7 @@ from simstairs.geometry import CAM_UP, PRIORS
 from simstairs.geometry.footprint import components, flat_surface_depth, horizontal, minor_extent
 from simstairs.validation import unit_vector
 
-from .rise import rise_on_grid, step_numbers
+from .rise import CAM_HEIGHT_TOL_M, rise_on_grid, step_numbers
 
 __all__ = ["height_levels", "order_by_height", "stand_height"]
 
@@ -190,7 +190,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
                     stand_max_share: float = 0.75, own_margin_m: float | None = 0.05,
                     own_lateral_m: float = 0.5, stand_split: bool = True,
                     max_run_m: float = 1.2, cam_height_m: float | None = None,
-                    cam_height_tol_m: float = 0.08, level_cell_m: float = 0.1,
+                    cam_height_tol_m: float = CAM_HEIGHT_TOL_M, level_cell_m: float = 0.1,
                     flight_tol: float = 0.5, ahead_only: bool = True) -> np.ndarray:
     """(N,) int16 paper labels (0 non-step, k >= 1 step order) for the tread points.
 

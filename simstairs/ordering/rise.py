@@ -19,8 +19,12 @@ import numpy as np
 
 from simstairs.geometry import PRIORS
 
-__all__ = ["RISE_FRAC_TOL", "RISE_TOL", "rise_on_grid", "step_numbers"]
+__all__ = ["CAM_HEIGHT_TOL_M", "RISE_FRAC_TOL", "RISE_TOL", "rise_on_grid", "step_numbers"]
 
+# a level within this of -cam_height_m (the camera's height above the surface the robot
+# stands on, from leg kinematics) is that surface (an IMU up a degree off raises a floor
+# 3 m away by 5 cm)
+CAM_HEIGHT_TOL_M = 0.08
 # a level further than this fraction of a rise from a whole number of rises above the
 # reference is off the step grid (tables, boxes) in the surface ordering
 RISE_FRAC_TOL = 0.3

@@ -20,7 +20,11 @@ ascent axis measured from the camera's foot point, robust 2-98 % quantile extent
   surface of its height level. A surface whose far edge is within UNDER_CAMERA_M of the
   camera's foot is under the robot.
 * Stand surface (the floor of an ascent, the top landing of a descent, the robot's own
-  tread on the stair): see `_stand_surface`. It is step 0.
+  tread on the stair): see `_stand_surface`. It is step 0. With the camera's height known
+  (`cam_height_m`, leg kinematics), when `_stand_surface` finds none, or a tread-sized one
+  a rise or more (StairPriors.rise_m[0]) off the robot's level (step 1 cut by the image
+  border), the surfaces within CAM_HEIGHT_TOL_M of that level are the stand surface, and
+  with none in view the steps are numbered from that level (step 0, out of view).
 * Direction: up when the first step (the nearest tread-sized surface ahead) is above the
   stand surface; without a stand surface the nearest one is step 1 and the direction is
   the order of height along s over the tread-sized surfaces (Kendall's tau, pairs weighted by
@@ -49,7 +53,7 @@ import numpy as np
 from simstairs.geometry import PRIORS
 from simstairs.geometry.footprint import horizontal_basis
 
-from .rise import RISE_FRAC_TOL, rise_on_grid
+from .rise import CAM_HEIGHT_TOL_M, RISE_FRAC_TOL, rise_on_grid
 
 if TYPE_CHECKING:
     from simstairs.baselines.planes import Plane
@@ -388,14 +392,16 @@ def _reject(descs, why: str) -> None:
 
 
 def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
-                   min_points: int
+                   min_points: int, cam_height_m: float | None = None
                    ) -> tuple[list[SurfaceDesc], np.ndarray | None, str, float | None]:
     """Merge the components (`split_components`) into surfaces and set the role / step /
     why of each (see the module docstring).
 
     points: (N, 3); in a camera optical frame (`image_down`) the bottom image border is
-    the cloud's steepest ray, otherwise the border cue is off. Returns (surfaces,
-    ascent_dir (3,) or None, direction "up" / "down" / "unknown", rise_m or None).
+    the cloud's steepest ray, otherwise the border cue is off. cam_height_m: the camera's
+    height (m) above the surface the robot stands on (leg kinematics; the camera at the
+    origin), or None: it finds or corrects the stand surface (module docstring). Returns (surfaces, ascent_dir (3,) or None,
+    direction "up" / "down" / "unknown", rise_m or None).
     """
     basis = horizontal_basis(up)
     large = [d for d in comps if d.count >= min_points]
@@ -436,13 +442,25 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     live = [d for d in descs if not d.across]
 
     stand, step1 = _stand_surface(live, f2, min_points)
+    if cam_height_m is not None and (
+            stand is None or (not (stand.big or stand.level_big)
+                              and abs(stand.height + cam_height_m) >= PRIORS.rise_m[0])):
+        # none found, or a tread-sized one a rise or more off the robot's level: step 1,
+        # cut by the image border
+        at = [d for d in live if abs(d.height + cam_height_m) <= CAM_HEIGHT_TOL_M]
+        stand = min(at, key=lambda d: d.s_lo) if at else None
+        step1 = None
     ahead = [d for d in live if not d.big and not d.level_big and not d.under
              and d.s_mid >= 0 and (stand is None or d.level != stand.level)]
     if not ahead:
         _reject(descs, "no tread-sized surface ahead of the robot")
         return descs, f3, "unknown", None
     first = step1 if step1 is not None else min(ahead, key=lambda d: d.s_mid)
-    if stand is not None:
+    if stand is None and cam_height_m is not None:
+        # the robot's level is known (leg kinematics), out of view
+        sign = 1.0 if first.height > -cam_height_m else -1.0
+        ref_level, k_ref, h_ref = None, 0, -float(cam_height_m)
+    elif stand is not None:
         sign = 1.0 if first.height > stand.height else -1.0
         ref_level, k_ref, h_ref = stand.level, 0, stand.height
         for d in live:
