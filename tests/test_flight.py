@@ -25,6 +25,34 @@ def test_spiral_is_curved_with_its_walkline_going(turn_deg, handedness):
     assert m.to_json_dict()["flight"]["kind"] == "curved"
 
 
+@pytest.mark.parametrize("turn_deg", [18.0, 30.0])
+def test_two_consecutive_spiral_treads_give_the_walkline_going(turn_deg):
+    # two treads in view: too few for a steady turn, but consecutive ones that turn have
+    # no landing between them (a spiral's or a winder's); their lines meet at the axis
+    # (4000 points a tread: the centres' sampling error, about 4 mm, is not the method's)
+    pts, lab = spiral_treads(num_treads=2, turn_deg=turn_deg, noise_m=0.002,
+                             points_per_tread=4000, rng=np.random.default_rng(5))
+    m = model_stairs(pts, lab, up=UP, camera_frame=False, rng=np.random.default_rng(0))
+    radius, going = spiral_walkline(0.3, 1.1, turn_deg)
+    assert m.flight.kind == "curved" and "nosings turn" in m.flight.why
+    assert abs(m.flight.turn_deg_per_step) == pytest.approx(turn_deg, abs=3.0)
+    assert m.step_depth_m == pytest.approx(going, abs=0.010)
+    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.05)
+
+
+def test_two_treads_across_a_landing_are_not_curved():
+    # an L-turn seen as its last tread before the landing and the first after it: the
+    # landing uses up a number, so they are no consecutive pair
+    rng = np.random.default_rng(6)
+    r, g, w = 0.17, 0.3, 1.0
+    a = _rect(rng, 600, (0.0, g), (-w / 2, w / 2), r)
+    b = _rect(rng, 600, (g + w, 2 * g + w), (w / 2, w / 2 + g), 3 * r)
+    b = np.c_[g + w + (b[:, 1] - w / 2), b[:, 0] - (g + w) + w / 2 + 0.0, b[:, 2]]
+    m = model_stairs(np.r_[a, b], np.repeat([1, 3], 600), up=UP, camera_frame=False,
+                     rng=np.random.default_rng(0))
+    assert m.flight.kind != "curved"
+
+
 def test_straight_flight_is_straight_and_unchanged():
     c = analytic_stair_cloud(noise_m=0.002, yaw_deg=20, rng=np.random.default_rng(1))
     m = model_stairs(c.points, c.labels, rng=np.random.default_rng(0))

@@ -19,6 +19,11 @@ the corrected frame:
   R |dphi / dn|, R their median distance from the axis (`walkline_radius_m`,
   `walkline_going_m`; of treads seen in part the centres, and so this walkline, lie
   outside the treads' centre line);
+* **curved** from two treads: exactly two, consecutive (no landing between them), whose
+  nosing lines (`edge_deg`) turn by at least CURVE_MIN_DEG: a winder's or a spiral's
+  (footprints of two partly seen treads turn as much on a straight flight; their nosings
+  do not). The going is the arc through their centres, c (a / 2) / sin(a / 2), c the
+  chord between them and a the nosings' turn;
 * **turning** (an L- or U-turn seen across its landing): two treads more than
   TURN_MIN_DEG apart in direction without a steady turn, or a tread that lies behind the
   tread below it along the ascent axis by more than BACK_FRAC of a going (the second flight
@@ -102,7 +107,8 @@ def _radial(dirs_deg: np.ndarray, centres: np.ndarray, axis: np.ndarray) -> floa
 
 
 def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np.ndarray,
-                 going_m: float | None, whole: np.ndarray | None = None) -> FlightShape:
+                 going_m: float | None, whole: np.ndarray | None = None,
+                 edge_deg: np.ndarray | None = None) -> FlightShape:
     """Classify the flight (module docstring).
 
     tread_xz: per tread, (M_k, 2) horizontal coordinates of its points (the corrected
@@ -110,7 +116,8 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
     their step indices (increasing along the flight); going_m: the straight fit's going
     (for the turn-back test), or None; whole: (K,) bool, the treads whose footprint is
     their own (False: cut by the image border, so shaped by it): only those have a
-    direction (default: all).
+    direction (default: all); edge_deg: (K,) the direction (deg, mod 180, same axes) of
+    each tread's nosing line, NaN where none was seen (default: none).
     """
     order = np.argsort(indices, kind="stable")
     n = np.asarray(indices, dtype=np.float64)[order]
@@ -123,6 +130,21 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
         if (ds < -BACK_FRAC * going_m).any() and (ds > BACK_FRAC * going_m).any():
             return FlightShape("turning", why="a tread lies behind the one below it: the "
                                               "flight turns back (a U-turn)")
+    edges = (np.full(len(order), np.nan) if edge_deg is None
+             else np.asarray(edge_deg, dtype=np.float64)[order])
+    if len(n) == 2 and n[1] - n[0] == 1 and np.isfinite(edges).all():
+        turn = float((edges[1] - edges[0] + 90.0) % 180.0 - 90.0)
+        if abs(turn) >= CURVE_MIN_DEG:
+            # two consecutive treads whose nosings turn: no landing between them, so a
+            # winder's or a spiral's (too few treads to check a steady turn). The arc
+            # through their centres turning by a: the chord c between them over
+            # sin(a / 2) / (a / 2), radius c / (2 sin(a / 2))
+            half = math.radians(abs(turn)) / 2.0
+            chord = float(np.linalg.norm(cen[1] - cen[0]))
+            return FlightShape(
+                "curved", turn_deg_per_step=turn, walkline_radius_m=chord / (2 * math.sin(half)),
+                walkline_going_m=chord * half / math.sin(half),
+                why=f"two consecutive treads whose nosings turn by {abs(turn):.0f} deg")
     if len(have) < 2:
         return FlightShape("straight", why="fewer than two treads with a direction")
     raw = np.array([dirs[i] for i in have])
