@@ -173,7 +173,7 @@ def at_border(p: np.ndarray, border: np.ndarray) -> np.ndarray:
     return (tx <= border[0]) | (tx >= border[1]) | (ty <= border[2]) | (ty >= border[3])
 
 
-def _edge_slope(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
+def nosing_line(p: np.ndarray, u: np.ndarray, f: np.ndarray, nosing_low: bool,
                 border: np.ndarray | None = None):
     """(slope ds/dl of one tread's nosing edge in the (l = u x f, f) plane, lateral span m)
     or None: per EDGE_BIN_M bin across the flight the 5th (nosing_low) or 95th percentile
@@ -222,13 +222,13 @@ def edge_forward(tread_points: list[np.ndarray], u: np.ndarray, f0: np.ndarray,
     """Forward axis (3,) unit, signed as f0, perpendicular to the treads' nosing edges, with
     the mean bin residual of the last pass, or None. A nosing is a straight line across the
     flight on a full or a partly seen tread, at any yaw; the lines through the edges seen
-    (`_edge_slope`, nosing on the low-f side when `nosing_low`) turn f0 by their
+    (`nosing_line`, nosing on the low-f side when `nosing_low`) turn f0 by their
     span-weighted mean slope, `iters` times. tread_points: per tread (M, 3); u: unit up;
-    f0: (3,) horizontal start axis; border: as `_edge_slope`'s."""
+    f0: (3,) horizontal start axis; border: as `nosing_line`'s."""
     f = f0 / np.linalg.norm(f0)
     found = False
     for _ in range(iters):
-        fits = [e for e in (_edge_slope(p, u, f, nosing_low, border) for p in tread_points)
+        fits = [e for e in (nosing_line(p, u, f, nosing_low, border) for p in tread_points)
                 if e]
         if not fits:
             break

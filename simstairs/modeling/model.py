@@ -29,9 +29,10 @@ from simstairs.geometry.vec import cross3
 from simstairs.validation import unit_vector
 
 from .config import ModelingConfig, as_config
-from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, _edge_slope, at_border, centre_forward,
+from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, at_border, centre_forward,
                          edge_forward, find_riser, frame_from_up_forward, image_border,
-                         minimal_rotation, shape_forward, stair_up, tread_forward)
+                         minimal_rotation, nosing_line, shape_forward, stair_up,
+                         tread_forward)
 from .completion import missing_treads
 from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
@@ -721,12 +722,12 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
 def _flight(inlier_pts, corrected, indices, going_m, R, border) -> FlightShape:
     """`flight_shape` of the treads (inlier points in the input frame, corrected centres);
     a tread the image border cuts has the border's shape, not a direction of its own. Of two
-    treads, the nosing lines (`_edge_slope`, None where not seen) give the edges' directions
+    treads, the nosing lines (`nosing_line`, None where not seen) give the edges' directions
     (`flight_shape` reads them for two treads only)."""
     whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
     x = indices - indices.mean()
     ascending = float(x @ -corrected[:, 1]) >= 0
-    edges = ([_edge_slope(ip, -R[1], R[2], ascending, border) for ip in inlier_pts]
+    edges = ([nosing_line(ip, -R[1], R[2], ascending, border) for ip in inlier_pts]
              if len(inlier_pts) == 2 else [None] * len(inlier_pts))
     # (x, z) angle of the edge's line -x + slope z (the lateral axis u x f is -x)
     edge_deg = np.array([np.nan if e is None else math.degrees(math.atan2(e[0], -1.0)) % 180.0

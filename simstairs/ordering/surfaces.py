@@ -400,8 +400,8 @@ def order_surfaces(points: np.ndarray, comps: list[SurfaceDesc], up: np.ndarray,
     points: (N, 3); in a camera optical frame (`image_down`) the bottom image border is
     the cloud's steepest ray, otherwise the border cue is off. cam_height_m: the camera's
     height (m) above the surface the robot stands on (leg kinematics; the camera at the
-    origin), or None: it finds or corrects the stand surface (module docstring). Returns (surfaces, ascent_dir (3,) or None,
-    direction "up" / "down" / "unknown", rise_m or None).
+    origin), or None: it finds or corrects the stand surface (module docstring). Returns
+    (surfaces, ascent_dir (3,) or None, direction "up" / "down" / "unknown", rise_m or None).
     """
     basis = horizontal_basis(up)
     large = [d for d in comps if d.count >= min_points]
