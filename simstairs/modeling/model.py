@@ -976,10 +976,10 @@ def _level_ground(points0: np.ndarray, u: np.ndarray, centres: np.ndarray, cfg,
     `u`, at least FLOOR_MIN_EXTENT_M wide both ways, filling half its
     box (`_occupancy`), with every tread centre (K, 3) on one side of it, half the least
     rise away (a floor below the flight, a landing above it; a slanted plane through the
-    flight's edges has treads on both sides), and under the robot: the camera (the origin)
-    0.2-2 m above it and its foot within 3 m of the patch (the surface the robot stands on;
-    a stringer's top is not); None without one. A level surface that size fixes the up
-    far better than narrow treads."""
+    flight's edges has treads on both sides), and below the camera: the camera (the origin)
+    at least 0.2 m above it and its foot within 3 m of the patch (the surface the robot
+    stands on, or the floor at the foot of a descent; a stringer's top is not); None
+    without one. A level surface that size fixes the up far better than narrow treads."""
     rest = np.arange(points0.shape[0])
     for _ in range(3):  # the largest planes first: a wall may come before the floor
         if rest.size < 10 * cfg.min_points:
@@ -998,7 +998,7 @@ def _level_ground(points0: np.ndarray, u: np.ndarray, centres: np.ndarray, cfg,
         cam_h = float(-inl.mean(axis=0) @ n)  # the camera (origin) above the plane
         foot = -cam_h * n  # its foot on the plane
         near = float(np.min(np.linalg.norm(inl - foot, axis=1))) if cam_h > 0 else np.inf
-        if (0.2 <= cam_h <= 2.0 and near <= 3.0 and n @ u >= np.cos(np.radians(30.0))
+        if (cam_h >= 0.2 and near <= 3.0 and n @ u >= np.cos(np.radians(30.0))
                 and minor_extent(inl, n) >= FLOOR_MIN_EXTENT_M
                 and _occupancy(horizontal(inl, n)) >= 0.5
                 and (np.all(side > 0.5 * PRIORS.rise_m[0])
