@@ -62,3 +62,17 @@ def test_oracle_modeling_on_exact_box_clouds(seed):
                          rng=np.random.default_rng(0))
         assert m.step_height_m == pytest.approx(stair.rise_m, abs=0.003)
         assert m.step_depth_m == pytest.approx(stair.going_m, abs=0.006)
+
+
+def test_tread_undersides_seen_through_open_risers_are_not_labelled():
+    # a camera below the upper treads of an open-riser flight sees their undersides: no
+    # tread label there, only on the tops of the treads below the camera
+    stair = BoxStair(rise_m=0.2, going_m=0.36, num_steps=8, width_m=0.9, nosing_m=0.01,
+                     open_risers=True)
+    view = BoxView(np.array([-1.3, 0.0, 0.35]), 0.0, 5.0, 0.0, "ascending")
+    c = box_cloud(stair, CAMERAS[0], view, np.random.default_rng(0), noise=False)
+    pw = _world(c)
+    labelled = pw[c.labels > 0]
+    assert labelled.size and (labelled[:, 2] < 0.35).all()  # tops below the camera only
+    for k in np.unique(c.labels[c.labels > 0]):
+        np.testing.assert_allclose(pw[c.labels == k, 2], k * stair.rise_m, atol=1e-9)

@@ -228,7 +228,9 @@ def box_cloud(stair: BoxStair, camera: BoxCamera, view: BoxView, rng: np.random.
     pts = rays_cam[idx] * z[:, None]
     kind = np.array([bx[2] for bx in boxes])[b[idx]]
     step = np.array([bx[3] for bx in boxes])[b[idx]]
-    top = ax[idx] == 2
+    # a horizontal face hit by a ray going down: a top (going up, through an open riser,
+    # it is a tread's underside)
+    top = (ax[idx] == 2) & ((rays_cam[idx] @ R.T)[:, 2] < 0)
     labels = np.zeros(idx.size, dtype=np.int16)
     on_tread = (kind == TREAD) & top
     if view.approach == "ascending":
