@@ -61,6 +61,15 @@ def check_number(value: Any, name: str, *, gt: float | None = None, ge: float | 
     return value
 
 
+def check_cam_height(value: Any) -> float | None:
+    """`value`, a camera's height above the surface the robot stands on (m, a real number
+    > 0, finite), or None; ValueError naming `cam_height_m` otherwise."""
+    if value is not None and not (is_real(value) and math.isfinite(value) and value > 0):
+        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
+                         f"{value!r}")
+    return value
+
+
 def check_int(value: Any, name: str, *, ge: int = 1, le: int | None = None,
               note: str = "") -> int:
     """`value` if it is an integer (Python or numpy, not a bool) >= ge (and <= le); ValueError

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from simstairs.validation import check_points, unit_vector
+from simstairs.validation import check_cam_height, check_points, unit_vector
 
 from .config import BaselineConfig, as_config
 from simstairs.ordering import order_surfaces, split_components
@@ -114,11 +114,7 @@ class BaselineResult:
 
 def _validate(points, up, rng, cam_height_m=None
               ) -> tuple[np.ndarray, np.ndarray | None, np.random.Generator]:
-    if cam_height_m is not None and not (isinstance(cam_height_m, (int, float, np.integer,
-                                                                   np.floating))
-                                         and np.isfinite(cam_height_m) and cam_height_m > 0):
-        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
-                         f"{cam_height_m!r}")
+    check_cam_height(cam_height_m)
     pts = check_points(points, finite=True)
     if pts.shape[0] == 0:
         raise ValueError("points must hold at least one point; got an empty cloud, shape "

@@ -26,7 +26,7 @@ from simstairs.geometry import PRIORS
 from simstairs.geometry.footprint import cell_labels, horizontal, minor_extent
 from simstairs.geometry.quantile import median, percentile
 from simstairs.geometry.vec import cross3
-from simstairs.validation import unit_vector
+from simstairs.validation import check_cam_height, unit_vector
 
 from .config import ModelingConfig, as_config
 from .correction import (CAM_UP, EDGE_BIN_M, RiserFit, at_border, centre_forward,
@@ -490,11 +490,7 @@ def model_stairs(points, labels, *, up=None, cfg: ModelingConfig | None = None,
         raise ValueError(f"camera_frame must be True, False or None; got {camera_frame!r}")
     if camera_frame is None:
         camera_frame = up_given is None
-    numeric = (int, float, np.integer, np.floating)
-    if cam_height_m is not None and not (isinstance(cam_height_m, numeric)
-                                         and np.isfinite(cam_height_m) and cam_height_m > 0):
-        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
-                         f"{cam_height_m!r}")
+    check_cam_height(cam_height_m)
     space = cfg.plane_space
     if space == "auto":
         space = "disparity" if camera_frame else "euclidean"
@@ -845,26 +841,28 @@ CORRIDOR_MARGIN_M = 0.05  # a tread's edges: across the other treads' width plus
 ONE_FACE_SPAN = 0.75  # a riser face spanning this share of a lattice gap makes it one rise
 
 
-def _in_corridor(tread_c: list[np.ndarray], min_points: int) -> list[np.ndarray]:
-    """Per tread (corrected frame, (M, 3)), the bool mask of its points across the flight
-    (x) within the other treads' joint 5-95 % extent (+ CORRIDOR_MARGIN_M): a stair's edges
-    run across its own width; a floor or landing labelled as a tread reaches beside the flight,
-    where its boundary is no step's edge. A tread keeps all its points when fewer than
-    min_points (or half of them) lie there."""
+def _in_corridor(tread_c: list[np.ndarray], tread_cam: list[np.ndarray], min_points: int
+                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per tread, its points (tread_c: corrected frame, (M, 3); tread_cam: the same points
+    in the camera frame) across the flight (x) within the other treads' joint 5-95 % extent
+    (+ CORRIDOR_MARGIN_M), in both frames: a stair's edges run across its own width; a
+    floor or landing labelled as a tread reaches beside the flight, where its boundary is no
+    step's edge. A tread keeps all its points when fewer than min_points (or half of them)
+    lie there."""
     ext = [percentile(q[:, 0], [5.0, 95.0]) if q.shape[0] else (np.nan, np.nan)
            for q in tread_c]
-    out = []
-    for i, q in enumerate(tread_c):
+    out_c, out_cam = [], []
+    for i, (q, qm) in enumerate(zip(tread_c, tread_cam)):
         others = [e for j, e in enumerate(ext) if j != i and np.isfinite(e[0])]
-        keep = np.ones(q.shape[0], dtype=bool)
         if others:
             lo = min(e[0] for e in others) - CORRIDOR_MARGIN_M
             hi = max(e[1] for e in others) + CORRIDOR_MARGIN_M
             inside = (q[:, 0] >= lo) & (q[:, 0] <= hi)
             if inside.sum() >= max(min_points, 0.5 * q.shape[0]):
-                keep = inside
-        out.append(keep)
-    return out
+                q, qm = q[inside], qm[inside]
+        out_c.append(q)
+        out_cam.append(qm)
+    return out_c, out_cam
 
 
 def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
@@ -884,17 +882,14 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     # where the flight runs (`_in_corridor`)
     surf_c = [np.concatenate([ic, free_c[e]]) for ic, e in zip(inl_c, ext)]
     surf_cam = [np.concatenate([ip, free_cam[e]]) for ip, e in zip(inlier_pts, ext)]
-    ok = _in_corridor(surf_c, cfg.min_points)
-    nos = _nosings([q[k] for q, k in zip(surf_c, ok)], [q[k] for q, k in zip(surf_cam, ok)],
-                   sign > 0, cfg.edge_percentile, border)
+    nos = _nosings(*_in_corridor(surf_c, surf_cam, cfg.min_points), sign > 0,
+                   cfg.edge_percentile, border)
     # back edges: seen from the front on an ascent; a descent sees them behind the nosing
     # above, which hides a length that changes from tread to tread
     backs = None
     if sign > 0:
-        ok = _in_corridor(inl_c, cfg.min_points)
-        backs = _nosings([q[k] for q, k in zip(inl_c, ok)],
-                         [q[k] for q, k in zip(inlier_pts, ok)], False, cfg.edge_percentile,
-                         border)
+        backs = _nosings(*_in_corridor(inl_c, inlier_pts, cfg.min_points), False,
+                         cfg.edge_percentile, border)
     fit = fit_lattice(t, nos, backs=backs, weights=weights, check_going=straight)
     if fit.h_m is None:
         return fit

@@ -11,7 +11,7 @@ import numpy as np
 
 from simstairs.geometry import CAM_UP, PRIORS
 from simstairs.geometry.footprint import components, flat_surface_depth, horizontal, minor_extent
-from simstairs.validation import unit_vector
+from simstairs.validation import check_cam_height, unit_vector
 
 from .rise import CAM_HEIGHT_TOL_M, rise_on_grid, step_numbers
 
@@ -270,9 +270,7 @@ def order_by_height(points: np.ndarray, tread_mask: np.ndarray, up: np.ndarray |
     if mask.shape != (pts.shape[0],):
         raise ValueError(f"tread_mask must have shape ({pts.shape[0]},), got {mask.shape}")
     u = CAM_UP if up is None else unit_vector(up)
-    if cam_height_m is not None and not (np.isfinite(cam_height_m) and cam_height_m > 0):
-        raise ValueError(f"cam_height_m must be a finite height > 0 (m) or None; got "
-                         f"{cam_height_m!r}")
+    check_cam_height(cam_height_m)
     for name, value in (("level_cell_m", level_cell_m), ("flight_tol", flight_tol)):
         if not (np.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be >= 0 (0 turns gap filling off); got {value!r}")
