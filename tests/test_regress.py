@@ -63,6 +63,7 @@ def test_failure_mode_suite_tables_per_kind(shipped):
         for sensor, st in by_sensor.items():
             assert st["cases"] >= 20, (kind, sensor)
             assert set(st["by_setting"]) == {"imu", "cloud_only"}
+            assert {"HE_per_se", "DE_per_se"} <= set(st)
             assert st["gated"] == (kind in cfg.failures.gate
                                    and sensor in cfg.failures.gate_sensors)
             if st["gated"]:
@@ -134,3 +135,20 @@ def test_kind_cases_gate_the_rise_and_report_the_flight():
     assert not tight["ok"] and tight["cases"][0]["fails"]
     with pytest.raises(ValueError, match="zigzag"):
         run_kind_cases(KindCasesConfig(kinds=["zigzag"]), progress=False)
+
+
+def test_error_per_standard_error_is_the_median_ratio():
+    from simstairs.eval.failures import _error_per_se, _stats
+
+    rng = np.random.default_rng(0)
+    se = rng.uniform(0.001, 0.01, 4000)
+    err = np.abs(rng.normal(0.0, se))  # errors drawn with exactly the stated SE
+    rows = [{"HE_m": float(e), "h_se_m": float(s), "DE_m": float(2 * e), "d_se_m": float(s)}
+            for e, s in zip(err, se)]
+    assert _error_per_se(rows, "HE_m", "h_se_m") == pytest.approx(0.674, abs=0.03)
+    assert _error_per_se(rows, "DE_m", "d_se_m") == pytest.approx(2 * 0.674, abs=0.06)
+    # cases without an SE (two treads: no residual) or without an answer are left out
+    rows += [{"HE_m": 1.0, "h_se_m": None, "DE_m": None, "d_se_m": 0.01}]
+    st = _stats(rows, 0.02)
+    assert st["HE_per_se"] == pytest.approx(0.674, abs=0.03)
+    assert _error_per_se([{"HE_m": None, "h_se_m": 0.01}], "HE_m", "h_se_m") is None

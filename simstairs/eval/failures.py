@@ -293,7 +293,9 @@ def run_failures(cfg: FailureConfig, progress: bool = True) -> dict[str, Any]:
                                      "corruption": kind, "setting": setting,
                                      "scored": bool(scored), "true_h_m": truth.step_height_m,
                                      "true_d_m": truth.step_depth_m, "h_m": m.step_height_m,
-                                     "d_m": m.step_depth_m, "HE_m": fe["height_error_m"],
+                                     "d_m": m.step_depth_m, "h_se_m": m.step_height_se_m,
+                                     "d_se_m": m.step_depth_se_m,
+                                     "HE_m": fe["height_error_m"],
                                      "DE_m": fe["depth_error_m"], "TC_s": tc,
                                      "reason": m.reason})
     bar.close()
@@ -320,6 +322,13 @@ def run_failures(cfg: FailureConfig, progress: bool = True) -> dict[str, Any]:
     return {"cases": rows, "table": table, "ok": ok}
 
 
+def _error_per_se(sel: list[dict], err: str, se: str) -> float | None:
+    """Median of |error| / standard error over the cases that report both (0.67 for
+    calibrated Gaussian errors; larger: the standard errors are too small)."""
+    z = [r[err] / r[se] for r in sel if r[err] is not None and r.get(se)]
+    return float(np.median(z)) if z else None
+
+
 def _stats(sel: list[dict], off_m: float) -> dict[str, Any]:
     he = [r["HE_m"] for r in sel if r["HE_m"] is not None]
     de = [r["DE_m"] for r in sel if r["DE_m"] is not None]
@@ -329,15 +338,20 @@ def _stats(sel: list[dict], off_m: float) -> dict[str, Any]:
     return {"cases": n, "answered": len(he),
             "HE_m": float(np.mean(he)) if he else None,
             "DE_m": float(np.mean(de)) if de else None,
-            "off_pct": 100.0 * len(off) / n if n else None}
+            "off_pct": 100.0 * len(off) / n if n else None,
+            "HE_per_se": _error_per_se(sel, "HE_m", "h_se_m"),
+            "DE_per_se": _error_per_se(sel, "DE_m", "d_se_m")}
 
 
 def format_failures(res: dict[str, Any]) -> str:
-    """Markdown: one row per corruption kind and sensor, both settings."""
+    """Markdown: one row per corruption kind and sensor, both settings, and how the
+    standard errors the model reports compare with its errors (`_error_per_se`)."""
     mm = lambda v: "-" if v is None else f"{1000 * v:.1f}"  # noqa: E731
     pc = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+    rt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
     out = ["| corruption | sensor | cases | HE mm | DE mm | off % | imu HE/DE/off | "
-           "cloud_only HE/DE/off | checks |", "|---|---|---|---|---|---|---|---|---|"]
+           "cloud_only HE/DE/off | median error / SE, h / d | checks |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for kind, by_sensor in res["table"].items():
         for sensor, st in by_sensor.items():
             bs = st["by_setting"]
@@ -347,5 +361,6 @@ def format_failures(res: dict[str, Any]) -> str:
             checks += "" if st["gated"] else " (reported, not gated)"
             out.append(f"| {kind} | {sensor} | {st['cases']} | {mm(st['HE_m'])} | "
                        f"{mm(st['DE_m'])} | {pc(st['off_pct'])} | {cell('imu')} | "
-                       f"{cell('cloud_only')} | {checks} |")
+                       f"{cell('cloud_only')} | {rt(st['HE_per_se'])} / {rt(st['DE_per_se'])} "
+                       f"| {checks} |")
     return "\n".join(out)
