@@ -122,10 +122,15 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
             s_hi = st.s1 + (0.0 if spec.open_risers else tr)
             R = st.top_frame()
             pivot = st.top_center()
-            along = 0.5 * (s_hi + st.s0) - 0.5 * (st.s0 + st.s1)
+            w = spec.nosing_wear_m
+            if w > 0.0:
+                _worn_nosing(b, spec, k, R, pivot - (0.5 * (st.s0 + st.s1) - st.s0) * R[:, 0],
+                             w, T, hw)
+            s_lo = st.s0 + w  # a worn tread's slab starts behind its rounded front edge
+            along = 0.5 * (s_hi + s_lo) - 0.5 * (st.s0 + st.s1)
             center = pivot + along * R[:, 0] - 0.5 * T * R[:, 2]
             b.add("tread", TREAD, SIDE, k, spec.tread_material, center, R,
-                  [0.5 * (s_hi - st.s0), hw, 0.5 * T])
+                  [0.5 * (s_hi - s_lo), hw, 0.5 * T])
         if not spec.open_risers:
             # riser board: face at s = 0, from inside the slab below to inside the slab above
             below = 0.0 if k == 1 else T * 0.5
@@ -153,6 +158,25 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
     boxes = tuple(Box(x.name, x.cls_top, x.cls_sides, x.step, x.material, Rw @ x.center + tw,
                       Rw @ x.R, x.half) for x in b.boxes)
     return StairGeometry(spec=spec, boxes=boxes, T_world_stair=T_ws)
+
+
+WEAR_SEGMENTS = 3  # boxes that step down a worn nosing's quarter round
+
+
+def _worn_nosing(b: _Builder, spec: StairSpec, k: int, R: np.ndarray, front: np.ndarray,
+                 w: float, T: float, hw: float) -> None:
+    """The rounded front `w` (m) of tread k's top as WEAR_SEGMENTS boxes in the tread's
+    frame R (columns: along, across, up; `front`: the top's front edge, centred across):
+    the quarter circle of radius w about (w, -w) from that edge, each box's top on it at
+    its middle, its bottom the slab's (thickness T); boxes, so MJCF, meshes and per-face
+    labels treat them as they treat the slab."""
+    for i in range(WEAR_SEGMENTS):
+        a0, a1 = w * i / WEAR_SEGMENTS, w * (i + 1) / WEAR_SEGMENTS
+        mid = 0.5 * (a0 + a1)
+        top = -w + math.sqrt(max(w * w - (w - mid) ** 2, 0.0))
+        centre = front + mid * R[:, 0] + 0.5 * (top - T) * R[:, 2]
+        b.add("nosing", TREAD, SIDE, k, spec.tread_material, centre, R,
+              [0.5 * (a1 - a0), hw, 0.5 * (top + T)])
 
 
 def _floor(b: _Builder, spec: StairSpec, layout: list[StepLayout]) -> None:

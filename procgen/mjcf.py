@@ -102,11 +102,13 @@ def geom_labels(geom: StairGeometry) -> GeomLabels:
 def labels_from_model(model: mujoco.MjModel) -> GeomLabels:
     """Recover the label table of a loaded model from its geom names (for reloaded MJCF).
 
-    The side class is implied by the kind (tread slabs: side faces class 4).
+    The side class is implied by the kind (tread slabs and a worn nosing's boxes: side
+    faces class 4).
     """
     from .geometry import FLOOR, OTHER, RISER, SIDE, TREAD
 
-    kinds = {"tread": (TREAD, SIDE), "riser": (RISER, RISER), "landing": (FLOOR, OTHER),
+    kinds = {"tread": (TREAD, SIDE), "nosing": (TREAD, SIDE), "riser": (RISER, RISER),
+             "landing": (FLOOR, OTHER),
              "floor": (FLOOR, OTHER), "stringer": (SIDE, SIDE)}
     rgba_to_mat = {tuple(np.round(v, 3)): k for k, v in MATERIAL_RGBA.items()}
     names, top, side, step, mat = [], [], [], [], []

@@ -12,6 +12,7 @@ the mid landing. So a stair of n rises and no mid landing has n - 1 treads.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -67,6 +68,10 @@ class StairSpec:
     tread_slopes_rad: tuple[float, ...]
     open_risers: bool = False
     tread_style: str = "slab"
+    #: radius (m) of the worn, rounded front edge of every tread's top (0: a square
+    #: nosing); the truth keeps the unworn edge (the going is nosing to nosing of the
+    #: unworn treads)
+    nosing_wear_m: float = 0.0
     riser_thickness_m: float = 0.02
     top_landing_depth_m: float = 1.2
     mid_landing_after: int = 0
@@ -230,6 +235,10 @@ def validate_spec(s: StairSpec) -> None:
             raise _bad(name, getattr(s, name), "must be > 0")
     if s.nosing_m < 0:
         raise _bad("nosing_m", s.nosing_m, "must be >= 0")
+    if not (0.0 <= s.nosing_wear_m < s.tread_thickness_m) or s.nosing_wear_m >= 0.5 * s.going_m:
+        raise _bad("nosing_wear_m", s.nosing_wear_m,
+                   f"must be >= 0 and less than the tread's thickness ({s.tread_thickness_m}) "
+                   f"and half the going ({s.going_m})")
     for name in ("rises_m", "goings_m", "tread_slopes_rad"):
         if len(getattr(s, name)) != s.num_steps:
             raise _bad(name, getattr(s, name), f"must have num_steps={s.num_steps} entries")
@@ -286,6 +295,10 @@ class StairRanges:
     going_jitter_m: float = 0.010
     #: tread slope about the lateral axis, U(-a, a) per tread
     tread_slope_deg: float = 1.0
+    #: the probability that a (slab) stair's nosings are worn round, and the wear's radius;
+    #: 0 draws nothing, so the other draws of a seed stay as they were
+    worn_nosing_prob: float = 0.0
+    nosing_wear_m: list[float] = field(default_factory=lambda: [0.005, 0.02])
     open_riser_prob: float = 0.25
     #: among open-riser stairs, the probability that treads are thin metal sheets
     metal_sheet_prob: float = 0.4
@@ -366,7 +379,9 @@ def validate_ranges(ranges: StairRanges) -> None:
                      ("spiral_width_m", 0.0), ("winder_count", 2), ("yaw_deg", None),
                      ("offset_m", None)):
         _check_range(name, getattr(ranges, name), lb)
-    for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob"):
+    _check_range("nosing_wear_m", ranges.nosing_wear_m, 0.0)
+    for name in ("open_riser_prob", "metal_sheet_prob", "stringer_prob", "clutter_prob",
+                 "worn_nosing_prob"):
         v = getattr(ranges, name)
         if (not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v)
                 or not 0.0 <= v <= 1.0):
@@ -453,7 +468,7 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
         turn = "left" if rng.random() < 0.5 else "right"
         walls, rail, stringers, clutter = "none", "none", False, []
         mid_after, mid_depth = 0, 0.0
-    return StairSpec(
+    spec = StairSpec(
         kind=kind, num_steps=n, rise_m=rise, going_m=going, width_m=width, nosing_m=nosing,
         tread_thickness_m=thickness, rises_m=rises, goings_m=goings, tread_slopes_rad=slopes,
         open_risers=open_risers, tread_style=style,
@@ -464,6 +479,12 @@ def sample_spec(ranges: StairRanges, rng: np.random.Generator) -> StairSpec:
         handrail=rail, clutter=tuple(clutter), tread_material=tread_mat,
         riser_material=str(rng.choice(["painted", "wood", "concrete"])),
         yaw_rad=yaw, offset_xy_m=offset)  # type: ignore[arg-type]
+    # drawn last, and only when asked for: every other draw of a seed stays as it was
+    if ranges.worn_nosing_prob > 0 and rng.random() < ranges.worn_nosing_prob \
+            and style == "slab":
+        wear = min(u("nosing_wear_m", 0.0), 0.5 * thickness, 0.25 * going)
+        spec = dataclasses.replace(spec, nosing_wear_m=wear)
+    return spec
 
 
 def regular_spec(num_steps: int = 5, rise_m: float = 0.17, going_m: float = 0.30,

@@ -118,3 +118,15 @@ def test_winder_scene_loads_in_mujoco(tmp_path):
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(model.ngeom)]
     assert sum(n.startswith("tread_") for n in names) == spec.num_steps - 1
+
+
+def test_worn_nosing_scene_loads_in_mujoco(tmp_path):
+    assert main(["scene", "stairs=irregular", "stairs.worn_nosing_prob=1.0",
+                 "stairs.kind_weights={straight:1.0}", "seed=5", f"out={tmp_path}",
+                 "render=false"]) == 0
+    spec = StairSpec.from_dict(json.loads((tmp_path / "spec.json").read_text()))
+    assert 0.005 <= spec.nosing_wear_m <= 0.025
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(model.ngeom)]
+    assert sum(n.startswith("tread_") for n in names) == len(spec.tread_steps)
+    assert sum(n.startswith("nosing_") for n in names) == 3 * len(spec.tread_steps)

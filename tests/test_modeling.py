@@ -864,3 +864,28 @@ def test_global_fit_numbers_a_missed_tread():
     assert abs(paper.step_height_m - RISE) > 0.05
     with pytest.raises(ValueError, match="estimator"):
         ModelingConfig(estimator="median")
+
+
+@pytest.mark.parametrize("approach,height,pitch,dist", [("ascending", 1.0, 30.0, 1.0),
+                                                        ("descending", 1.2, 45.0, 0.6)])
+def test_worn_nosings_keep_rise_and_going(approach, height, pitch, dist):
+    # Nosings worn round (2 cm): the rounded front is tread (labels), a few mm below the
+    # top; the truth keeps the unworn treads. Clean sensor, exact labels.
+    import dataclasses
+
+    from simstairs.eval.regress import RegressView, case_viewpoint
+    from simstairs.eval.truth import frame_truth
+    from simstairs.procgen.spec import regular_spec
+    from simstairs.sensor.config import sensor_preset
+    from simstairs.sensor.pipeline import render_cloud
+
+    spec = dataclasses.replace(regular_spec(num_steps=6, going_m=0.28), nosing_wear_m=0.02)
+    view = RegressView("worn", approach, height, pitch, 0.0, 0.0, dist)
+    cloud, r = render_cloud(spec, case_viewpoint(spec, view), sensor_preset("clean"), 10000,
+                            np.random.default_rng(0))
+    r.close()
+    truth = frame_truth(cloud, 30)
+    m = model_stairs(cloud.points, cloud.label.astype(np.int64), rng=np.random.default_rng(0))
+    assert m.num_treads >= 4
+    assert m.step_height_m == pytest.approx(truth.step_height_m, abs=0.003)
+    assert m.step_depth_m == pytest.approx(truth.step_depth_m, abs=0.010)

@@ -446,3 +446,61 @@ def test_winder_spec_errors_name_the_field():
         dataclasses.replace(base, winder_count=3)
     ok = dataclasses.replace(base, kind="winder", winder_count=3, mid_landing_after=2)
     assert [ok.is_winder(k) for k in range(1, 9)] == [False, True, True, True] + [False] * 4
+
+
+def test_worn_nosings_step_down_a_quarter_circle_inside_the_unworn_tread(tmp_path):
+    import dataclasses
+
+    from simstairs.procgen.geometry import WEAR_SEGMENTS
+
+    w = 0.02
+    spec = dataclasses.replace(regular_spec(num_steps=4), nosing_wear_m=w)
+    geom = build_geometry(spec)
+    truth = stair_truth(spec)
+    for k in spec.tread_steps:
+        slab = [b for b in _boxes(geom, "tread") if b.step == k]
+        wear = sorted([b for b in _boxes(geom, "nosing") if b.step == k],
+                      key=lambda b: b.center[0])
+        assert len(slab) == 1 and len(wear) == WEAR_SEGMENTS
+        top = truth.tread_center[k - 1][2]
+        front = -spec.nosing_m + (k - 1) * spec.going_m  # the unworn nosing edge (x, stair frame)
+        edges = [front]
+        for b in wear + slab:
+            lo = _in_stair_frame(geom, (b.center - b.half[0] * b.R[:, 0])[None])[0]
+            hi = _in_stair_frame(geom, (b.center + b.half[0] * b.R[:, 0])[None])[0]
+            assert lo[0] == pytest.approx(edges[-1], abs=1e-9)  # no gap, no overlap
+            edges.append(hi[0])
+            z_top = (b.center + b.half[2] * b.R[:, 2])[2]
+            a = 0.5 * (lo[0] + hi[0]) - front  # distance behind the unworn edge
+            want = top if a >= w else top - w + math.sqrt(w * w - (w - a) ** 2)
+            assert z_top == pytest.approx(want, abs=1e-9) and z_top <= top + 1e-12
+            # every box's bottom is the slab's
+            assert (b.center - b.half[2] * b.R[:, 2])[2] == pytest.approx(
+                top - spec.tread_thickness_m, abs=1e-9)
+    # their tops are tread (labels), and the scene loads in MuJoCo with them
+    model, labels = compile_model(geom)
+    worn = [i for i, n in enumerate(labels.names) if n.startswith("nosing_")]
+    assert len(worn) == WEAR_SEGMENTS * len(spec.tread_steps)
+    assert (labels.cls_top[worn] == TREAD).all() and (labels.cls_sides[worn] == SIDE).all()
+    reloaded = mujoco.MjModel.from_xml_path(str(write_mjcf(geom, tmp_path)))
+    np.testing.assert_array_equal(labels_from_model(reloaded).cls_top, labels.cls_top)
+
+
+def test_worn_nosing_draws_leave_the_other_draws_and_bad_wear_is_an_error():
+    import dataclasses
+
+    base = sample_spec(StairRanges(tread_thickness_m=[0.05, 0.08]), np.random.default_rng(3))
+    worn = sample_spec(StairRanges(tread_thickness_m=[0.05, 0.08], worn_nosing_prob=1.0,
+                                   nosing_wear_m=[0.01, 0.02]), np.random.default_rng(3))
+    assert base.nosing_wear_m == 0.0 and 0.01 <= worn.nosing_wear_m <= 0.02
+    assert dataclasses.replace(worn, nosing_wear_m=0.0) == base
+    spec = regular_spec(num_steps=3)
+    for bad in (-0.001, spec.tread_thickness_m):
+        with pytest.raises(SpecError, match="nosing_wear_m"):
+            dataclasses.replace(spec, nosing_wear_m=bad)
+    from simstairs.procgen.spec import validate_ranges
+
+    with pytest.raises(SpecError, match="worn_nosing_prob"):
+        validate_ranges(StairRanges(worn_nosing_prob=1.5))
+    with pytest.raises(SpecError, match="nosing_wear_m"):
+        validate_ranges(StairRanges(nosing_wear_m=[0.02, 0.01]))
