@@ -124,8 +124,7 @@ def build_geometry(spec: StairSpec) -> StairGeometry:
             pivot = st.top_center()
             w = spec.nosing_wear_m
             if w > 0.0:
-                _worn_nosing(b, spec, k, R, pivot - (0.5 * (st.s0 + st.s1) - st.s0) * R[:, 0],
-                             w, T, hw)
+                _worn_nosing(b, spec, k, R, pivot - 0.5 * (st.s1 - st.s0) * R[:, 0], w, T, hw)
             s_lo = st.s0 + w  # a worn tread's slab starts behind its rounded front edge
             along = 0.5 * (s_hi + s_lo) - 0.5 * (st.s0 + st.s1)
             center = pivot + along * R[:, 0] - 0.5 * T * R[:, 2]

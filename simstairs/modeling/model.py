@@ -721,8 +721,7 @@ def _flight(inlier_pts, corrected, indices, going_m, R, border) -> FlightShape:
     treads, the nosing lines (`nosing_line`, None where not seen) give the edges' directions
     (`flight_shape` reads them for two treads only)."""
     whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
-    x = indices - indices.mean()
-    ascending = float(x @ -corrected[:, 1]) >= 0
+    ascending = _ascending(indices, -corrected[:, 1])
     edges = ([nosing_line(ip, -R[1], R[2], ascending, border) for ip in inlier_pts]
              if len(inlier_pts) == 2 else [None] * len(inlier_pts))
     # (x, z) angle of the edge's line -x + slope z (the lateral axis u x f is -x)
@@ -730,6 +729,12 @@ def _flight(inlier_pts, corrected, indices, going_m, R, border) -> FlightShape:
                          for e in edges])
     return flight_shape([(ip @ R.T)[:, [0, 2]] for ip in inlier_pts], corrected[:, [0, 2]],
                         indices, going_m, whole, edge_deg=edge_deg)
+
+
+def _ascending(indices: np.ndarray, heights: np.ndarray) -> bool:
+    """Whether the treads' heights (K,) along the up axis grow with their step indices (K,)
+    (the labels' order decides the flight's direction; ties: ascending)."""
+    return float((indices - indices.mean()) @ heights) >= 0
 
 
 def _free_of(n: int, used: list[np.ndarray]) -> np.ndarray:
@@ -870,8 +875,7 @@ def _lattice(pts, free, inlier_pts, corrected, indices, R, weights, cfg, border,
     """The global fit (`lattice`) of the treads, with the risers seen between its levels;
     `straight` False (the treads turn): the rise is not checked by a going."""
     # heights signed to grow in step order (labels' order decides the direction)
-    x = indices - indices.mean()
-    sign = -1.0 if float(x @ -corrected[:, 1]) < 0 else 1.0
+    sign = 1.0 if _ascending(indices, -corrected[:, 1]) else -1.0
     t = -sign * corrected[:, 1]
     inl_c = [ip @ R.T for ip in inlier_pts]
     free_cam = pts[free]
@@ -1108,8 +1112,7 @@ def _correction(pts, lab, centres, normals, indices, inlier_pts, scatters, up_se
     f_t = shape_forward(whole, u) if whole else None
     if f_t is not None and f_c is not None:
         f_t = f_t if f_t @ f_c >= 0 else -f_t
-    x = indices - indices.mean()
-    nosing_low = float(x @ (centres @ u)) >= 0  # ascending: nosings face the camera side
+    nosing_low = _ascending(indices, centres @ u)  # ascending: nosings face the camera side
     f_e = None
     for seed in (f_c, f_t):
         if seed is not None and f_e is None:
