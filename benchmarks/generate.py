@@ -3,8 +3,10 @@
     python benchmarks/generate.py [--n 48]
 
 For each backend (mujoco GL, mj_multiRay, Open3D RaycastingScene as the peer), measures the
-per-stage medians in one process (render, noise, labelling = point pick + exact labels) and
-end-to-end throughput of `simstairs generate` with 1 and 2 worker processes.
+per-stage medians in one process, interleaved on the same views: the render; noise + pick +
+labels (`make_cloud`: the noise at the picked pixels only); the same keeping the whole noisy
+frame (the noise on every pixel, as `keep_depth=true` does); and the end-to-end throughput of
+`simstairs generate` with 1 and 2 worker processes.
 """
 
 from __future__ import annotations
@@ -23,36 +25,38 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from simstairs.dataset.generate import GenerateConfig, SampleMaker, run  # noqa: E402
 from simstairs.sensor.cloud import make_cloud  # noqa: E402
 from simstairs.sensor.config import sensor_preset  # noqa: E402
-from simstairs.sensor.noise import apply_noise  # noqa: E402
 
 
-def stage_times(backend: str, n: int) -> dict[str, float]:
+def stage_times(backend: str, n: int, repeats: int = 3) -> dict[str, float]:
+    """Per-frame medians (ms) on n generated views, each stage `repeats` times, interleaved:
+    the render; noise + pick + labels (`make_cloud`, the noise evaluated at the picked pixels);
+    the same with the whole noisy frame kept (`keep_depth=True`, the noise on every pixel)."""
+    from simstairs.sensor.viewpoint import Viewpoint
+
     cfg = GenerateConfig(backend=backend, sensor=sensor_preset("d455"), keep_depth=False)
     m = SampleMaker(cfg)
     m.make(0)
-    rend, noise, label, total = [], [], [], []
+    t = {"render": [], "cloud": [], "cloud_whole": []}
     for i in range(1, n + 1):
         spec, sm, truth = m._scene(i)
-        rng = np.random.default_rng(i)
         s = m.make(i)
-        vp_T = s.cloud.T_world_cam
-        t0 = time.perf_counter()
-        out = m._renderer.render(vp_T)
-        t1 = time.perf_counter()
-        apply_noise(out.depth_m, sm.intr, 0.095, cfg.sensor.noise, rng)
-        t2 = time.perf_counter()
-        from simstairs.sensor.viewpoint import Viewpoint
-
-        vp = Viewpoint(vp_T, s.cloud.approach, s.cloud.stand_k, False, 0, 0, 0, 0, 0)
-        make_cloud(out, sm, truth, vp, cfg.sensor.noise, 0.095, 10000, rng)
-        t3 = time.perf_counter()
-        rend.append(t1 - t0)
-        noise.append(t2 - t1)
-        label.append((t3 - t2) - (t2 - t1))  # make_cloud includes a noise pass
-        total.append(t3 - t0 - (t2 - t1))
+        vp = Viewpoint(s.cloud.T_world_cam, s.cloud.approach, s.cloud.stand_k, False, 0, 0, 0,
+                       0, 0)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            out = m._renderer.render(vp.T_world_cam)
+            t1 = time.perf_counter()
+            make_cloud(out, sm, truth, vp, cfg.sensor.noise, 0.095, 10000,
+                       np.random.default_rng(i))
+            t2 = time.perf_counter()
+            make_cloud(out, sm, truth, vp, cfg.sensor.noise, 0.095, 10000,
+                       np.random.default_rng(i), keep_depth=True)
+            t3 = time.perf_counter()
+            t["render"].append(t1 - t0)
+            t["cloud"].append(t2 - t1)
+            t["cloud_whole"].append(t3 - t2)
     m.close()
-    ms = lambda a: 1000 * float(np.median(a))  # noqa: E731
-    return {"render": ms(rend), "noise": ms(noise), "label": ms(label), "frame": ms(total)}
+    return {k: 1000 * float(np.median(v)) for k, v in t.items()}
 
 
 def _timed_run(backend: str, workers: int, n: int) -> float:
@@ -86,16 +90,18 @@ def main() -> None:
           f"{platform.platform()}")
     print(f"848x480, 10,000 points a cloud, d455 noise; stage medians over {a.frames} frames, "
           f"throughput over {a.n} clouds (incl. pool start-up and view resampling)\n")
-    print("| backend | render ms | noise ms | pick + label ms | frame ms | clouds/s 1 worker "
-          "(whole run / steady) | clouds/s 2 workers (whole run / steady) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| backend | render ms | noise + pick + labels ms (x render) | the same, whole noisy "
+          "frame kept ms (x render) | clouds/s 1 worker (whole run / steady) | clouds/s 2 "
+          "workers (whole run / steady) |")
+    print("|---|---|---|---|---|---|")
     for b in a.backends.split(","):
         st = stage_times(b, a.frames)
         t1 = throughput(b, 1, a.n)
         t2 = throughput(b, 2, a.n)
-        print(f"| {b} | {st['render']:.1f} | {st['noise']:.1f} | {st['label']:.1f} | "
-              f"{st['frame']:.1f} | {t1[0]:.1f} / {t1[1]:.1f} | {t2[0]:.1f} / {t2[1]:.1f} |",
-              flush=True)
+        r = st["render"]
+        print(f"| {b} | {r:.1f} | {st['cloud']:.1f} ({st['cloud'] / r:.2f}x) | "
+              f"{st['cloud_whole']:.1f} ({st['cloud_whole'] / r:.2f}x) | "
+              f"{t1[0]:.1f} / {t1[1]:.1f} | {t2[0]:.1f} / {t2[1]:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

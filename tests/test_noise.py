@@ -13,7 +13,7 @@ from simstairs.sensor.camera import Intrinsics, camera_preset, intrinsics
 from simstairs.sensor.config import (SENSOR_PRESETS, SensorConfig, SensorMix, draw_sensor,
                                      sensor_config, sensor_preset)
 from simstairs.sensor.noise import (MASK_NAMES, NOISE_PRESETS, NoiseConfig, apply_noise,
-                                    noise_preset)
+                                    noise_preset, sample_valid_pixels)
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf" / "sensor"
 INTR = intrinsics(camera_preset("d455"))  # 848 x 480, fx = 446.8 px
@@ -572,3 +572,124 @@ def test_mixed_draws_presets_by_weight_and_jitters_within_bounds():
         SensorMix(presets={"kinect_v9": 1.0})
     with pytest.raises(ValueError, match="pitch_jitter_deg"):
         SensorMix(pitch_jitter_deg=-1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The noise at sampled pixels only (make_cloud's path)
+
+
+def _random_boxes(shape, seed):
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    z = np.full(shape, 3.0, np.float32)
+    for _ in range(40):
+        r0, c0 = rng.integers(0, h - 5), rng.integers(0, w - 5)
+        z[r0:r0 + rng.integers(2, 60), c0:c0 + rng.integers(2, 60)] = rng.uniform(0.2, 3.0)
+    z[rng.random(shape) < 0.05] = 0.0
+    return z
+
+
+@pytest.mark.parametrize("shape", [(480, 848), (240, 320), (424, 512), (100, 77)])
+def test_shadow_at_pixels_equals_the_whole_image_shadow(shape):
+    from simstairs.sensor.noise import _ShadowIndex, _stereo_shadow
+    z = _random_boxes(shape, sum(shape))
+    surface = z > 0
+    disp = np.zeros(shape, np.float32)
+    np.divide(np.float32(FB), z, out=disp, where=surface)
+    whole = _stereo_shadow(disp, np.arange(shape[1], dtype=np.float32)[None, :], surface)
+    r, c = np.nonzero(surface)
+    assert whole.sum() > 1000
+    np.testing.assert_array_equal(_ShadowIndex(disp).blocked(r, c), whole[r, c])
+
+
+@pytest.mark.parametrize("scale", [4.0, 6.0, 12.0, 40.0])
+def test_fields_at_pixels_equal_the_whole_field(scale):
+    from simstairs.sensor.noise import _coarse_field, _upsampled, _upsampled_at
+    g = _coarse_field((H, W), scale, np.random.default_rng(1))
+    rng = np.random.default_rng(2)
+    r, c = rng.integers(0, H, 5000), rng.integers(0, W, 5000)
+    at = _upsampled_at((H, W), scale, g, r, c)
+    assert at.tobytes() == _upsampled((H, W), scale, g)[r, c].tobytes()
+
+
+def _sample(depth, cfg, seed, n, **kw):
+    return sample_valid_pixels(depth, INTR, B, cfg, np.random.default_rng(seed), n, **kw)
+
+
+def test_sampled_pixels_are_valid_in_their_frame_and_the_frame_is_optional():
+    depth, ids = _scene()
+    kw = dict(material_at=ids.ravel().__getitem__, material_names=NAMES)
+    cfg = noise_preset("d455_harsh")
+    a = _sample(depth, cfg, 3, 20000, **kw)
+    b = _sample(depth, cfg, 3, 20000, depth_image=True, **kw)
+    # the whole frame only adds the image: the same pixels, depths and flags
+    for f in ("idx", "depth_m", "flying"):
+        assert getattr(a, f).tobytes() == getattr(b, f).tobytes(), f
+    assert a.depth_image is None and a.sigma_d_px == b.sigma_d_px
+    assert np.all(np.diff(a.idx) > 0) and len(a.idx) == 20000
+    img = b.depth_image
+    assert img.ravel()[a.idx].tobytes() == a.depth_m.tobytes()
+    assert np.all(a.depth_m > 0)
+    # the frame follows the model as apply_noise does: valid fraction, range, artefacts
+    ref = run(depth, cfg, seed=3, material_ids=ids, material_names=NAMES)
+    assert (img > 0).mean() == pytest.approx(ref.valid.mean(), abs=0.03)
+    v = img[img > 0]
+    assert v.min() >= cfg.min_range_m and v.max() <= cfg.max_range_m
+    assert not (img > 0)[ref.masks["shadow"]].any()   # geometry: the same pixels
+    assert not (img > 0)[ref.masks["left_band"]].any()
+    assert not (img > 0)[~np.isfinite(depth) | (depth <= 0)].any()
+    assert a.flying.any()
+
+
+def test_sampled_pixels_are_a_uniform_draw_of_the_valid_ones():
+    # metal (left of column 300) drops half its pixels in blobs: a uniform draw of the valid
+    # pixels puts picks there in proportion to the valid pixels there
+    ids = np.full((H, W), NAMES.index("concrete"), np.int16)
+    ids[:, :300] = NAMES.index("metal")
+    cfg = quiet(material_dropout={"metal": 0.5}, material_blob_scale_px=6.0,
+                sigma_d_px_range=(0.1, 0.1))
+    shares, expected = [], []
+    for s in range(6):
+        p = _sample(wall(2.0), cfg, s, 30000, material_at=ids.ravel().__getitem__,
+                    material_names=NAMES, depth_image=True)
+        valid = p.depth_image > 0
+        shares.append(np.mean(p.idx % W < 300))
+        expected.append(valid[:, :300].sum() / valid.sum())
+    # binomial spread of one share: sqrt(0.2 * 0.8 / 30000) = 0.0023
+    np.testing.assert_allclose(shares, expected, atol=0.01)
+    assert 0.15 < np.mean(expected) < 0.25
+
+
+def test_sampled_depth_noise_follows_the_z_squared_law():
+    sigma_d, z = 0.2, 2.0
+    cfg = quiet(sigma_d_px_range=(sigma_d, sigma_d))
+    p = _sample(wall(z), cfg, 1, 50000)
+    d = FB / p.depth_m.astype(np.float64)
+    assert np.std(d) == pytest.approx(sigma_d, rel=0.03)
+    assert abs(np.mean(d) - FB / z) < 0.005
+
+
+def test_clean_sampling_is_one_choice_over_the_surface_pixels():
+    depth, _ = _scene()
+    rng = np.random.default_rng(4)
+    p = sample_valid_pixels(depth, INTR, B, noise_preset("clean"), rng, 5000)
+    flat = np.flatnonzero(np.isfinite(depth) & (depth > 0))
+    ref = np.random.default_rng(4)
+    ref.integers(0, 2**63 - 1, size=6, dtype=np.int64)   # apply_noise's block of stream seeds
+    np.testing.assert_array_equal(p.idx, flat[np.sort(ref.choice(len(flat), 5000, replace=False))])
+    assert p.depth_m.tobytes() == depth.ravel()[p.idx].tobytes() and not p.flying.any()
+    assert rng.random() == ref.random()
+    few = sample_valid_pixels(depth, INTR, B, noise_preset("clean"), rng, H * W)
+    assert len(few.idx) == len(flat)   # fewer valid pixels than asked: all of them
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(n=0), "n must be a positive integer, got 0"),
+    (dict(n=2.5), "n must be a positive integer, got 2.5"),
+    (dict(n=10, candidates=np.ones((3, 3), bool)), r"candidates must have shape \(480, 848\)"),
+    (dict(n=10, material_at=lambda i: i), "material_names is required"),
+])
+def test_sample_bad_arguments_raise_naming_them(kw, match):
+    with pytest.raises(ValueError, match=match):
+        sample_valid_pixels(wall(2.0), INTR, B, noise_preset("d455"), np.random.default_rng(0),
+                            **kw)

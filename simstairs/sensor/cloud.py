@@ -10,7 +10,7 @@ from simstairs.procgen.geometry import RISER, TREAD
 from simstairs.procgen.spec import MATERIALS
 from simstairs.procgen.truth import StairTruth, approach_step_maps
 from simstairs.sensor.camera import Intrinsics
-from simstairs.sensor.noise import NoiseConfig, NoisyDepth, apply_noise
+from simstairs.sensor.noise import NoiseConfig, sample_valid_pixels
 from simstairs.sensor.render import RenderOut, SceneModel, hit_labels
 from simstairs.sensor.viewpoint import Viewpoint
 
@@ -80,23 +80,24 @@ def ahead_tread_pixels(render: RenderOut, sm: SceneModel, vp: Viewpoint,
 def make_cloud(render: RenderOut, sm: SceneModel, truth_world: StairTruth, vp: Viewpoint,
                noise: NoiseConfig, baseline_m: float, n_points: int, rng: np.random.Generator,
                keep_depth: bool = False) -> LabeledCloud:
-    """Noise the clean render, pick `n_points` valid pixels uniformly and label them exactly."""
+    """Noise the clean render, pick `n_points` valid pixels uniformly and label them exactly.
+
+    The noise is evaluated at the pixels of the pick (`sample_valid_pixels`), and on the
+    whole frame only with `keep_depth`; the cloud is the same either way."""
     intr = sm.intr
     gid = render.geom_id
-    mat_img = np.where(gid >= 0, sm.labels.material[np.maximum(gid, 0)], -1)
-    nd: NoisyDepth = apply_noise(render.depth_m, intr, baseline_m, noise, rng,
-                                 material_ids=mat_img, material_names=MATERIALS)
-    valid = nd.valid & (gid >= 0)
-    flat = np.flatnonzero(valid.ravel())
-    if n_points > len(flat):
-        raise CloudError(f"n_points={n_points} is larger than the {len(flat)} valid pixels of "
-                         f"this frame")
-    pick = np.sort(rng.choice(len(flat), size=n_points, replace=False)) if n_points < len(flat) \
-        else np.arange(len(flat))
-    idx = flat[pick]
+    geom_material = sm.labels.material
+    noisy = sample_valid_pixels(
+        render.depth_m, intr, baseline_m, noise, rng, n_points, candidates=gid >= 0,
+        material_at=lambda i: geom_material[gid.ravel()[i]], material_names=MATERIALS,
+        depth_image=keep_depth)
+    if len(noisy.idx) < n_points:
+        raise CloudError(f"n_points={n_points} is larger than the {len(noisy.idx)} valid "
+                         f"pixels of this frame")
+    idx = noisy.idx
     v, u = np.divmod(idx, intr.width)
     rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones(len(u))], axis=1)
-    z_noisy = nd.depth_m.ravel()[idx].astype(np.float64)
+    z_noisy = noisy.depth_m.astype(np.float64)
     z_clean = render.depth_m.ravel()[idx].astype(np.float64)
     T = vp.T_world_cam
     R, t = T[:3, :3], T[:3, 3]
@@ -108,18 +109,21 @@ def make_cloud(render: RenderOut, sm: SceneModel, truth_world: StairTruth, vp: V
     T_cam_world = np.linalg.inv(T)
     truth = truth_world.for_approach(vp.approach, vp.stand_k).transformed(T_cam_world, "camera")
     S = truth.num_steps
-    count = np.bincount(step[hits.cls == TREAD], minlength=S + 1)[1:S + 1]
+    on_tread = hits.cls == TREAD
+    step_t = step[on_tread]
+    count = np.bincount(step_t, minlength=S + 1)[1:S + 1]
     centre = np.full((S, 3), np.nan)
-    for j in np.flatnonzero(count):
-        sel = (hits.cls == TREAD) & (step == j + 1)
-        centre[j] = clean_cam[sel].mean(axis=0)
+    seen = count > 0
+    for a in range(3):
+        sums = np.bincount(step_t, weights=clean_cam[on_tread, a], minlength=S + 1)[1:S + 1]
+        centre[seen, a] = sums[seen] / count[seen]
     depth_mm = None
     if keep_depth:
-        depth_mm = np.clip(np.round(nd.depth_m * 1000.0), 0, 65535).astype(np.uint16)
+        depth_mm = np.clip(np.round(noisy.depth_image * 1000.0), 0, 65535).astype(np.uint16)
     return LabeledCloud(
         points=(rays * z_noisy[:, None]).astype(np.float32), cls=hits.cls, step=step,
         normals=(hits.normal_world @ R).astype(np.float32),  # R^T n, world -> camera
-        pixels=np.stack([u, v], axis=1).astype(np.int32), flying=nd.masks["flying"].ravel()[idx],
+        pixels=np.stack([u, v], axis=1).astype(np.int32), flying=noisy.flying,
         T_world_cam=T.copy(), up_cam=R.T @ np.array([0.0, 0.0, 1.0]), intr=intr, truth=truth,
         visible_center=centre, visible_count=count.astype(np.int64), approach=vp.approach,
         stand_k=vp.stand_k, depth_mm=depth_mm)

@@ -34,10 +34,18 @@ disparity px, turned into depth through the nominal f*B, as for stereo), and m >
 multipath excess range: on the materials in `multipath_materials` (dark or shiny surfaces,
 where a second optical path adds light), `multipath_m` times a smooth field in [0, 1].
 
-Randomness: only the `rng` argument. Each call draws exactly one fixed-size block from it
+Randomness: only the `rng` argument. `apply_noise` draws exactly one fixed-size block from it
 (seeds for independent per-component streams), whatever the config, so the caller's later
 draws do not depend on the noise settings, and toggling one artefact leaves the others'
-random values unchanged.
+random values unchanged. `sample_valid_pixels` draws the same block, then the random order
+of its pixels (`rng.choice`). The per-pixel draws (pixel noise, flying pixels) follow the
+order in which pixels are evaluated, so the two give different realisations of one model.
+
+Where it is evaluated: the random fields are drawn on coarse grids and upsampled, the stereo
+geometry comes from the clean depth, and every other step is per pixel. `apply_noise` makes
+the whole frame; `sample_valid_pixels` (what `make_cloud` uses) evaluates the noise only at
+the pixels of a random order of the surface pixels until it has n valid ones, which costs a
+fraction of the whole frame's noise for a 10k-point cloud of a 400k-pixel image.
 """
 
 from __future__ import annotations
@@ -61,8 +69,10 @@ __all__ = [
     "NOISE_PRESETS",
     "NoiseConfig",
     "NoisyDepth",
+    "NoisyPixels",
     "apply_noise",
     "noise_preset",
+    "sample_valid_pixels",
 ]
 
 #: noise models (NoiseConfig.model)
@@ -312,17 +322,43 @@ def _field_plan(n_rows: int, n_cols: int, scale_px: float):
     return axis(n_rows), axis(n_cols), sigma_c
 
 
-def _unit_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator) -> np.ndarray:
-    """(H, W) float32 stationary Gaussian field, N(0, 1) at every pixel, correlation ~ scale_px."""
-    (iy, wy0, wy1, ny), (ix, wx0, wx1, nx), sigma_c = _field_plan(shape[0], shape[1],
-                                                                  float(scale_px))
+def _coarse_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator
+                  ) -> np.ndarray:
+    """The filtered coarse grid of a `_unit_field` (its only random draw)."""
+    (_, _, _, ny), (_, _, _, nx), sigma_c = _field_plan(shape[0], shape[1], float(scale_px))
     g = rng.standard_normal((ny, nx), dtype=np.float32)
-    g = gaussian_filter(g, sigma_c, mode="wrap")
+    return gaussian_filter(g, sigma_c, mode="wrap")
+
+
+def _upsampled(shape: tuple[int, int], scale_px: float, g: np.ndarray) -> np.ndarray:
+    """(H, W) float32: the coarse grid `g` bilinearly upsampled to every pixel."""
+    (iy, wy0, wy1, _), (ix, wx0, wx1, _), _ = _field_plan(shape[0], shape[1], float(scale_px))
     rows = g[iy] * wy0[:, None] + g[iy + 1] * wy1[:, None]        # (H, nx)
     out = rows[:, ix]
     out *= wx0
     out += rows[:, ix + 1] * wx1
     return out
+
+
+def _upsampled_at(shape: tuple[int, int], scale_px: float, g: np.ndarray, r: np.ndarray,
+                  c: np.ndarray) -> np.ndarray:
+    """(k,) float32: `_upsampled(shape, scale_px, g)[r, c]`, the same float32 operations in
+    the same order (so the same values), without the whole image."""
+    (iy, wy0, wy1, _), (ix, wx0, wx1, _), _ = _field_plan(shape[0], shape[1], float(scale_px))
+    nx = g.shape[1]
+    at = iy.take(r) * nx + ix.take(c)
+    gf = g.ravel()
+    a0, a1 = wy0.take(r), wy1.take(r)
+    left = gf.take(at) * a0 + gf.take(at + nx) * a1
+    right = gf.take(at + 1) * a0 + gf.take(at + nx + 1) * a1
+    left *= wx0.take(c)
+    left += right * wx1.take(c)
+    return left
+
+
+def _unit_field(shape: tuple[int, int], scale_px: float, rng: np.random.Generator) -> np.ndarray:
+    """(H, W) float32 stationary Gaussian field, N(0, 1) at every pixel, correlation ~ scale_px."""
+    return _upsampled(shape, scale_px, _coarse_field(shape, scale_px, rng))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -346,44 +382,35 @@ def _stereo_shadow(disp: np.ndarray, cols: np.ndarray, surface: np.ndarray) -> n
     return blocked
 
 
-def _flying_pixels(z: np.ndarray, disp: np.ndarray, surface: np.ndarray, jump_m: float,
-                   prob: float, rng: np.random.Generator):
-    """Mixed pixels at depth jumps.
+_SHADOW_BLOCK = 8  # columns per block of `_ShadowIndex`
 
-    Returns (mask (H, W) bool, (n,) float32 new disparities, (rows, cols) of those n pixels).
-    """
-    H, W = z.shape
-    jump_h = surface[:, :-1] & surface[:, 1:] & (np.abs(z[:, 1:] - z[:, :-1]) > jump_m)
-    jump_v = surface[:-1, :] & surface[1:, :] & (np.abs(z[1:, :] - z[:-1, :]) > jump_m)
-    cand = np.zeros((H, W), dtype=bool)
-    cand[:, :-1] |= jump_h
-    cand[:, 1:] |= jump_h
-    cand[:-1, :] |= jump_v
-    cand[1:, :] |= jump_v
-    rows, cols = np.nonzero(cand)
-    keep = rng.random(rows.size) < prob
-    rows, cols = rows[keep], cols[keep]
-    # Mix towards the neighbour across the largest jump (outside the image or without a
-    # surface: no jump). Only the chosen pixels' neighbours are read, not padded images.
-    best = np.zeros(rows.size, dtype=z.dtype)
-    d_other = disp[rows, cols].copy()
-    z_self = z[rows, cols]
-    for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-        rn, cn = rows + dr, cols + dc
-        inside = (rn >= 0) & (rn < H) & (cn >= 0) & (cn < W)
-        rn, cn = np.where(inside, rn, 0), np.where(inside, cn, 0)
-        on = inside & surface[rn, cn]
-        zn = np.where(on, z[rn, cn], np.zeros((), dtype=z.dtype))
-        dn = np.where(inside, disp[rn, cn], np.zeros((), dtype=disp.dtype))
-        jump = np.where(zn > 0, np.abs(zn - z_self), 0.0)
-        better = jump > best
-        best = np.where(better, jump, best)
-        d_other = np.where(better, dn, d_other)
-    t = rng.random(rows.size).astype(np.float32)
-    d_self = disp[rows, cols]
-    mask = np.zeros((H, W), dtype=bool)
-    mask[rows, cols] = True
-    return mask, (d_self + t * (d_other - d_self)).astype(np.float32), (rows, cols)
+
+class _ShadowIndex:
+    """`_stereo_shadow` at chosen pixels without the whole-image running minimum: the minimum
+    of u_r over every later block of each row (blocks of `_SHADOW_BLOCK` columns), and the
+    pixel's next `_SHADOW_BLOCK - 1` columns read directly; together they cover every u' > u."""
+
+    def __init__(self, disp: np.ndarray):
+        H, W = disp.shape
+        B = _SHADOW_BLOCK
+        nb = -(-W // B)
+        u_r = np.full((H, nb * B + B), np.inf, dtype=np.float32)   # +inf past the row's end
+        np.subtract(np.arange(W, dtype=np.float32)[None, :], disp, out=u_r[:, :W])
+        m = u_r[:, :nb * B]
+        while m.shape[1] > nb:   # block minima by halving: B is a power of two
+            m = np.minimum(m[:, 0::2], m[:, 1::2])
+        after = np.full((H, nb), np.inf, dtype=np.float32)
+        after[:, :-1] = np.minimum.accumulate(m[:, :0:-1], axis=1)[:, ::-1]
+        self.u_r, self.after, self.width = u_r, after, u_r.shape[1]
+
+    def blocked(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """(k,) bool for pixels (r, c) that have a surface."""
+        flat = r * self.width + c
+        u_r = self.u_r.ravel()
+        low = self.after.ravel()[r * self.after.shape[1] + c // _SHADOW_BLOCK]
+        for j in range(1, _SHADOW_BLOCK):
+            np.minimum(low, u_r.take(flat + j), out=low)
+        return low < u_r.take(flat) - np.float32(1e-3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -429,28 +456,276 @@ def _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids, material_na
     return depth, ids
 
 
-def _tof_error(z: np.ndarray, surface: np.ndarray, cfg: NoiseConfig, seed: int,
-               ids: np.ndarray | None, material_names) -> np.ndarray:
-    """(H, W) float32 depth z plus the time-of-flight error (module docstring) where
-    `surface`. Its streams are spawned from the pixel-noise seed, so the caller's draws from
-    rng stay one fixed block for every model."""
-    ss = np.random.SeedSequence([seed, 7])
-    pix, mp = (np.random.Generator(np.random.PCG64(c)) for c in ss.spawn(2))
-    e = pix.standard_normal(z.shape, dtype=np.float32)
-    e *= np.float32(cfg.tof_sigma_m) + np.float32(cfg.tof_sigma_frac) * z
-    out = np.where(surface, z + e, np.float32(0.0)).astype(np.float32)
-    if cfg.multipath_m > 0 and ids is not None and cfg.multipath_materials:
-        hit = np.isin(np.asarray(material_names), cfg.multipath_materials)
-        on = surface & (ids >= 0) & np.append(hit, False)[ids]
-        if on.any():
-            f = ndtr(_unit_field(z.shape, cfg.material_blob_scale_px, mp)).astype(np.float32)
-            out[on] += np.float32(cfg.multipath_m) * f[on]
-    return out
-
-
 # Independent random streams, one per component.
 _S_SIGMA, _S_PIXEL, _S_UNDUL, _S_FLY, _S_DROP, _S_MAT = range(6)
 _N_STREAMS = 6
+
+class _Frame:
+    """One frame's noise state: the whole-image stereo geometry, the per-frame draws (sigma_d,
+    the random fields' coarse grids) and the per-pixel streams. `at(idx)` evaluates the noise
+    at pixels; its per-pixel draws come from the streams in the order the pixels are given,
+    so evaluating in chunks continues one realisation."""
+
+    def __init__(self, depth: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: NoiseConfig,
+                 rng: np.random.Generator, material_at, material_names,
+                 material_image: np.ndarray | None = None):
+        seeds = rng.integers(0, 2**63 - 1, size=_N_STREAMS, dtype=np.int64)
+        self.cfg, self.shape = cfg, intr.shape
+        # True when the whole frame will be evaluated as well: the pixels' stereo geometry
+        # and fields are then read from whole images (the same values)
+        self.whole_too = False
+        self.surface = np.isfinite(depth) & (depth > 0)
+        self.shadow = self.left_band = None
+        self.sigma_d = 0.0
+        if not cfg.enabled:
+            self.z = np.where(self.surface, depth, np.float32(0.0)).astype(np.float32, copy=False)
+            return
+
+        def stream(i: int) -> np.random.Generator:
+            return np.random.Generator(np.random.PCG64(int(seeds[i])))
+
+        shape = self.shape
+        self.fB = np.float32(intr.fx * baseline_m)  # px * m
+        self.z = depth   # read at surface pixels only
+        self.disp = np.zeros(shape, dtype=np.float32)
+        np.divide(self.fB, depth, out=self.disp, where=self.surface)
+        # Stereo geometry, from the clean scene: at chosen pixels through a `_ShadowIndex`, on
+        # the whole image by `stereo_geometry()`; each made at its first use.
+        self._shadow_index = self._zpad = None
+        self.tof = cfg.model == "tof"
+        lo, hi = (float(x) for x in cfg.sigma_d_px_range)
+        self.sigma_d = lo + (hi - lo) * float(stream(_S_SIGMA).random())
+        if self.tof:
+            # depth-domain pixel noise and the multipath field: streams spawned from the
+            # pixel-noise seed, so the draws from rng stay one fixed block for every model
+            self.pixel, mp = (np.random.Generator(np.random.PCG64(c)) for c in
+                              np.random.SeedSequence([int(seeds[_S_PIXEL]), 7]).spawn(2))
+        else:
+            self.pixel = stream(_S_PIXEL)
+        self.fly = stream(_S_FLY)
+        # name -> (scale px, its stream); each field's coarse grid is drawn at its first use
+        self.fields: dict[str, tuple[float, np.random.Generator]] = {}
+        self._grids: dict[str, np.ndarray] = {}
+        self._whole: dict[str, np.ndarray] = {}   # upsampled fields
+        if cfg.undulation_px > 0:
+            self.fields["undulation"] = (cfg.undulation_scale_px, stream(_S_UNDUL))
+        if 0.0 < cfg.dropout_fraction < 1.0:
+            self.fields["dropout"] = (cfg.dropout_blob_scale_px, stream(_S_DROP))
+        self.material_at, self.material_image = material_at, material_image
+        self.material_thr = self.multipath_on = None
+        if material_at is not None:
+            probs = np.array([float(cfg.material_dropout.get(n, 0.0)) for n in material_names],
+                             dtype=np.float64)
+            if np.any(probs > 0):
+                # Threshold per material; the extra last entry (+inf) serves id -1.
+                self.material_thr = np.append(ndtri(1.0 - probs), np.inf).astype(np.float32)
+                self.fields["material"] = (cfg.material_blob_scale_px, stream(_S_MAT))
+            if self.tof and cfg.multipath_m > 0 and cfg.multipath_materials:
+                hit = np.isin(np.asarray(material_names), cfg.multipath_materials)
+                self.multipath_on = np.append(hit, False)
+                self.fields["multipath"] = (cfg.material_blob_scale_px, mp)
+
+    def stereo_geometry(self) -> None:
+        """The whole-image masks `shadow` and `left_band` (None where disabled)."""
+        if self.cfg.enabled and self.shadow is None and self.left_band is None:
+            cols = np.arange(self.shape[1], dtype=np.float32)[None, :]
+            if self.cfg.stereo_shadow:
+                self.shadow = _stereo_shadow(self.disp, cols, self.surface)
+            if self.cfg.left_band:
+                self.left_band = self.surface & (cols < self.disp)
+
+    def _geometry_at(self, idx, r, c) -> tuple[np.ndarray, np.ndarray]:
+        """Shadow and left band (bool) at surface pixels idx = (r, c), or on the whole image
+        (idx None)."""
+        shape = self.shape if idx is None else idx.shape
+        shadow = left = np.zeros(shape, dtype=bool)
+        if idx is None or self.whole_too:
+            self.stereo_geometry()
+            if self.shadow is not None:
+                shadow = self.shadow if idx is None else self.shadow.ravel()[idx]
+            if self.left_band is not None:
+                left = self.left_band if idx is None else self.left_band.ravel()[idx]
+            return shadow, left
+        if self.cfg.stereo_shadow:
+            if self._shadow_index is None:
+                self._shadow_index = _ShadowIndex(self.disp)
+            shadow = self._shadow_index.blocked(r, c)
+        if self.cfg.left_band:
+            left = c < self.disp.ravel()[idx]
+        return shadow, left
+
+    def _field(self, name: str, idx, r, c) -> np.ndarray:
+        """Field `name` (float32) at pixels (r, c), or on the whole image (idx None)."""
+        scale, field_rng = self.fields[name]
+        if name not in self._grids:
+            self._grids[name] = _coarse_field(self.shape, scale, field_rng)
+        g = self._grids[name]
+        if idx is None or self.whole_too:
+            if name not in self._whole:
+                self._whole[name] = _upsampled(self.shape, scale, g)
+            f = self._whole[name]
+            return f.copy() if idx is None else f.ravel()[idx]
+        return _upsampled_at(self.shape, scale, g, r, c)
+
+    def _material_ids(self) -> np.ndarray:
+        """(H, W) material ids of the whole image."""
+        if self.material_image is None:
+            self.material_image = self.material_at(np.arange(self.surface.size))
+        return self.material_image.reshape(self.shape)
+
+    def _padded_depth(self) -> np.ndarray:
+        """(H + 2, W + 2) float32 clean depth, NaN outside the image and without a surface."""
+        if self._zpad is None:
+            H, W = self.shape
+            self._zpad = np.full((H + 2, W + 2), np.nan, dtype=np.float32)
+            inner = self._zpad[1:-1, 1:-1]
+            inner[...] = self.z
+            inner[~self.surface] = np.nan
+        return self._zpad
+
+    def _flying(self, idx, d):
+        """Mixed pixels among surface pixels `idx` (or the whole image: idx None): a bool mask
+        shaped as `d`, and `d` with their disparities mixed towards the 4-neighbour (with a
+        surface) across their largest depth jump (right, left, down, up: the first largest
+        wins)."""
+        jump_m = self.cfg.flying_pixel_jump_m
+        zp = self._padded_depth()
+        W2 = self.shape[1] + 2
+        if idx is None:   # only pixels with some jump above the threshold need their neighbours
+            z = zp[1:-1, 1:-1]
+            near = np.zeros(self.shape, dtype=bool)
+            across = np.abs(z[:, 1:] - z[:, :-1]) > jump_m   # False where NaN
+            near[:, 1:] |= across
+            near[:, :-1] |= across
+            across = np.abs(z[1:] - z[:-1]) > jump_m
+            near[1:] |= across
+            near[:-1] |= across
+            pre = np.flatnonzero(near)
+            r, c = np.divmod(pre, self.shape[1])
+        else:
+            pre = np.arange(idx.size)
+            r, c = np.divmod(idx, self.shape[1])
+        flat = zp.ravel()
+        at = (r + 1) * W2 + (c + 1)
+        z_self = flat.take(at)
+        best, z_other = np.zeros(pre.size, dtype=np.float32), z_self
+        for step in (1, -1, W2, -W2):
+            zn = flat.take(at + step)
+            jump = np.abs(zn - z_self)
+            better = jump > best   # False where NaN
+            best = np.where(better, jump, best)
+            z_other = np.where(better, zn, z_other)
+        jumps = best > jump_m
+        cand, z_other = pre[jumps], z_other[jumps]
+        keep = self.fly.random(cand.size) < self.cfg.flying_pixels_prob
+        mixed = cand[keep]
+        d_other = self.fB / z_other[keep]   # the neighbour's disparity, as `disp` has it
+        t = self.fly.random(mixed.size).astype(np.float32)
+        fly = np.zeros(d.shape, dtype=bool)
+        fly.ravel()[mixed] = True
+        d = d.copy()
+        df = d.ravel()
+        df[mixed] = df[mixed] + t * (d_other - df[mixed])
+        return fly, d
+
+    def at(self, idx: np.ndarray | None) -> dict[str, np.ndarray]:
+        """The noise at surface pixels `idx` ((k,) flat indices v * W + u), or on the whole
+        image (idx None: (H, W) arrays, False / 0 where there is no surface): "depth_m"
+        float32 metres (0 where invalid), "valid", and the causes of MASK_NAMES but
+        "no_surface", bool each."""
+        cfg = self.cfg
+        whole = idx is None
+        shape = self.shape if whole else idx.shape
+        surface = self.surface if whole else np.ones(shape, dtype=bool)
+        false = np.zeros(shape, dtype=bool)
+        if not cfg.enabled:
+            z = np.where(self.surface, self.z, np.float32(0.0)) if whole else self.z.ravel()[idx]
+            return {"depth_m": z, "valid": surface, "shadow": false, "left_band": false,
+                    "out_of_range": false, "dropout": false, "material": false,
+                    "flying": false}
+        r = c = None
+        if not whole:
+            r, c = np.divmod(idx, self.shape[1])
+        shadow, left_band = self._geometry_at(idx, r, c)
+        d = self.disp if whole else self.disp.ravel()[idx]
+        fly = false
+        if cfg.flying_pixels_prob > 0:
+            fly, d = self._flying(idx, d)
+        # Disparity noise: per-frame sigma_d, i.i.d. pixel noise, correlated undulation.
+        if self.tof:  # the per-pixel error is drawn in depth below
+            dn = d.copy()
+        else:
+            dn = self.pixel.standard_normal(shape, dtype=np.float32)
+            dn *= np.float32(self.sigma_d)
+            dn += d
+        if "undulation" in self.fields:
+            u = self._field("undulation", idx, r, c)
+            u *= np.float32(cfg.undulation_px)
+            dn += u
+        if cfg.subpixel_px > 0 and not self.tof:
+            q = np.float32(cfg.subpixel_px)
+            np.round(dn / q, out=dn)
+            dn *= q
+        # Back to depth, then Z16 quantisation.
+        positive = surface & (dn > 0)
+        zn = np.zeros(shape, dtype=np.float32)
+        np.divide(self.fB, dn, out=zn, where=positive)
+        ids = None
+        if self.material_at is not None:
+            ids = self._material_ids() if whole else self.material_at(idx)
+        if self.tof:
+            zn = self._tof_error(zn, positive, idx, r, c, ids)
+            positive &= zn > 0
+        if cfg.depth_unit_m > 0:
+            unit = np.float32(cfg.depth_unit_m)
+            np.round(zn / unit, out=zn)
+            zn *= unit
+        in_range = positive & (zn >= np.float32(cfg.min_range_m))
+        if math.isfinite(cfg.max_range_m):
+            in_range &= zn <= np.float32(cfg.max_range_m)
+        if math.isfinite(cfg.max_disparity_px):
+            in_range &= dn <= np.float32(cfg.max_disparity_px)
+        # Correlated dropout blobs: P(field > ndtri(1 - p)) == p exactly, per pixel.
+        dropout = false
+        if cfg.dropout_fraction >= 1.0:
+            dropout = surface
+        elif "dropout" in self.fields:
+            thr = np.float32(ndtri(1.0 - float(cfg.dropout_fraction)))
+            dropout = self._field("dropout", idx, r, c) > thr
+            dropout &= surface
+        material = false
+        if self.material_thr is not None:
+            thr = self.material_thr[ids]
+            if whole:
+                material = self._field("material", None, None, None) > thr
+                material &= surface
+            else:   # only pixels of a material that drops out need the field
+                some = np.flatnonzero(thr < np.inf)
+                if some.size:
+                    material = false.copy()
+                    material[some] = self._field("material", idx[some], r[some],
+                                                 c[some]) > thr[some]
+        invalid = dropout | material   # in place from here: fewer whole-image temporaries
+        invalid |= shadow
+        invalid |= left_band
+        valid = np.logical_not(invalid, out=invalid)
+        valid &= in_range
+        return {"depth_m": np.where(valid, zn, np.float32(0.0)), "valid": valid,
+                "shadow": shadow, "left_band": left_band, "out_of_range": surface & ~in_range,
+                "dropout": dropout, "material": material, "flying": fly}
+
+    def _tof_error(self, z, positive, idx, r, c, ids):
+        """`z` (float32) plus the time-of-flight error (module docstring) where `positive`."""
+        cfg = self.cfg
+        e = self.pixel.standard_normal(z.shape, dtype=np.float32)
+        e *= np.float32(cfg.tof_sigma_m) + np.float32(cfg.tof_sigma_frac) * z
+        out = np.where(positive, z + e, np.float32(0.0)).astype(np.float32)
+        if self.multipath_on is not None:
+            on = positive & self.multipath_on[ids]
+            if on.any():
+                f = ndtr(self._field("multipath", idx, r, c)).astype(np.float32)
+                out[on] += np.float32(cfg.multipath_m) * f[on]
+        return out
 
 
 def apply_noise(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: NoiseConfig,
@@ -468,101 +743,111 @@ def apply_noise(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: N
     cfg: noise parameters. rng: the only source of randomness (see module docstring).
     material_ids: optional (H, W) int, index into material_names, -1 = no material.
     material_names: names for material_ids (required with it).
-    Returns NoisyDepth; same inputs and same rng state give identical bytes.
+    Returns NoisyDepth; same inputs and same rng state give identical bytes. The per-pixel
+    draws are made in raster order (`sample_valid_pixels` makes them in a random order).
     """
     depth, ids = _check_inputs(depth_m, intr, baseline_m, cfg, rng, material_ids,
                                material_names)
-    seeds = rng.integers(0, 2**63 - 1, size=_N_STREAMS, dtype=np.int64)
-    shape = intr.shape
-    surface = np.isfinite(depth) & (depth > 0)
-    no_surface = ~surface
-    masks = {name: np.zeros(shape, dtype=bool) for name in MASK_NAMES}
-    masks["no_surface"] = no_surface
+    material_at = None if ids is None else ids.ravel().__getitem__
+    fr = _Frame(depth, intr, baseline_m, cfg, rng, material_at, material_names, ids)
+    res = fr.at(None)
+    masks = {"no_surface": ~fr.surface}
+    masks.update({name: res[name].copy() for name in MASK_NAMES[1:]})  # no shared arrays
+    out, valid = res["depth_m"], res["valid"].copy()
+    return NoisyDepth(depth_m=out, valid=valid, sigma_d_px=float(fr.sigma_d), masks=masks)
 
-    if not cfg.enabled:
-        out = np.where(surface, depth, np.float32(0.0)).astype(np.float32, copy=False)
-        return NoisyDepth(depth_m=out, valid=surface, sigma_d_px=0.0, masks=masks)
 
-    def stream(i: int) -> np.random.Generator:
-        return np.random.Generator(np.random.PCG64(int(seeds[i])))
+@dataclass(frozen=True)
+class NoisyPixels:
+    """Valid pixels of one noisy frame, drawn uniformly without replacement.
 
-    fB = np.float32(intr.fx * baseline_m)  # px * m
-    z = np.where(surface, depth, np.float32(0.0))
-    disp = np.zeros(shape, dtype=np.float32)
-    np.divide(fB, z, out=disp, where=surface)
-    cols = np.arange(shape[1], dtype=np.float32)[None, :]
+    idx: (k,) int64 flat pixel indices v * W + u, ascending; k = n, or all valid pixels when
+        the frame has fewer. depth_m: (k,) float32 metres, noisy z-depth. flying: (k,) bool
+        mixed-depth pixels. sigma_d_px: the frame's disparity noise std (px).
+    depth_image: (H, W) float32 metres (0 = invalid), the whole noisy frame, which holds
+        `depth_m` at `idx`; None unless asked for.
+    """
 
-    # Stereo geometry: from the clean scene, independent of the noise.
-    if cfg.stereo_shadow:
-        masks["shadow"] = _stereo_shadow(disp, cols, surface)
-    if cfg.left_band:
-        masks["left_band"] = surface & (cols < disp)
+    idx: np.ndarray
+    depth_m: np.ndarray
+    flying: np.ndarray
+    sigma_d_px: float
+    depth_image: np.ndarray | None = None
 
-    # Flying pixels: replace their clean disparity by a mix of both sides of the jump.
-    d = disp
-    if cfg.flying_pixels_prob > 0:
-        fly, d_fly, (fr, fc) = _flying_pixels(z, disp, surface, cfg.flying_pixel_jump_m,
-                                               cfg.flying_pixels_prob, stream(_S_FLY))
-        masks["flying"] = fly
-        d = disp.copy()
-        d[fr, fc] = d_fly
 
-    # Disparity noise: per-frame sigma_d, i.i.d. pixel noise, correlated undulation.
-    tof = cfg.model == "tof"
-    lo, hi = (float(x) for x in cfg.sigma_d_px_range)
-    sigma_d = lo + (hi - lo) * float(stream(_S_SIGMA).random())
-    if tof:  # the per-pixel error is drawn in depth below
-        dn = d.copy() if d is disp else d
+def sample_valid_pixels(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float,
+                        cfg: NoiseConfig, rng: np.random.Generator, n: int,
+                        candidates: np.ndarray | None = None, material_at=None,
+                        material_names: Sequence[str] | None = None,
+                        depth_image: bool = False) -> NoisyPixels:
+    """`n` valid pixels of the noisy frame, uniformly without replacement, with their noise:
+    the same model as `apply_noise`, evaluated only where needed.
+
+    The stereo geometry (shadow, left band) is computed on the whole image; the rest (flying
+    pixels, disparity noise, range, dropout fields) at the pixels of a random order of the
+    geometry-valid ones, in chunks, until n of them are valid. Every pixel's validity depends
+    on its own draws only, so the first n valid ones in a random order are a uniform sample
+    of the valid pixels.
+
+    candidates: optional (H, W) bool, the only pixels that may be drawn (e.g. those with a
+        known geometry). material_at: optional callable, (k,) flat pixel indices -> (k,) int
+        material ids into `material_names` (-1 = none). depth_image: also evaluate every other
+        pixel and return the whole frame.
+    With the noise disabled every surface pixel is valid, and the draw is one
+    `rng.choice(N, n, replace=False)` over the N candidates.
+    """
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    depth, _ = _check_inputs(depth_m, intr, baseline_m, cfg, rng, None, None)
+    if material_at is not None and material_names is None:
+        raise ValueError("material_names is required when material_at is given, got None")
+    fr = _Frame(depth, intr, baseline_m, cfg, rng, material_at, material_names)
+    fr.whole_too = depth_image
+    ok = fr.surface
+    if candidates is not None:
+        if np.shape(candidates) != intr.shape:
+            raise ValueError(f"candidates must have shape {intr.shape}, "
+                             f"got {np.shape(candidates)}")
+        ok = ok & candidates
+    left = np.flatnonzero(ok)
+    parts, taken = [], []   # evaluated (idx, result) chunks; (idx, depth, flying) picked
+    # the first chunk guesses that one pixel in six of the geometry-valid ones is lost to
+    # range or dropout; later ones go by the valid rate so far
+    need, rate = int(n), 0.85
+    while need > 0 and left.size:
+        k = need if not cfg.enabled else int(math.ceil(need / rate * 1.05)) + 64
+        shuffled = k < left.size
+        if shuffled:
+            sel = rng.choice(left.size, size=k, replace=False)  # in random order
+            chunk = left[sel]
+        else:  # all the rest, in raster order: the pick among its valid pixels is drawn
+            chunk = left
+        res = fr.at(chunk)
+        parts.append((chunk, res))
+        good = np.flatnonzero(res["valid"])
+        if good.size > need:
+            good = good[:need] if shuffled else \
+                good[np.sort(rng.choice(good.size, size=need, replace=False))]
+        taken.append((chunk[good], res["depth_m"][good], res["flying"][good]))
+        need -= good.size
+        rate = max(0.02, float(res["valid"].mean()))
+        if need > 0 and shuffled:
+            rest = np.ones(left.size, dtype=bool)
+            rest[sel] = False
+            left = left[rest]
+        elif not shuffled:
+            left = left[:0]
+    if taken:
+        idx, z, fly = (np.concatenate(a) for a in zip(*taken))
     else:
-        dn = stream(_S_PIXEL).standard_normal(shape, dtype=np.float32)
-        dn *= np.float32(sigma_d)
-        dn += d
-    if cfg.undulation_px > 0:
-        u = _unit_field(shape, cfg.undulation_scale_px, stream(_S_UNDUL))
-        u *= np.float32(cfg.undulation_px)
-        dn += u
-    if cfg.subpixel_px > 0 and not tof:
-        q = np.float32(cfg.subpixel_px)
-        np.round(dn / q, out=dn)
-        dn *= q
-
-    # Back to depth, then Z16 quantisation.
-    positive = surface & (dn > 0)
-    zn = np.zeros(shape, dtype=np.float32)
-    np.divide(fB, dn, out=zn, where=positive)
-    if tof:
-        zn = _tof_error(zn, positive, cfg, int(seeds[_S_PIXEL]), ids, material_names)
-        positive &= zn > 0
-    if cfg.depth_unit_m > 0:
-        unit = np.float32(cfg.depth_unit_m)
-        np.round(zn / unit, out=zn)
-        zn *= unit
-    in_range = positive & (zn >= np.float32(cfg.min_range_m))
-    if math.isfinite(cfg.max_range_m):
-        in_range &= zn <= np.float32(cfg.max_range_m)
-    if math.isfinite(cfg.max_disparity_px):
-        in_range &= dn <= np.float32(cfg.max_disparity_px)
-    masks["out_of_range"] = surface & ~in_range
-
-    # Correlated dropout blobs: P(field > ndtri(1 - p)) == p exactly, per pixel.
-    p = float(cfg.dropout_fraction)
-    if p >= 1.0:
-        masks["dropout"] = surface.copy()
-    elif p > 0.0:
-        f = _unit_field(shape, cfg.dropout_blob_scale_px, stream(_S_DROP))
-        masks["dropout"] = surface & (f > np.float32(ndtri(1.0 - p)))
-
-    if ids is not None:
-        probs = np.array([float(cfg.material_dropout.get(n, 0.0)) for n in material_names],
-                         dtype=np.float64)
-        if np.any(probs > 0):
-            # Threshold per material; the extra last entry (+inf) serves id -1 (no material).
-            thr = np.append(ndtri(1.0 - probs), np.inf).astype(np.float32)
-            f = _unit_field(shape, cfg.material_blob_scale_px, stream(_S_MAT))
-            masks["material"] = surface & (f > thr[ids])
-
-    invalid = no_surface | masks["out_of_range"] | masks["shadow"] | masks["left_band"] \
-        | masks["dropout"] | masks["material"]
-    valid = ~invalid
-    out = np.where(valid, zn, np.float32(0.0))
-    return NoisyDepth(depth_m=out, valid=valid, sigma_d_px=float(sigma_d), masks=masks)
+        idx, z, fly = np.zeros(0, np.int64), np.zeros(0, np.float32), np.zeros(0, bool)
+    order = np.sort(idx.astype(np.int64) << 32 | np.arange(idx.size)) & 0xFFFFFFFF  # argsort
+    image = None
+    if depth_image:
+        # the whole frame's draws follow the chunks'; the pixels already evaluated keep
+        # their values
+        image = fr.at(None)["depth_m"]
+        for chunk, res in parts:
+            image.ravel()[chunk] = res["depth_m"]
+    return NoisyPixels(idx=idx[order], depth_m=z[order], flying=fly[order],
+                       sigma_d_px=float(fr.sigma_d), depth_image=image)

@@ -276,9 +276,8 @@ def hit_labels(geometry: StairGeometry, labels: GeomLabels, geom_id: np.ndarray,
     sign = np.sign(ratio[np.arange(len(axis)), axis])
     sign[sign == 0] = 1
     face = (2 * axis + (sign < 0)).astype(np.int8)
-    n_local = np.zeros((len(axis), 3))
-    n_local[np.arange(len(axis)), axis] = sign
-    normal = np.einsum("mij,mj->mi", R, n_local)
+    # R's column `axis`, signed: row 3 g + axis of the stacked R^T
+    normal = Rs.transpose(0, 2, 1).reshape(-1, 3)[3 * geom_id + axis] * sign[:, None]
     is_top = face == 4
     cls = np.where(is_top, labels.cls_top[geom_id], labels.cls_sides[geom_id]).astype(np.uint8)
     return HitLabels(cls, labels.step[geom_id].astype(np.int16), labels.material[geom_id],
