@@ -19,17 +19,36 @@ def test_spiral_is_curved_with_its_walkline_going(turn_deg, handedness):
     assert m.flight.kind == "curved"
     assert abs(m.flight.turn_deg_per_step) == pytest.approx(turn_deg, abs=1.5)
     assert m.step_height_m == pytest.approx(0.18, abs=0.003)
-    # the going along the walkline through the tread centres (within 10 mm), and its radius
+    # the going along the walkline halfway between the treads' ends (within 10 mm)
     assert m.step_depth_m == pytest.approx(going, abs=0.010)
-    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.05)
+    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.02)
     assert m.to_json_dict()["flight"]["kind"] == "curved"
+
+
+def test_spiral_treads_seen_in_part_add_to_one_tread():
+    # each tread shows a different radial band (inner, middle, outer part, then whole ones
+    # cut at the far end): their centres lie off the walkline, but turned back about the
+    # axis by their step's turn they cover one tread, inner to outer end
+    turn = 22.5
+    pts, lab = spiral_treads(turn_deg=turn, noise_m=0.002, points_per_tread=2000,
+                             rng=np.random.default_rng(7))
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    bands = {1: (0.3, 0.6), 2: (0.5, 0.85), 3: (0.75, 1.1), 4: (0.3, 0.9), 5: (0.4, 1.1),
+             6: (0.3, 0.8)}
+    keep = np.array([bands[k][0] <= x <= bands[k][1] for k, x in zip(lab, r)])
+    m = model_stairs(pts[keep], lab[keep], up=UP, camera_frame=False,
+                     rng=np.random.default_rng(0))
+    radius, going = spiral_walkline(0.3, 1.1, turn)
+    assert m.flight.kind == "curved"
+    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.02)
+    assert m.step_depth_m == pytest.approx(going, abs=0.010)
 
 
 @pytest.mark.parametrize("turn_deg", [18.0, 30.0])
 def test_two_consecutive_spiral_treads_give_the_walkline_going(turn_deg):
     # two treads in view: too few for a steady turn, but consecutive ones that turn have
-    # no landing between them (a spiral's or a winder's); their lines meet at the axis
-    # (4000 points a tread: the centres' sampling error, about 4 mm, is not the method's)
+    # no landing between them (a spiral's or a winder's); the axis starts where the chord
+    # between their centres subtends the nosings' turn
     pts, lab = spiral_treads(num_treads=2, turn_deg=turn_deg, noise_m=0.002,
                              points_per_tread=4000, rng=np.random.default_rng(5))
     m = model_stairs(pts, lab, up=UP, camera_frame=False, rng=np.random.default_rng(0))
@@ -37,7 +56,7 @@ def test_two_consecutive_spiral_treads_give_the_walkline_going(turn_deg):
     assert m.flight.kind == "curved" and "nosings turn" in m.flight.why
     assert abs(m.flight.turn_deg_per_step) == pytest.approx(turn_deg, abs=3.0)
     assert m.step_depth_m == pytest.approx(going, abs=0.010)
-    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.05)
+    assert m.flight.walkline_radius_m == pytest.approx(radius, abs=0.02)
 
 
 def test_two_treads_across_a_landing_are_not_curved():

@@ -15,20 +15,29 @@ the corrected frame:
   within max(CURVE_FIT_DEG, a quarter) of the treads' turn, and every tread pointing at the
   axis within RADIAL_TOL_DEG (a narrow view's image border cuts straight treads ever more
   obliquely with range: a steady turn of their footprints, but not about their own
-  centres). The going is then measured along the walkline through the tread centres:
-  R |dphi / dn|, R their median distance from the axis (`walkline_radius_m`,
-  `walkline_going_m`; of treads seen in part the centres, and so this walkline, lie
-  outside the treads' centre line);
+  centres). This test comes first: a spiral seen over more than half a turn has treads
+  behind the ones below them too;
 * **curved** from two treads: exactly two, consecutive (no landing between them), whose
   nosing lines (`edge_deg`) turn by at least CURVE_MIN_DEG: a winder's or a spiral's
   (footprints of two partly seen treads turn as much on a straight flight; their nosings
-  do not). The going is the arc through their centres, c (a / 2) / sin(a / 2), c the
-  chord between them and a the nosings' turn;
+  do not). The axis starts where the chord c between their centres subtends the nosings'
+  turn a, (c / 2) / tan(a / 2) off its middle, on either side;
 * **turning** (an L- or U-turn seen across its landing): two treads more than
   TURN_MIN_DEG apart in direction without a steady turn, or a tread that lies behind the
   tread below it along the ascent axis by more than BACK_FRAC of a going (the second flight
   of a U-turn runs back beside the first);
 * **straight** otherwise (also with fewer than two directions: nothing says otherwise).
+
+The walkline of a curved flight. A spiral's treads are one tread turned about the axis by
+alpha a step, so tread k's footprint turned back by -(n_k - n_0) alpha about the axis lies
+on tread n_0's: the axis and alpha are refined (from the start above) to the least area
+of the convex hull of all the footprints turned back (Nelder-Mead over the axis point and
+alpha; the hull of turned footprints is the hull of their turned hull corners). Treads
+seen in part (their inner ends hidden under the treads above, their outer ends cut by the
+image) each add what they show to that one footprint. The walkline is the circle halfway
+between its inner and outer ends (the 0.5th and 99.5th percentiles of its points' radii:
+`walkline_radius_m`), the generator's definition, and the going along it is
+R |alpha| (`walkline_going_m`, `turn_deg_per_step` = alpha).
 """
 
 from __future__ import annotations
@@ -54,8 +63,9 @@ class FlightShape:
 
     kind: "straight", "turning" or "curved". turn_deg_per_step: the steady turn per step
     (deg, signed: positive counter-clockwise seen from above), None unless curved.
-    walkline_radius_m, walkline_going_m: the walkline through the tread centres (its radius
-    about the flight's axis) and the going along it per step, m; None unless curved.
+    walkline_radius_m, walkline_going_m: the walkline halfway between the treads' inner and
+    outer ends (its radius about the flight's axis) and the going along it per step, m;
+    None unless curved (or not measured).
     why: the evidence, in words.
     """
 
@@ -106,9 +116,58 @@ def _radial(dirs_deg: np.ndarray, centres: np.ndarray, axis: np.ndarray) -> floa
     return float(dev.max())
 
 
+def _turned_back(feet: list[np.ndarray], n: np.ndarray, axis: np.ndarray, turn_rad: float
+                 ) -> np.ndarray:
+    """(M, 2) the footprints (K of (M_k, 2)) about `axis`, each turned back by its step's
+    turn, (n_k - n_0) turn_rad: one tread's footprint if axis and turn are a spiral's."""
+    out = []
+    for k, xz in zip(n, feet):
+        a = -turn_rad * (k - n[0])
+        c, s = math.cos(a), math.sin(a)
+        out.append((xz - axis) @ np.array([[c, s], [-s, c]]))
+    return np.concatenate(out)
+
+
+def _aligned(feet: list[np.ndarray], n: np.ndarray, axis: np.ndarray, turn_rad: float
+             ) -> tuple[np.ndarray, float, float]:
+    """The axis (2,) and turn per step (rad) under which the footprints turned back
+    (`_turned_back`) cover the least area (their convex hull's, m^2, returned third), from a
+    start: a spiral's treads are one tread turned about the axis step by step, so every
+    tread seen in part adds to the same footprint, and a wrong axis or turn fans them out."""
+    from scipy.optimize import minimize
+    from scipy.spatial import ConvexHull, QhullError
+
+    def corners(xz: np.ndarray) -> np.ndarray:
+        try:   # the hull of turned footprints is the hull of their turned hull corners
+            return xz[ConvexHull(xz).vertices]
+        except (QhullError, ValueError):
+            return xz
+    parts = [corners(xz) for xz in feet]
+    pts = np.concatenate(parts)
+    steps = np.concatenate([np.full(len(c), k - n[0]) for k, c in zip(n, parts)])
+
+    def area(p: np.ndarray) -> float:
+        a = -p[2] * steps
+        c, s = np.cos(a), np.sin(a)
+        q = pts - p[:2]
+        try:
+            return ConvexHull(np.stack([c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]],
+                                       axis=1)).volume
+        except (QhullError, ValueError):
+            return math.inf
+
+    start = np.array([axis[0], axis[1], turn_rad])
+    res = minimize(area, start, method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": 1e-7, "maxiter": 100})
+    a0 = area(start)
+    if not np.isfinite(res.fun) or res.fun > a0:
+        return np.asarray(axis, dtype=np.float64), turn_rad, a0
+    return res.x[:2], float(res.x[2]), float(res.fun)
+
+
 def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np.ndarray,
                  going_m: float | None, whole: np.ndarray | None = None,
-                 edge_deg: np.ndarray | None = None) -> FlightShape:
+                 edge_deg: np.ndarray | None = None, walkline: bool = True) -> FlightShape:
     """Classify the flight (module docstring).
 
     tread_xz: per tread, (M_k, 2) horizontal coordinates of its points (the corrected
@@ -117,7 +176,9 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
     (for the turn-back test), or None; whole: (K,) bool, the treads whose footprint is
     their own (False: cut by the image border, so shaped by it): only those have a
     direction (default: all); edge_deg: (K,) the direction (deg, mod 180, same axes) of
-    each tread's nosing line, NaN where none was seen (default: none).
+    each tread's nosing line, NaN where none was seen (default: none); walkline: False
+    leaves a curved flight's walkline unmeasured (its radius, going and refined turn None;
+    the kind alone is asked for).
     """
     order = np.argsort(indices, kind="stable")
     n = np.asarray(indices, dtype=np.float64)[order]
@@ -125,53 +186,80 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
     whole = np.ones(len(order), dtype=bool) if whole is None else np.asarray(whole, dtype=bool)
     dirs = [_direction_deg(np.asarray(tread_xz[i])) if whole[i] else None for i in order]
     have = [i for i, d in enumerate(dirs) if d is not None]
-    if going_m and len(n) >= 2:
-        ds = np.diff(cen[:, 1]) / np.diff(n)
-        if (ds < -BACK_FRAC * going_m).any() and (ds > BACK_FRAC * going_m).any():
-            return FlightShape("turning", why="a tread lies behind the one below it: the "
-                                              "flight turns back (a U-turn)")
     edges = (np.full(len(order), np.nan) if edge_deg is None
              else np.asarray(edge_deg, dtype=np.float64)[order])
     if len(n) == 2 and n[1] - n[0] == 1 and np.isfinite(edges).all():
         turn = float((edges[1] - edges[0] + 90.0) % 180.0 - 90.0)
         if abs(turn) >= CURVE_MIN_DEG:
             # two consecutive treads whose nosings turn: no landing between them, so a
-            # winder's or a spiral's (too few treads to check a steady turn). The arc
-            # through their centres turning by a: the chord c between them over
-            # sin(a / 2) / (a / 2), radius c / (2 sin(a / 2))
-            half = math.radians(abs(turn)) / 2.0
-            chord = float(np.linalg.norm(cen[1] - cen[0]))
-            return FlightShape(
-                "curved", turn_deg_per_step=turn, walkline_radius_m=chord / (2 * math.sin(half)),
-                walkline_going_m=chord * half / math.sin(half),
-                why=f"two consecutive treads whose nosings turn by {abs(turn):.0f} deg")
+            # winder's or a spiral's (too few treads to check a steady turn). The axis
+            # starts where the chord between their centres subtends the turn, on either
+            # side of it (the better aligned one is kept)
+            v = cen[1] - cen[0]
+            chord = float(np.linalg.norm(v))
+            if chord > 0:
+                left = np.array([-v[1], v[0]]) / chord
+                off = 0.5 * chord / math.tan(math.radians(abs(turn)) / 2.0)
+                mid = 0.5 * (cen[0] + cen[1])
+                return _walkline(tread_xz, order, n, [mid + off * left, mid - off * left],
+                                 math.radians(turn), f"two consecutive treads whose nosings "
+                                 f"turn by {abs(turn):.0f} deg", walkline)
+    curved = _curved(tread_xz, order, n, cen, dirs, have, walkline)
+    if curved is not None:   # first: a spiral seen over more than half a turn goes back too
+        return curved
+    if going_m and len(n) >= 2:
+        ds = np.diff(cen[:, 1]) / np.diff(n)
+        if (ds < -BACK_FRAC * going_m).any() and (ds > BACK_FRAC * going_m).any():
+            return FlightShape("turning", why="a tread lies behind the one below it: the "
+                                              "flight turns back (a U-turn)")
     if len(have) < 2:
         return FlightShape("straight", why="fewer than two treads with a direction")
     raw = np.array([dirs[i] for i in have])
-    # unwrapped step by step (a spiral turns by more than 90 deg over its flight)
     theta = np.concatenate([[0.0], np.cumsum((np.diff(raw) + 90.0) % 180.0 - 90.0)])
-    nn = n[have]
     spread = float(theta.max() - theta.min())
-    if len(have) >= 3 and np.ptp(nn) > 0:
-        slope, icpt = np.polyfit(nn, theta, 1)
-        resid = float(np.max(np.abs(theta - (icpt + slope * nn))))
-        if abs(slope) >= CURVE_MIN_DEG and resid <= CURVE_FIT_DEG:
-            # the axis: where the treads' lines (through their centres, along their
-            # directions) meet: a partly seen radial tread keeps both
-            axis = _meeting_point(cen[have], raw)
-            if axis is not None:
-                phi = np.unwrap(np.arctan2(cen[:, 1] - axis[1], cen[:, 0] - axis[0]))
-                dphi = float(np.polyfit(n, phi, 1)[0])
-            # the centres go round the axis as the treads turn (a straight flight's noisy
-            # directions meet far off, and its centres hardly turn about that point)
-            if axis is not None and abs(math.degrees(dphi) - slope) <= max(
-                    CURVE_FIT_DEG, 0.25 * abs(slope)) and _radial(
-                        raw, cen[have], axis) <= RADIAL_TOL_DEG:
-                radius = float(np.median(np.linalg.norm(cen - axis, axis=1)))
-                return FlightShape(
-                    "curved", turn_deg_per_step=float(slope), walkline_radius_m=radius,
-                    walkline_going_m=radius * abs(dphi),
-                    why=f"a steady turn of {slope:.1f} deg per step (within {resid:.1f} deg)")
     if spread >= TURN_MIN_DEG:
         return FlightShape("turning", why=f"treads {spread:.0f} deg apart in direction")
     return FlightShape("straight", why=f"treads within {spread:.0f} deg in direction")
+
+
+def _curved(tread_xz, order, n, cen, dirs, have, walkline: bool) -> FlightShape | None:
+    """The curved shape of 3+ treads with a direction (module docstring), or None."""
+    if len(have) < 3 or np.ptp(n[have]) == 0:
+        return None
+    raw = np.array([dirs[i] for i in have])
+    # unwrapped step by step (a spiral turns by more than 90 deg over its flight)
+    theta = np.concatenate([[0.0], np.cumsum((np.diff(raw) + 90.0) % 180.0 - 90.0)])
+    slope, icpt = np.polyfit(n[have], theta, 1)
+    resid = float(np.max(np.abs(theta - (icpt + slope * n[have]))))
+    if abs(slope) < CURVE_MIN_DEG or resid > CURVE_FIT_DEG:
+        return None
+    # the axis: where the treads' lines (through their centres, along their directions)
+    # meet: a partly seen radial tread keeps both
+    axis = _meeting_point(cen[have], raw)
+    if axis is None:
+        return None
+    # the centres go round the axis as the treads turn (a straight flight's noisy directions
+    # meet far off, and its centres hardly turn about that point)
+    phi = np.unwrap(np.arctan2(cen[:, 1] - axis[1], cen[:, 0] - axis[0]))
+    dphi = float(np.polyfit(n, phi, 1)[0])
+    if abs(math.degrees(dphi) - slope) > max(CURVE_FIT_DEG, 0.25 * abs(slope)) or _radial(
+            raw, cen[have], axis) > RADIAL_TOL_DEG:
+        return None
+    return _walkline(tread_xz, order, n, [axis], math.radians(slope),
+                     f"a steady turn of {slope:.1f} deg per step (within {resid:.1f} deg)",
+                     walkline)
+
+
+def _walkline(tread_xz, order, n, axes: list[np.ndarray], turn_rad: float, why: str,
+              measure: bool = True) -> FlightShape:
+    """The curved shape from start axes and a start turn per step: the best aligned
+    (`_aligned`), and the walkline halfway between the treads' inner and outer ends (not
+    measured unless `measure`)."""
+    if not measure:
+        return FlightShape("curved", why=why)
+    feet = [np.asarray(tread_xz[i], dtype=np.float64) for i in order]
+    axis, turn, _ = min((_aligned(feet, n, a, turn_rad) for a in axes), key=lambda t: t[2])
+    r = np.linalg.norm(_turned_back(feet, n, axis, turn), axis=1)
+    radius = 0.5 * float(np.percentile(r, 0.5) + np.percentile(r, 99.5))
+    return FlightShape("curved", turn_deg_per_step=math.degrees(turn), walkline_radius_m=radius,
+                       walkline_going_m=radius * abs(turn), why=why)

@@ -178,9 +178,8 @@ def spiral_treads(*, num_treads: int = 6, inner_radius_m: float = 0.3,
 
 def spiral_walkline(inner_radius_m: float, outer_radius_m: float, turn_deg: float
                     ) -> tuple[float, float]:
-    """(radius, going) m of the walkline through the centroids of `spiral_treads`' sectors:
-    the centroid radius (2/3)(R^3 - r^3)/(R^2 - r^2) sin(a/2)/(a/2) and its arc per tread."""
-    a = np.radians(turn_deg)
-    r, big = inner_radius_m, outer_radius_m
-    rc = (2.0 / 3.0) * (big ** 3 - r ** 3) / (big ** 2 - r ** 2) * np.sin(a / 2) / (a / 2)
-    return float(rc), float(rc * a)
+    """(radius, going) m of the walkline of `spiral_treads`, as the generator's spiral truth
+    has it: the circle halfway between the treads' inner and outer ends, (r + R) / 2, and
+    its arc per tread."""
+    rw = 0.5 * (inner_radius_m + outer_radius_m)
+    return float(rw), float(rw * np.radians(turn_deg))
