@@ -86,7 +86,8 @@ def make_cloud(render: RenderOut, sm: SceneModel, truth_world: StairTruth, vp: V
     whole frame only with `keep_depth`; the cloud is the same either way."""
     intr = sm.intr
     gid = render.geom_id
-    geom_material = sm.labels.material
+    # material per geom, and -1 (none) for pixels without one (the last entry)
+    geom_material = np.append(sm.labels.material, -1)
     noisy = sample_valid_pixels(
         render.depth_m, intr, baseline_m, noise, rng, n_points, candidates=gid >= 0,
         material_at=lambda i: geom_material[gid.ravel()[i]], material_names=MATERIALS,

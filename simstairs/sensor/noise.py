@@ -461,10 +461,11 @@ _S_SIGMA, _S_PIXEL, _S_UNDUL, _S_FLY, _S_DROP, _S_MAT = range(6)
 _N_STREAMS = 6
 
 class _Frame:
-    """One frame's noise state: the whole-image stereo geometry, the per-frame draws (sigma_d,
-    the random fields' coarse grids) and the per-pixel streams. `at(idx)` evaluates the noise
-    at pixels; its per-pixel draws come from the streams in the order the pixels are given,
-    so evaluating in chunks continues one realisation."""
+    """One frame's noise state: the clean depth and disparity, the per-frame draws (sigma_d,
+    the random fields' coarse grids, each drawn at its first use) and the per-pixel streams.
+    `at(idx)` evaluates the noise at pixels, `at(None)` on the whole image; the per-pixel
+    draws come from the streams in the order the pixels are given, so evaluating in chunks
+    continues one realisation."""
 
     def __init__(self, depth: np.ndarray, intr: Intrinsics, baseline_m: float, cfg: NoiseConfig,
                  rng: np.random.Generator, material_at, material_names,
@@ -783,11 +784,12 @@ def sample_valid_pixels(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float
     """`n` valid pixels of the noisy frame, uniformly without replacement, with their noise:
     the same model as `apply_noise`, evaluated only where needed.
 
-    The stereo geometry (shadow, left band) is computed on the whole image; the rest (flying
-    pixels, disparity noise, range, dropout fields) at the pixels of a random order of the
-    geometry-valid ones, in chunks, until n of them are valid. Every pixel's validity depends
-    on its own draws only, so the first n valid ones in a random order are a uniform sample
-    of the valid pixels.
+    Every step is evaluated at the pixels of a random order of the surface pixels, in
+    chunks, until n of them are valid: the stereo shadow from per-row block minima
+    (`_ShadowIndex`), the left band, flying pixels from their four neighbours, the
+    disparity noise, range and the dropout fields (bilinear from their coarse grids). Every
+    pixel's validity depends on its own draws and the frame's fields only, so the first n
+    valid ones in a random order are a uniform sample of the valid pixels.
 
     candidates: optional (H, W) bool, the only pixels that may be drawn (e.g. those with a
         known geometry). material_at: optional callable, (k,) flat pixel indices -> (k,) int
@@ -811,8 +813,8 @@ def sample_valid_pixels(depth_m: np.ndarray, intr: Intrinsics, baseline_m: float
         ok = ok & candidates
     left = np.flatnonzero(ok)
     parts, taken = [], []   # evaluated (idx, result) chunks; (idx, depth, flying) picked
-    # the first chunk guesses that one pixel in six of the geometry-valid ones is lost to
-    # range or dropout; later ones go by the valid rate so far
+    # the first chunk guesses that about one surface pixel in six is lost to the stereo
+    # geometry, range or dropout; later ones go by the valid rate so far
     need, rate = int(n), 0.85
     while need > 0 and left.size:
         k = need if not cfg.enabled else int(math.ceil(need / rate * 1.05)) + 64
