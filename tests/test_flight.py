@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from simstairs.modeling import model_stairs
-from simstairs.modeling.flight import flight_shape
+from simstairs.modeling.flight import flight_shape, straight_runs
 from simstairs.testing.synthetic import analytic_stair_cloud, spiral_treads, spiral_walkline
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -94,12 +94,32 @@ def test_l_and_u_turns_are_turning():
     lab = np.repeat(np.arange(1, 7), 600)
     m = model_stairs(pts, lab, up=UP, camera_frame=False, rng=np.random.default_rng(0))
     assert m.flight.kind == "turning" and "direction" in m.flight.why
+    assert not m.flight.turns_back and m.flight.flight_goings_m is None
     # U-turn: treads 1-3 along +x, a half landing, treads 4-6 back along -x beside them
     back = [_rect(rng, 600, ((3 - j) * g, (4 - j) * g), (w / 2 + 0.1, 1.5 * w + 0.1),
                   (4 + j) * r) for j in (1, 2, 3)]
     pts = np.concatenate(first + back)
     m = model_stairs(pts, lab, up=UP, camera_frame=False, rng=np.random.default_rng(0))
-    assert m.flight.kind == "turning" and "back" in m.flight.why
+    assert m.flight.kind == "turning" and "back" in m.flight.why and m.flight.turns_back
+    # each straight flight fitted on its own, the second in the frame turned half round
+    goings = m.flight.flight_goings_m
+    assert len(goings) == 2 and all(v == pytest.approx(g, abs=0.005) for v in goings)
+    assert m.to_json_dict()["flight"]["flight_goings_m"] == pytest.approx(list(goings))
+    assert m.step_depth_m == pytest.approx(g, abs=0.005)
+
+
+def test_straight_runs_split_at_gaps_and_where_the_flight_turns_back():
+    # forward positions of treads 1, 2, (landing 3), 4, 5, 6: the second piece runs back
+    runs = straight_runs(np.array([0.0, 0.3, 1.0, 0.7, 0.4]), np.array([1, 2, 4, 5, 6]))
+    assert [r.tolist() for r, _ in runs] == [[0, 1], [2, 3, 4]]
+    assert [back for _, back in runs] == [False, True]
+    # no gap: the piece ends where the treads turn back; the input order does not matter
+    runs = straight_runs(np.array([0.3, 0.0, 0.3, 0.6, 0.0]), np.array([4, 1, 2, 3, 5]))
+    assert [r.tolist() for r, _ in runs] == [[1, 2, 3], [0, 4]]
+    assert [back for _, back in runs] == [False, True]
+    # a single tread between two gaps is no piece
+    assert [r.tolist() for r, _ in straight_runs(np.array([0.0, 0.3, 0.9]),
+                                                 np.array([1, 2, 5]))] == [[0, 1]]
 
 
 def test_treads_cut_by_the_border_have_no_direction():

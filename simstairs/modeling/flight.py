@@ -47,7 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FlightShape", "flight_shape", "TURN_MIN_DEG", "CURVE_MIN_DEG", "CURVE_FIT_DEG"]
+__all__ = ["FlightShape", "flight_shape", "straight_runs", "TURN_MIN_DEG", "CURVE_MIN_DEG",
+           "CURVE_FIT_DEG"]
 
 TURN_MIN_DEG = 30.0    # treads this far apart in direction are not one straight flight
 CURVE_MIN_DEG = 10.0   # a steady turn per step of at least this: a curved flight
@@ -66,6 +67,10 @@ class FlightShape:
     walkline_radius_m, walkline_going_m: the walkline halfway between the treads' inner and
     outer ends (its radius about the flight's axis) and the going along it per step, m;
     None unless curved (or not measured).
+    turns_back: turning because a tread lies behind the one below it (a U-turn's second
+    flight in view). flight_goings_m: then the going of each straight piece of the flight
+    fitted on its own (`straight_runs`; None for a piece without one), in step order; None
+    otherwise.
     why: the evidence, in words.
     """
 
@@ -74,12 +79,37 @@ class FlightShape:
     walkline_radius_m: float | None = None
     walkline_going_m: float | None = None
     why: str = ""
+    turns_back: bool = False
+    flight_goings_m: tuple[float | None, ...] | None = None
 
     def to_json_dict(self) -> dict:
         f = lambda v: None if v is None else float(v)  # noqa: E731
         return {"kind": self.kind, "turn_deg_per_step": f(self.turn_deg_per_step),
                 "walkline_radius_m": f(self.walkline_radius_m),
-                "walkline_going_m": f(self.walkline_going_m), "why": self.why}
+                "walkline_going_m": f(self.walkline_going_m), "why": self.why,
+                "turns_back": self.turns_back, "flight_goings_m": (None if self.flight_goings_m is None
+                                    else [f(v) for v in self.flight_goings_m])}
+
+
+def straight_runs(forward_m: np.ndarray, indices: np.ndarray) -> list[tuple[np.ndarray, bool]]:
+    """Pieces of straight flight among the treads: forward_m (K,) their centres along the
+    ascent axis, m; indices (K,) their step indices. A piece is a run of treads with
+    consecutive indices that all move forward, or all back, along the axis: it ends at a
+    gap of the indices (a landing, a missed tread) and where the treads turn back (a
+    U-turn's second flight). Returns (positions into the inputs in step order, True when
+    the piece runs back) for the pieces of two or more treads."""
+    order = np.argsort(indices, kind="stable")
+    n = np.asarray(indices)[order]
+    z = np.asarray(forward_m, dtype=np.float64)[order]
+    out, start = [], 0
+    for j in range(1, len(order) + 1):
+        end = (j == len(order) or n[j] - n[j - 1] != 1
+               or (j - start >= 2 and (z[j] - z[j - 1]) * (z[j - 1] - z[j - 2]) < 0))
+        if end:
+            if j - start >= 2:
+                out.append((order[start:j], bool(z[j - 1] < z[start])))
+            start = j
+    return out
 
 
 def _direction_deg(xz: np.ndarray) -> float | None:
@@ -210,8 +240,9 @@ def flight_shape(tread_xz: list[np.ndarray], centres_xz: np.ndarray, indices: np
     if going_m and len(n) >= 2:
         ds = np.diff(cen[:, 1]) / np.diff(n)
         if (ds < -BACK_FRAC * going_m).any() and (ds > BACK_FRAC * going_m).any():
-            return FlightShape("turning", why="a tread lies behind the one below it: the "
-                                              "flight turns back (a U-turn)")
+            return FlightShape("turning", turns_back=True,
+                               why="a tread lies behind the one below it: the flight turns "
+                                   "back (a U-turn)")
     if len(have) < 2:
         return FlightShape("straight", why="fewer than two treads with a direction")
     raw = np.array([dirs[i] for i in have])

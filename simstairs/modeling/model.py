@@ -38,7 +38,7 @@ from .grouping import group_by_label, split_by_height
 from .growing import grow_treads
 from .lattice import TOL_FRAC as LATTICE_TOL_FRAC, LatticeFit, fit_lattice
 from .params import step_parameters
-from .flight import FlightShape, flight_shape
+from .flight import FlightShape, flight_shape, straight_runs
 from .planes import PlaneFit, disparity_normal, fit_plane, refit_plane
 from .refine import build_refinements
 
@@ -701,6 +701,9 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         notes.append(f"curved flight ({shape.why}): the going is along the walkline halfway "
                      f"between the treads' ends, radius {shape.walkline_radius_m:.3f} m")
         d, d_se = shape.walkline_going_m, None
+    elif shape.turns_back and fit is not None and fit.h_m is not None:
+        shape, d, d_se = _per_flight(pts, pieces, inlier_pts, corrected, indices, R, cfg,
+                                     border, shape, d, d_se, notes)
     sign = -1.0 if h < 0 else 1.0
     timing["params"] = time.perf_counter() - t
     timing["total"] = time.perf_counter() - t0
@@ -737,6 +740,40 @@ def _flight(inlier_pts, corrected, indices, going_m, R, border, walkline: bool =
     own = inlier_pts if own is None else own
     return flight_shape([(ip @ R.T)[:, [0, 2]] for ip in own], corrected[:, [0, 2]],
                         indices, going_m, whole, edge_deg=edge_deg, walkline=walkline)
+
+
+def _per_flight(pts, pieces, inlier_pts, corrected, indices, R, cfg, border, shape, d, d_se,
+                notes):
+    """On a flight that turns back, the global fit of each straight piece (`straight_runs`)
+    on its own, a piece that runs back in the frame turned half round about the up axis
+    (one lattice along one axis cannot hold both flights' nosings). Returns (`shape` with
+    their goings in `flight_goings_m`, the going: their inverse-variance mean, the plain
+    mean where a piece has no standard error, and its standard error); `shape`, d, d_se
+    unchanged with fewer than two pieces that give a going."""
+    runs = straight_runs(corrected[:, 2], indices)
+    if len(runs) < 2:
+        return shape, d, d_se
+    free = _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces])
+    half_turn = np.diag([-1.0, 1.0, -1.0])   # x and z (lateral, forward) reversed, up kept
+    goings = []
+    for sel, back in runs:
+        Rf = half_turn @ R if back else R
+        f = _lattice(pts, free, [inlier_pts[i] for i in sel], corrected[sel] @ (Rf @ R.T).T,
+                     indices[sel], Rf, [pieces[i].fit.num_inliers for i in sel], cfg, border)
+        goings.append((f.d_m, f.d_se_m))
+    found = [(g, se) for g, se in goings if g is not None]
+    if len(found) < 2:
+        return shape, d, d_se
+    g = np.array([v for v, _ in found])
+    if all(se for _, se in found):
+        w = 1.0 / np.array([se for _, se in found]) ** 2
+        d, d_se = float(w @ g / w.sum()), float(1.0 / math.sqrt(w.sum()))
+    else:
+        d, d_se = float(g.mean()), None
+    notes.append("flight turns back: each straight piece fitted on its own, goings "
+                 + ", ".join("-" if v is None else f"{v:.3f}" for v, _ in goings)
+                 + f" m; the going their mean, {d:.3f} m")
+    return dataclasses.replace(shape, flight_goings_m=tuple(v for v, _ in goings)), d, d_se
 
 
 def _ascending(indices: np.ndarray, heights: np.ndarray) -> bool:
