@@ -25,7 +25,8 @@ the corrected frame:
 * **turning** (an L- or U-turn seen across its landing): two treads more than
   TURN_MIN_DEG apart in direction without a steady turn, or a tread that lies behind the
   tread below it along the ascent axis by more than BACK_FRAC of a going (the second flight
-  of a U-turn runs back beside the first);
+  of a U-turn runs back beside the first; `straight_runs` splits such a flight into its
+  straight pieces, which the model fits one by one);
 * **straight** otherwise (also with fewer than two directions: nothing says otherwise).
 
 The walkline of a curved flight. A spiral's treads are one tread turned about the axis by
@@ -87,7 +88,8 @@ class FlightShape:
         return {"kind": self.kind, "turn_deg_per_step": f(self.turn_deg_per_step),
                 "walkline_radius_m": f(self.walkline_radius_m),
                 "walkline_going_m": f(self.walkline_going_m), "why": self.why,
-                "turns_back": self.turns_back, "flight_goings_m": (None if self.flight_goings_m is None
+                "turns_back": self.turns_back,
+                "flight_goings_m": (None if self.flight_goings_m is None
                                     else [f(v) for v in self.flight_goings_m])}
 
 

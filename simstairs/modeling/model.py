@@ -103,8 +103,9 @@ class StairModel:
       nosing-edge distance per step (the edge method).
     fit: the LatticeFit (integers, rejected treads, the depth cue), or None ("paper").
     flight: the FlightShape (`simstairs.modeling.flight`): "straight", "turning" (an L- or
-      U-turn in view) or "curved" (a spiral: step_depth_m is then the going along the
-      walkline halfway between the treads' ends), or None without a model.
+      U-turn in view; on a U-turn step_depth_m is the mean of its straight flights' goings,
+      `flight.flight_goings_m`) or "curved" (a spiral: step_depth_m is then the going along
+      the walkline halfway between the treads' ends), or None without a model.
     direction: "up" (step 2 above step 1), "down", or "unknown" (fewer than two treads).
     correction_method: what was applied: "tread_riser", "tread" (tread normal only),
       "pca", "gravity", "none", or "identity" (nothing to correct from).
