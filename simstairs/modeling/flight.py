@@ -148,16 +148,21 @@ def _radial(dirs_deg: np.ndarray, centres: np.ndarray, axis: np.ndarray) -> floa
     return float(dev.max())
 
 
-def _turned_back(feet: list[np.ndarray], n: np.ndarray, axis: np.ndarray, turn_rad: float
+def _stacked(feet: list[np.ndarray], n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The footprints (K of (M_k, 2)) as one (M, 2) array and each point's steps from the
+    first tread, n_k - n_0 (M,)."""
+    return (np.concatenate(feet),
+            np.concatenate([np.full(len(xz), k - n[0]) for k, xz in zip(n, feet)]))
+
+
+def _turned_back(pts: np.ndarray, steps: np.ndarray, axis: np.ndarray, turn_rad: float
                  ) -> np.ndarray:
-    """(M, 2) the footprints (K of (M_k, 2)) about `axis`, each turned back by its step's
-    turn, (n_k - n_0) turn_rad: one tread's footprint if axis and turn are a spiral's."""
-    out = []
-    for k, xz in zip(n, feet):
-        a = -turn_rad * (k - n[0])
-        c, s = math.cos(a), math.sin(a)
-        out.append((xz - axis) @ np.array([[c, s], [-s, c]]))
-    return np.concatenate(out)
+    """(M, 2) points `pts` about `axis`, each turned back by its steps' turn,
+    steps * turn_rad: one tread's footprint if axis and turn are a spiral's."""
+    a = -turn_rad * steps
+    c, s = np.cos(a), np.sin(a)
+    q = pts - axis
+    return np.stack([c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]], axis=1)
 
 
 def _aligned(feet: list[np.ndarray], n: np.ndarray, axis: np.ndarray, turn_rad: float
@@ -174,17 +179,11 @@ def _aligned(feet: list[np.ndarray], n: np.ndarray, axis: np.ndarray, turn_rad: 
             return xz[ConvexHull(xz).vertices]
         except (QhullError, ValueError):
             return xz
-    parts = [corners(xz) for xz in feet]
-    pts = np.concatenate(parts)
-    steps = np.concatenate([np.full(len(c), k - n[0]) for k, c in zip(n, parts)])
+    pts, steps = _stacked([corners(xz) for xz in feet], n)
 
     def area(p: np.ndarray) -> float:
-        a = -p[2] * steps
-        c, s = np.cos(a), np.sin(a)
-        q = pts - p[:2]
         try:
-            return ConvexHull(np.stack([c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]],
-                                       axis=1)).volume
+            return ConvexHull(_turned_back(pts, steps, p[:2], p[2])).volume
         except (QhullError, ValueError):
             return math.inf
 
@@ -292,7 +291,7 @@ def _walkline(tread_xz, order, n, axes: list[np.ndarray], turn_rad: float, why: 
         return FlightShape("curved", why=why)
     feet = [np.asarray(tread_xz[i], dtype=np.float64) for i in order]
     axis, turn, _ = min((_aligned(feet, n, a, turn_rad) for a in axes), key=lambda t: t[2])
-    r = np.linalg.norm(_turned_back(feet, n, axis, turn), axis=1)
+    r = np.linalg.norm(_turned_back(*_stacked(feet, n), axis, turn), axis=1)
     radius = 0.5 * float(np.percentile(r, 0.5) + np.percentile(r, 99.5))
     return FlightShape("curved", turn_deg_per_step=math.degrees(turn), walkline_radius_m=radius,
                        walkline_going_m=radius * abs(turn), why=why)

@@ -654,8 +654,8 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         # (uncorrected, the frame's y and z mix rise and going: no lattice to fit)
         # a flight that turns or curves puts its nosings on no one axis: the going cannot
         # check the rise there (it read two rises as one on winders)
-        shape0 = _flight(inlier_pts, corrected, indices, None, R, border, walkline=False,
-                         own=[ip[:tr.num_inliers] for ip, tr in zip(inlier_pts, treads)])
+        shape0 = _flight(inlier_pts, treads, corrected, indices, None, R, border,
+                         walkline=False)
         fit = _lattice(pts, _free_of(pts.shape[0], [p.idx[p.fit.inliers] for p in pieces]),
                        inlier_pts, corrected, indices, R, [p.fit.num_inliers for p in pieces],
                        cfg, border, straight=shape0.kind == "straight")
@@ -695,8 +695,7 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
             notes.append(f"global fit: no nosing or riser on the lattice, and the centres "
                          f"give a going of {d:.3f} m, outside StairPriors.going_m: no depth")
             d = None
-    shape = _flight(inlier_pts, corrected, indices, d, R, border,
-                    own=[ip[:tr.num_inliers] for ip, tr in zip(inlier_pts, treads)])
+    shape = _flight(inlier_pts, treads, corrected, indices, d, R, border)
     if shape.kind == "curved":
         # a straight flight's going is no measure of a curved one: the walkline's is
         notes.append(f"curved flight ({shape.why}): the going is along the walkline halfway "
@@ -721,16 +720,16 @@ def _from_correction(pts, lab, pieces, indices, up_ref, cfg, rng, camera_frame, 
         timing_s=timing, reason="", notes=tuple(notes), flight=shape)
 
 
-def _flight(inlier_pts, corrected, indices, going_m, R, border, walkline: bool = True,
-            own=None) -> FlightShape:
-    """`flight_shape` of the treads (inlier points in the input frame, corrected centres);
-    a tread the image border cuts has the border's shape, not a direction of its own. Of two
-    treads, the nosing lines (`nosing_line`, None where not seen) give the edges' directions
-    (`flight_shape` reads them for two treads only). `own`: the treads' own points without
-    the grown ones, for the footprints (default: inlier_pts): `grow`'s plane band also takes
-    in the points of a column or wall crossing a tread's level, which the walkline's
-    alignment would take for the tread's ends; the nosings keep the grown points, which
-    reach a partly labelled tread's edge."""
+def _flight(inlier_pts, treads, corrected, indices, going_m, R, border,
+            walkline: bool = True) -> FlightShape:
+    """`flight_shape` of the treads (inlier points in the input frame, the Treads, corrected
+    centres); a tread the image border cuts has the border's shape, not a direction of its
+    own. Of two treads, the nosing lines (`nosing_line`, None where not seen) give the
+    edges' directions (`flight_shape` reads them for two treads only). The footprints are
+    the treads' own points, the first `num_inliers` of each (`grow` appends its points
+    after them, and its plane band also takes in the points of a column or wall crossing a
+    tread's level, which the walkline's alignment would take for the tread's ends); the
+    nosings keep the grown points, which reach a partly labelled tread's edge."""
     whole = np.array([border is None or _border_share(ip, border) < 0.05 for ip in inlier_pts])
     ascending = _ascending(indices, -corrected[:, 1])
     edges = ([nosing_line(ip, -R[1], R[2], ascending, border) for ip in inlier_pts]
@@ -738,7 +737,7 @@ def _flight(inlier_pts, corrected, indices, going_m, R, border, walkline: bool =
     # (x, z) angle of the edge's line -x + slope z (the lateral axis u x f is -x)
     edge_deg = np.array([np.nan if e is None else math.degrees(math.atan2(e[0], -1.0)) % 180.0
                          for e in edges])
-    own = inlier_pts if own is None else own
+    own = [ip[:tr.num_inliers] for ip, tr in zip(inlier_pts, treads)]
     return flight_shape([(ip @ R.T)[:, [0, 2]] for ip in own], corrected[:, [0, 2]],
                         indices, going_m, whole, edge_deg=edge_deg, walkline=walkline)
 

@@ -478,8 +478,8 @@ class _Frame:
         self.surface = np.isfinite(depth) & (depth > 0)
         self.shadow = self.left_band = None
         self.sigma_d = 0.0
+        self.z = depth   # read at surface pixels only (`at` zeroes the rest of a whole image)
         if not cfg.enabled:
-            self.z = np.where(self.surface, depth, np.float32(0.0)).astype(np.float32, copy=False)
             return
 
         def stream(i: int) -> np.random.Generator:
@@ -487,7 +487,6 @@ class _Frame:
 
         shape = self.shape
         self.fB = np.float32(intr.fx * baseline_m)  # px * m
-        self.z = depth   # read at surface pixels only
         self.disp = np.zeros(shape, dtype=np.float32)
         np.divide(self.fB, depth, out=self.disp, where=self.surface)
         # Stereo geometry, from the clean scene: at chosen pixels through a `_ShadowIndex`, on
